@@ -1,0 +1,37 @@
+# mcmot: every target sets up what it needs (the pinned libtorch venv, the build) on first use.
+TORCH_VERSION := 2.15.0
+VENV          := .venv
+PYTHON        := $(VENV)/bin/python
+TORCH_STAMP   := $(VENV)/.torch-$(TORCH_VERSION)
+# tch builds against the venv's torch; its python must come first on PATH.
+export LIBTORCH_USE_PYTORCH := 1
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+BIN := target/release/mcmot
+DEMO_DIR := out/demo
+
+.PHONY: setup build test demo fmt clippy bench clean-venv
+
+setup: $(TORCH_STAMP)
+
+$(TORCH_STAMP):
+	python3 -m venv $(VENV)
+	$(PYTHON) -m pip install --quiet --upgrade pip setuptools
+	$(PYTHON) -m pip install --quiet torch==$(TORCH_VERSION)
+	touch $@
+
+build: $(TORCH_STAMP)
+	cargo build --release
+
+test: $(TORCH_STAMP)
+	cargo fmt --check
+	cargo clippy --all-targets -- -D warnings
+	cargo test
+
+demo: build
+	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
+
+fmt:
+	cargo fmt
+
+clean-venv:
+	rm -rf $(VENV)

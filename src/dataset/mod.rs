@@ -1,0 +1,15 @@
+//! Datasets in the WILDTRACK format (DESIGN.md §6), for WILDTRACK, MultiviewX and synth output.
+pub mod annotation;
+pub mod grid;
+pub mod scene;
+pub mod split;
+pub mod targets;
+pub mod wildtrack;
+pub mod writer;
+
+pub use annotation::{FrameAnnotation, PersonAnnotation};
+pub use grid::Grid;
+pub use scene::{Area, SceneCamera, SceneConfig};
+pub use split::Split;
+pub use wildtrack::Dataset;
+pub use writer::DatasetWriter;

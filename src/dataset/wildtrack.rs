@@ -1,0 +1,113 @@
+//! A dataset in the WILDTRACK layout: `Image_subsets/{camera}/{frame}.png|jpg`,
+//! `annotations_positions/{frame}.json`, `calibrations/{intrinsic,extrinsic}/` (DESIGN.md §6).
+//! Annotations are read eagerly (small); images only when asked for.
+use super::annotation::read_annotation;
+use super::scene::DATASET_SCENE_FILE;
+use super::targets::person_target;
+use super::{FrameAnnotation, SceneConfig, Split};
+use crate::geometry::{Camera, Cylinder};
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+
+pub const IMAGE_DIR: &str = "Image_subsets";
+pub const ANNOTATION_DIR: &str = "annotations_positions";
+pub const CALIBRATION_DIR: &str = "calibrations";
+const IMAGE_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
+/// Frame-number paddings seen in the wild: WILDTRACK 8 digits, MultiviewX 4 (images), 5 (json).
+const FRAME_PADDINGS: [usize; 4] = [8, 4, 5, 0];
+
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    pub root: PathBuf,
+    pub scene: SceneConfig,
+    /// In scene order, at the scene's image size, translations in metres.
+    pub cameras: Vec<Camera>,
+    /// Sorted by frame number.
+    pub frames: Vec<FrameAnnotation>,
+}
+
+impl Dataset {
+    /// Opens `root` with the given scene config, or the dataset's own `scene.toml`.
+    pub fn open(root: &Path, scene: Option<&Path>) -> Result<Self> {
+        if !root.is_dir() {
+            bail!("dataset {}: not a directory", root.display());
+        }
+        let own_scene = root.join(DATASET_SCENE_FILE);
+        let scene_file = match scene {
+            Some(file) => file.to_path_buf(),
+            None if own_scene.is_file() => own_scene,
+            None => bail!(
+                "dataset {}: no {DATASET_SCENE_FILE} in it; pass a scene config with --scene \
+                 (e.g. configs/scenes/wildtrack.toml)",
+                root.display()
+            ),
+        };
+        let scene = SceneConfig::read(&scene_file)?;
+        let cameras = scene.load_cameras(&root.join(CALIBRATION_DIR))?;
+        let frames = read_frames(root, &scene)?;
+        Ok(Self {
+            root: root.to_path_buf(),
+            scene,
+            cameras,
+            frames,
+        })
+    }
+
+    pub fn split(&self, split: Split) -> &[FrameAnnotation] {
+        &self.frames[split.range(self.frames.len())]
+    }
+
+    pub fn camera_index(&self, id: &str) -> Option<usize> {
+        self.cameras.iter().position(|c| c.name == id)
+    }
+
+    /// The 3D target of every person at a frame that has one, as (person id, cylinder).
+    pub fn targets(&self, frame: &FrameAnnotation) -> Vec<(i64, Cylinder)> {
+        frame
+            .persons
+            .iter()
+            .filter_map(|p| Some((p.person_id, person_target(&self.cameras, &self.scene.grid, p)?)))
+            .collect()
+    }
+
+    /// The image file of one camera at one frame.
+    pub fn image_path(&self, frame: u32, camera: usize) -> Result<PathBuf> {
+        let id = &self.cameras[camera].name;
+        let dir = self.root.join(IMAGE_DIR).join(id);
+        FRAME_PADDINGS
+            .iter()
+            .flat_map(|&pad| IMAGE_EXTENSIONS.map(|ext| dir.join(format!("{frame:0pad$}.{ext}"))))
+            .find(|p| p.is_file())
+            .with_context(|| {
+                format!("dataset {}: no image for camera {id} at frame {frame} in {}", self.root.display(), dir.display())
+            })
+    }
+
+    pub fn load_image(&self, frame: u32, camera: usize) -> Result<image::RgbImage> {
+        let path = self.image_path(frame, camera)?;
+        let img = image::open(&path).with_context(|| format!("cannot decode {}", path.display()))?;
+        Ok(img.to_rgb8())
+    }
+}
+
+fn read_frames(root: &Path, scene: &SceneConfig) -> Result<Vec<FrameAnnotation>> {
+    let dir = root.join(ANNOTATION_DIR);
+    if !dir.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut frames = Vec::new();
+    for entry in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
+        let path = entry?.path();
+        if path.extension().and_then(|e| e.to_str()) != Some("json") {
+            continue;
+        }
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+        let frame: u32 = stem.parse().with_context(|| {
+            format!("{}: file name is not a frame number", path.display())
+        })?;
+        let persons = read_annotation(&path, scene.cameras.len(), scene.image_width, scene.image_height)?;
+        frames.push(FrameAnnotation { frame, persons });
+    }
+    frames.sort_by_key(|f| f.frame);
+    Ok(frames)
+}

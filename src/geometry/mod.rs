@@ -1,0 +1,7 @@
+//! Scene geometry in one world frame, in metres (DESIGN.md §4–§5).
+pub mod calibration;
+pub mod camera;
+pub mod cylinder;
+
+pub use camera::{Camera, GeometryError};
+pub use cylinder::{BBox, Cylinder};

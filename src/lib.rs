@@ -1,0 +1,9 @@
+//! mcmot: a multi-camera multi-object tracker. People are cylinders on the ground plane of one
+//! world frame in metres; every camera is a calibration onto that frame (DESIGN.md §2).
+pub mod cli;
+pub mod dataset;
+pub mod eval;
+pub mod geometry;
+pub mod model;
+pub mod synth;
+pub mod viz;
