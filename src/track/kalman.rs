@@ -1,0 +1,63 @@
+//! A constant-velocity Kalman filter on the ground plane: state (x, y, vx, vy), metres.
+use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector4};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundKalman {
+    state: Vector4<f64>,
+    covariance: Matrix4<f64>,
+    /// Acceleration noise, m/s² (people turn and stop).
+    accel_std: f64,
+    /// Detection noise, metres.
+    measure_std: f64,
+}
+
+impl GroundKalman {
+    pub fn new(x: f64, y: f64, accel_std: f64, measure_std: f64) -> Self {
+        // Position known to the detection noise; velocity unknown up to walking speed.
+        let covariance = Matrix4::from_diagonal(&Vector4::new(
+            measure_std.powi(2),
+            measure_std.powi(2),
+            2.0,
+            2.0,
+        ));
+        Self {
+            state: Vector4::new(x, y, 0.0, 0.0),
+            covariance,
+            accel_std,
+            measure_std,
+        }
+    }
+
+    pub fn position(&self) -> (f64, f64) {
+        (self.state.x, self.state.y)
+    }
+
+    pub fn predict(&mut self, dt: f64) {
+        let mut f = Matrix4::identity();
+        f[(0, 2)] = dt;
+        f[(1, 3)] = dt;
+        // Discrete white-acceleration noise.
+        let (q_pos, q_cross, q_vel) = (dt.powi(4) / 4.0, dt.powi(3) / 2.0, dt.powi(2));
+        let a2 = self.accel_std.powi(2);
+        let mut q = Matrix4::zeros();
+        for axis in 0..2 {
+            q[(axis, axis)] = q_pos * a2;
+            q[(axis, axis + 2)] = q_cross * a2;
+            q[(axis + 2, axis)] = q_cross * a2;
+            q[(axis + 2, axis + 2)] = q_vel * a2;
+        }
+        self.state = f * self.state;
+        self.covariance = f * self.covariance * f.transpose() + q;
+    }
+
+    pub fn update(&mut self, x: f64, y: f64) {
+        let h = Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
+        let r = Matrix2::identity() * self.measure_std.powi(2);
+        let innovation = Vector2::new(x, y) - h * self.state;
+        let s = h * self.covariance * h.transpose() + r;
+        let s_inv = s.try_inverse().expect("S = HPHᵀ + R is positive definite");
+        let gain = self.covariance * h.transpose() * s_inv;
+        self.state += gain * innovation;
+        self.covariance = (Matrix4::identity() - gain * h) * self.covariance;
+    }
+}

@@ -1,0 +1,135 @@
+//! The classical baseline a user would otherwise pick: SORT in BEV. Detections are the object
+//! queries above `det_thresh`; each track is a constant-velocity Kalman filter; association is a
+//! Hungarian assignment on ground distance with a gate.
+use super::kalman::GroundKalman;
+use super::{QueryOutput, Track, TrackStatus};
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SortConfig {
+    pub det_thresh: f64,
+    /// Largest detection-to-prediction distance that may be associated, metres.
+    pub max_dist: f64,
+    /// Steps a track coasts on its prediction without a detection before it is dropped.
+    pub max_age: u32,
+    /// Time between timesteps, seconds (WILDTRACK: 0.5).
+    pub dt: f64,
+    pub accel_std: f64,
+    pub measure_std: f64,
+}
+
+impl Default for SortConfig {
+    fn default() -> Self {
+        Self {
+            det_thresh: 0.5,
+            max_dist: 1.0,
+            max_age: 3,
+            dt: 0.5,
+            accel_std: 1.0,
+            measure_std: 0.15,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct SortTrack {
+    track: Track,
+    filter: GroundKalman,
+}
+
+#[derive(Debug, Clone)]
+pub struct SortTracker {
+    config: SortConfig,
+    tracks: Vec<SortTrack>,
+    next_id: u64,
+    steps: u64,
+}
+
+/// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
+const GATED_COST: f64 = 1e6;
+
+impl SortTracker {
+    pub fn new(config: SortConfig) -> Self {
+        Self {
+            config,
+            tracks: Vec::new(),
+            next_id: 1,
+            steps: 0,
+        }
+    }
+
+    /// Live tracks; `Active` ones were matched to a detection this step.
+    pub fn tracks(&self) -> impl Iterator<Item = &Track> {
+        self.tracks.iter().map(|t| &t.track)
+    }
+
+    pub fn update(&mut self, object_outputs: &[QueryOutput]) -> Result<()> {
+        let step = self.steps;
+        self.steps += 1;
+        let detections: Vec<&QueryOutput> = object_outputs
+            .iter()
+            .filter(|o| o.score > self.config.det_thresh && o.cylinder.is_finite())
+            .collect();
+        for t in &mut self.tracks {
+            t.filter.predict(self.config.dt);
+        }
+        let (rows, cols) = (self.tracks.len(), detections.len());
+        let mut cost = vec![GATED_COST; rows * cols];
+        for (i, t) in self.tracks.iter().enumerate() {
+            let (px, py) = t.filter.position();
+            for (j, d) in detections.iter().enumerate() {
+                let dist = ((px - d.cylinder.x).powi(2) + (py - d.cylinder.y).powi(2)).sqrt();
+                if dist <= self.config.max_dist {
+                    cost[i * cols + j] = dist;
+                }
+            }
+        }
+        let (row_ids, col_ids) = lsap::solve(rows, cols, &cost, false)
+            .map_err(|e| anyhow::anyhow!("assignment failed: {e:?}"))?;
+        let mut matched_detection = vec![false; cols];
+        let mut matched_track = vec![false; rows];
+        for (&i, &j) in row_ids.iter().zip(&col_ids) {
+            if cost[i * cols + j] >= GATED_COST {
+                continue;
+            }
+            matched_track[i] = true;
+            matched_detection[j] = true;
+            let t = &mut self.tracks[i];
+            let d = detections[j];
+            t.filter.update(d.cylinder.x, d.cylinder.y);
+            let (x, y) = t.filter.position();
+            t.track.cylinder = crate::geometry::Cylinder { x, y, ..d.cylinder };
+            t.track.score = d.score;
+            t.track.status = TrackStatus::Active;
+            t.track.inactive_steps = 0;
+            t.track.last_active_step = step;
+        }
+        for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
+            if !matched {
+                t.track.status = TrackStatus::Inactive;
+                t.track.inactive_steps += 1;
+            }
+        }
+        let max_age = self.config.max_age;
+        self.tracks.retain(|t| t.track.inactive_steps <= max_age);
+        for (d, _) in detections.iter().zip(&matched_detection).filter(|(_, m)| !**m) {
+            let filter = GroundKalman::new(d.cylinder.x, d.cylinder.y, self.config.accel_std, self.config.measure_std);
+            self.tracks.push(SortTrack {
+                track: Track {
+                    id: self.next_id,
+                    status: TrackStatus::Active,
+                    score: d.score,
+                    cylinder: d.cylinder,
+                    embedding: Vec::new(),
+                    inactive_steps: 0,
+                    last_active_step: step,
+                },
+                filter,
+            });
+            self.next_id += 1;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,202 @@
+//! Trackformer's state machine on the ground plane (DESIGN.md §9). Per timestep the model
+//! scores every track query (active and inactive tracks) and every object query; this file
+//! decides which tracks stay, which sleep, which wake up, and which detections start new ids.
+use crate::geometry::Cylinder;
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerConfig {
+    /// An active track stays active while its score is above this.
+    pub track_thresh: f64,
+    /// An object query above this starts a new track.
+    pub det_thresh: f64,
+    /// An inactive track whose score passes this is revived under its old id.
+    pub reid_thresh: f64,
+    /// Steps an inactive track is kept before it is dropped.
+    pub inactive_patience: u32,
+    /// A new detection closer than this (metres) to a kept track is a duplicate.
+    pub nms_dist: f64,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        Self {
+            track_thresh: 0.4,
+            det_thresh: 0.5,
+            reid_thresh: 0.4,
+            inactive_patience: 5,
+            nms_dist: 0.3,
+        }
+    }
+}
+
+impl TrackerConfig {
+    pub fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("track_thresh", self.track_thresh),
+            ("det_thresh", self.det_thresh),
+            ("reid_thresh", self.reid_thresh),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                bail!("tracker field `{field}`: must be in [0, 1], got {value}");
+            }
+        }
+        if !(self.nms_dist.is_finite() && self.nms_dist >= 0.0) {
+            bail!("tracker field `nms_dist`: must be a non-negative distance in metres");
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackStatus {
+    Active,
+    Inactive,
+}
+
+/// What the model said about one query this step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueryOutput {
+    /// p(person), from a softmax over the two class logits.
+    pub score: f64,
+    pub cylinder: Cylinder,
+    /// The query's final decoder embedding: the track query of the next step.
+    pub embedding: Vec<f32>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    pub id: u64,
+    pub status: TrackStatus,
+    pub score: f64,
+    pub cylinder: Cylinder,
+    pub embedding: Vec<f32>,
+    /// Consecutive steps spent inactive.
+    pub inactive_steps: u32,
+    /// Timestep index the track was last active at.
+    pub last_active_step: u64,
+}
+
+/// The query the model gets for one track: its embedding and its last cylinder as reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackQuery<'a> {
+    pub track_id: u64,
+    pub embedding: &'a [f32],
+    pub cylinder: Cylinder,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracker {
+    config: TrackerConfig,
+    tracks: Vec<Track>,
+    next_id: u64,
+    steps: u64,
+}
+
+impl Tracker {
+    pub fn new(config: TrackerConfig) -> Self {
+        Self {
+            config,
+            tracks: Vec::new(),
+            next_id: 1,
+            steps: 0,
+        }
+    }
+
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+
+    /// Every live track, active and inactive, in the order their queries are fed.
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks
+    }
+
+    pub fn active_tracks(&self) -> impl Iterator<Item = &Track> {
+        self.tracks.iter().filter(|t| t.status == TrackStatus::Active)
+    }
+
+    /// The track queries of the next step, one per entry of `tracks()`, in that order.
+    pub fn track_queries(&self) -> Vec<TrackQuery<'_>> {
+        self.tracks
+            .iter()
+            .map(|t| TrackQuery {
+                track_id: t.id,
+                embedding: &t.embedding,
+                cylinder: t.cylinder,
+            })
+            .collect()
+    }
+
+    /// Applies one step: `track_outputs[i]` answers `track_queries()[i]`; `object_outputs`
+    /// are the object queries. Ids are never reused.
+    pub fn update(
+        &mut self,
+        track_outputs: &[QueryOutput],
+        object_outputs: &[QueryOutput],
+    ) -> Result<()> {
+        if track_outputs.len() != self.tracks.len() {
+            bail!(
+                "tracker got {} track outputs for {} track queries",
+                track_outputs.len(),
+                self.tracks.len()
+            );
+        }
+        let step = self.steps;
+        self.steps += 1;
+        let config = self.config;
+        for (track, out) in self.tracks.iter_mut().zip(track_outputs) {
+            let threshold = match track.status {
+                TrackStatus::Active => config.track_thresh,
+                TrackStatus::Inactive => config.reid_thresh,
+            };
+            if out.score > threshold {
+                track.status = TrackStatus::Active;
+                track.score = out.score;
+                track.cylinder = out.cylinder;
+                track.embedding.clone_from(&out.embedding);
+                track.inactive_steps = 0;
+                track.last_active_step = step;
+            } else {
+                // A sleeping track keeps its last confident state, which re-identification
+                // compares against, but its score follows the model.
+                track.score = out.score;
+                if track.status == TrackStatus::Inactive {
+                    track.inactive_steps += 1;
+                }
+                track.status = TrackStatus::Inactive;
+            }
+        }
+        self.tracks
+            .retain(|t| t.status == TrackStatus::Active || t.inactive_steps < config.inactive_patience);
+
+        let mut candidates: Vec<&QueryOutput> = object_outputs
+            .iter()
+            .filter(|o| o.score > config.det_thresh && o.cylinder.is_finite())
+            .collect();
+        candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+        for detection in candidates {
+            let duplicate = self.active_tracks().any(|t| {
+                let (dx, dy) = (t.cylinder.x - detection.cylinder.x, t.cylinder.y - detection.cylinder.y);
+                (dx * dx + dy * dy).sqrt() < config.nms_dist
+            });
+            if duplicate {
+                continue;
+            }
+            self.tracks.push(Track {
+                id: self.next_id,
+                status: TrackStatus::Active,
+                score: detection.score,
+                cylinder: detection.cylinder,
+                embedding: detection.embedding.clone(),
+                inactive_steps: 0,
+                last_active_step: step,
+            });
+            self.next_id += 1;
+        }
+        Ok(())
+    }
+}
