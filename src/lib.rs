@@ -5,5 +5,8 @@ pub mod dataset;
 pub mod eval;
 pub mod geometry;
 pub mod model;
+pub mod serve;
 pub mod synth;
+pub mod track;
+pub mod train;
 pub mod viz;

@@ -1,7 +1,14 @@
 //! The `mcmot` command line: one file per subcommand, each with its clap `Args` and a `run`.
 pub mod draw;
+pub mod eval;
+pub mod init;
 pub mod inspect;
+pub mod track;
+pub mod train;
 pub mod metrics;
+pub mod model_info;
+pub mod replay;
+pub mod serve;
 pub mod synth;
 
 use clap::{Parser, Subcommand};
@@ -18,8 +25,16 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// List a model config's parameter names, shapes and counts.
+    ModelInfo(model_info::ModelInfoArgs),
+    /// Write a randomly initialized checkpoint for a model config.
+    Init(init::InitArgs),
     /// Summarize a dataset: frames, cameras, people, boxes, 3D targets.
     Inspect(inspect::InspectArgs),
+    /// Train a model with a recipe on a WILDTRACK-format dataset.
+    Train(train::TrainArgs),
+    /// Track a dataset split offline with a checkpoint; writes files `mcmot eval` scores.
+    Track(track::TrackArgs),
     /// Render a synthetic multi-camera dataset in the WILDTRACK format.
     Synth(synth::SynthArgs),
     /// Draw one frame's boxes and 3D targets on all cameras as one PNG contact sheet.
@@ -27,14 +42,28 @@ pub enum Command {
     /// Score tracking results against ground truth (MOTChallenge or BEV files): CLEAR,
     /// identity and HOTA in py-motmetrics' or TrackEval's semantics.
     Metrics(metrics::MetricsArgs),
+    /// Score a prediction directory on a dataset split: the WILDTRACK protocol in BEV at 1 m
+    /// and 0.5 m, and per camera in 2D at IoU 0.5.
+    Eval(eval::EvalArgs),
+    /// Run the HTTP tracking service: sessions, one timestep of frames per request.
+    Serve(serve::ServeArgs),
+    /// Stream a dataset through a running service; writes the files `mcmot track` writes.
+    Replay(replay::ReplayArgs),
 }
 
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
+        Command::ModelInfo(args) => model_info::run(args),
+        Command::Init(args) => init::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Track(args) => track::run(args),
+        Command::Train(args) => train::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),
         Command::Metrics(args) => metrics::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Serve(args) => serve::run(args),
+        Command::Replay(args) => replay::run(args),
     }
 }
 

@@ -1,8 +1,14 @@
 //! Online tracking in BEV (DESIGN.md §9): the track-query state machine shared verbatim by
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
+pub mod frames;
 pub mod kalman;
+pub mod offline;
+pub mod online;
+pub mod records;
+pub mod stored_config;
 pub mod sort;
 pub mod tracker;
 
+pub use online::{OnlineTracker, TrackerKind};
 pub use sort::{SortConfig, SortTracker};
 pub use tracker::{QueryOutput, Track, TrackQuery, TrackStatus, Tracker, TrackerConfig};

@@ -1,0 +1,499 @@
+openapi: 3.1.0
+info:
+  title: mcmot tracking service
+  version: 0.1.0
+  summary: Multi-camera multi-object tracking, one synchronized timestep per request.
+  description: |
+    A client opens a session for a set of calibrated cameras (a configured scene, or inline
+    calibrations), then posts one batch of frames per timestep, one image per camera. Each
+    answer holds every live track: an id, a cylinder on the ground in metres, a score, and its
+    box in every camera. The session keeps its track state between timesteps.
+
+    Units: world lengths are metres; boxes are `[x1, y1, x2, y2]` in pixels of the camera's
+    calibrated image, origin top left. Cameras are named by id, never by index.
+
+    Every 4xx and 5xx answer has the body `{"error": {"code", "message", "field"}}`. A request
+    that is rejected for any reason leaves its session exactly as it was.
+  license:
+    name: MIT
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /v1/sessions:
+    post:
+      operationId: createSession
+      summary: Open a session for a configured scene or for inline cameras.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CreateSession'
+      responses:
+        '201':
+          description: The session is open.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionInfo'
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '413': { $ref: '#/components/responses/PayloadTooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '429': { $ref: '#/components/responses/TooManySessions' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+    get:
+      operationId: listSessions
+      summary: Every open session.
+      responses:
+        '200':
+          description: The open sessions, oldest first.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionList'
+  /v1/sessions/{id}:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      operationId: getSession
+      summary: A session's cameras and progress.
+      responses:
+        '200':
+          description: The session.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionInfo'
+        '404': { $ref: '#/components/responses/NotFound' }
+    delete:
+      operationId: deleteSession
+      summary: Close a session and drop its state.
+      responses:
+        '204':
+          description: Closed.
+        '404': { $ref: '#/components/responses/NotFound' }
+  /v1/sessions/{id}/frames:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      operationId: postFrames
+      summary: One synchronized timestep; answers the tracks after it.
+      description: |
+        Multipart form data with exactly one image part (JPEG or PNG) per camera of the
+        session, named by camera id, and a `timestep` integer field that must be greater
+        than the session's last one. Images must have their calibration's size unless the
+        server's `image_size_policy` is `resize`.
+      requestBody:
+        required: true
+        content:
+          multipart/form-data:
+            schema:
+              type: object
+              required: [timestep]
+              properties:
+                timestep:
+                  type: integer
+                  description: Strictly increasing within a session.
+                timestamp:
+                  type: number
+                  description: Optional capture time in seconds, echoed back.
+              additionalProperties:
+                type: string
+                contentMediaType: image/*
+                description: One image per camera id.
+      responses:
+        '200':
+          description: The tracks after this timestep.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/FrameAnswer'
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '409':
+          description: The timestep is not after the session's last one; nothing changed.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413': { $ref: '#/components/responses/PayloadTooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/sessions/{id}/tracks:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      operationId: getTracks
+      summary: The session's live tracks (active and inactive) as of its last timestep.
+      responses:
+        '200':
+          description: The current track state.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TrackState'
+        '404': { $ref: '#/components/responses/NotFound' }
+  /v1/scenes:
+    get:
+      operationId: listScenes
+      summary: The configured scenes a session may name.
+      responses:
+        '200':
+          description: The scenes.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SceneList'
+  /healthz:
+    get:
+      operationId: health
+      summary: The process is up.
+      responses:
+        '200':
+          description: Up.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /readyz:
+    get:
+      operationId: readiness
+      summary: The model is loaded and its worker is running.
+      responses:
+        '200':
+          description: Ready.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Readiness'
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /metrics:
+    get:
+      operationId: metrics
+      summary: Prometheus metrics in the text exposition format.
+      responses:
+        '200':
+          description: |
+            Request latency by route, method and status; model step and decode latency;
+            queue depth; active sessions and tracks; rejected requests by reason. Every
+            name has the prefix `mcmot_`.
+          content:
+            text/plain:
+              schema:
+                type: string
+  /openapi.yaml:
+    get:
+      operationId: openapi
+      summary: This document.
+      responses:
+        '200':
+          description: The contract the server answers to.
+          content:
+            application/yaml:
+              schema:
+                type: string
+components:
+  parameters:
+    SessionId:
+      name: id
+      in: path
+      required: true
+      description: The unguessable id `POST /v1/sessions` answered.
+      schema:
+        type: string
+  responses:
+    BadRequest:
+      description: The body is not what its content type claims (bad JSON or multipart, empty).
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+    NotFound:
+      description: No such session (never opened, deleted or expired), or no such endpoint.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+    PayloadTooLarge:
+      description: The body exceeds the server's `max_body_bytes`.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+    UnsupportedMediaType:
+      description: A wrong request content type, or an image that is neither JPEG nor PNG.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+    Unprocessable:
+      description: |
+        Well-formed but not acceptable: a missing, unknown or repeated camera part, a
+        non-integer timestep, an undecodable image or one of the wrong size, a non-finite
+        or degenerate calibration, an unknown scene. `field` names the culprit.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+    TooManySessions:
+      description: The server's `max_sessions` are open.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+    Unavailable:
+      description: The model queue is full (retry after `Retry-After` seconds), or the worker is down.
+      headers:
+        Retry-After:
+          description: Seconds to wait before retrying; sent when the queue is full.
+          schema:
+            type: integer
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      additionalProperties: false
+      properties:
+        error:
+          type: object
+          required: [code, message, field]
+          additionalProperties: false
+          properties:
+            code:
+              type: string
+              description: Stable and machine-readable, e.g. `timestep_not_increasing`.
+              examples: [session_not_found, queue_full, image_size_mismatch]
+            message:
+              type: string
+            field:
+              type: [string, 'null']
+              description: The request field, part, path or header at fault.
+    CreateSession:
+      type: object
+      additionalProperties: false
+      description: Either `scene`, or `cameras` with `area`.
+      properties:
+        scene:
+          type: string
+          description: A name from `GET /v1/scenes`.
+        cameras:
+          type: array
+          minItems: 1
+          items: { $ref: '#/components/schemas/InlineCamera' }
+        area: { $ref: '#/components/schemas/Area' }
+        left_handed_world:
+          type: boolean
+          default: false
+          description: The calibration's world frame is left-handed (e.g. MultiviewX).
+      oneOf:
+        - required: [scene]
+        - required: [cameras, area]
+    InlineCamera:
+      type: object
+      additionalProperties: false
+      required: [id, width, height, K, distortion, rvec, tvec]
+      properties:
+        id:
+          type: string
+          minLength: 1
+          description: The camera's id; its image part is named by it.
+        width: { type: integer, minimum: 1 }
+        height: { type: integer, minimum: 1 }
+        K:
+          type: array
+          description: Intrinsics, row-major 3x3, for the `width` x `height` image.
+          minItems: 3
+          maxItems: 3
+          items:
+            type: array
+            minItems: 3
+            maxItems: 3
+            items: { $ref: '#/components/schemas/Real' }
+        distortion:
+          type: array
+          description: OpenCV order k1, k2, p1, p2, k3.
+          minItems: 5
+          maxItems: 5
+          items: { $ref: '#/components/schemas/Real' }
+        rvec:
+          type: array
+          description: Rodrigues vector of the world-to-camera rotation.
+          minItems: 3
+          maxItems: 3
+          items: { $ref: '#/components/schemas/Real' }
+        tvec:
+          type: array
+          description: World-to-camera translation, in `units`.
+          minItems: 3
+          maxItems: 3
+          items: { $ref: '#/components/schemas/Real' }
+        units:
+          type: string
+          enum: [m, cm, mm]
+          default: m
+    Real:
+      description: |
+        A number. JSON has no NaN or infinity; the spellings "NaN", "Infinity" and
+        "-Infinity" are read so that such a calibration is rejected (422) naming its field.
+      oneOf:
+        - type: number
+        - type: string
+          enum: [NaN, Infinity, -Infinity]
+    Area:
+      type: object
+      description: The ground area people walk in, metres.
+      additionalProperties: false
+      required: [xmin, xmax, ymin, ymax]
+      properties:
+        xmin: { type: number }
+        xmax: { type: number }
+        ymin: { type: number }
+        ymax: { type: number }
+    CameraInfo:
+      type: object
+      additionalProperties: false
+      required: [id, width, height]
+      properties:
+        id: { type: string }
+        width: { type: integer, minimum: 1 }
+        height: { type: integer, minimum: 1 }
+    SessionInfo:
+      type: object
+      additionalProperties: false
+      required: [session_id, scene, cameras, created_at, last_timestep, frames_processed, idle_timeout_s]
+      properties:
+        session_id:
+          type: string
+          pattern: '^[0-9a-f]{32}$'
+          description: 128 random bits; whoever holds it can use the session.
+        scene:
+          type: [string, 'null']
+          description: The configured scene; null for inline cameras.
+        cameras:
+          type: array
+          items: { $ref: '#/components/schemas/CameraInfo' }
+        created_at:
+          type: string
+          format: date-time
+        last_timestep:
+          type: [integer, 'null']
+          description: The last timestep answered; the next must be greater.
+        frames_processed: { type: integer, minimum: 0 }
+        idle_timeout_s:
+          type: integer
+          description: The session closes after this long without a request.
+    SessionList:
+      type: object
+      additionalProperties: false
+      required: [sessions]
+      properties:
+        sessions:
+          type: array
+          items: { $ref: '#/components/schemas/SessionInfo' }
+    Cylinder:
+      type: object
+      description: A person standing on the ground, metres.
+      additionalProperties: false
+      required: [x, y, height, radius]
+      properties:
+        x: { type: number, description: Foot centre on the ground. }
+        y: { type: number }
+        height: { type: number }
+        radius: { type: number }
+    CameraBox:
+      type: object
+      additionalProperties: false
+      required: [camera, bbox, visible]
+      properties:
+        camera: { type: string }
+        bbox:
+          description: The projected box clipped to the image; null when the cylinder is behind the camera.
+          oneOf:
+            - type: 'null'
+            - type: array
+              minItems: 4
+              maxItems: 4
+              items: { type: number }
+        visible:
+          type: boolean
+          description: In front of the camera with at least 25% of the box inside the image.
+    Track:
+      type: object
+      additionalProperties: false
+      required: [track_id, status, score, cylinder, boxes]
+      properties:
+        track_id:
+          type: integer
+          minimum: 1
+          description: Never reused within a session.
+        status:
+          type: string
+          enum: [active, inactive]
+          description: Inactive tracks are kept for a few steps and may be revived under their id.
+        score: { type: number, minimum: 0, maximum: 1 }
+        cylinder: { $ref: '#/components/schemas/Cylinder' }
+        boxes:
+          type: array
+          description: One per camera of the session, in session order.
+          items: { $ref: '#/components/schemas/CameraBox' }
+    Timings:
+      type: object
+      additionalProperties: false
+      required: [decode, model, track]
+      description: Milliseconds spent decoding images, in the model step, and building tracks.
+      properties:
+        decode: { type: number, minimum: 0 }
+        model: { type: number, minimum: 0 }
+        track: { type: number, minimum: 0 }
+    FrameAnswer:
+      type: object
+      additionalProperties: false
+      required: [timestep, tracks, timings_ms]
+      properties:
+        timestep: { type: integer }
+        timestamp: { type: number }
+        tracks:
+          type: array
+          items: { $ref: '#/components/schemas/Track' }
+        timings_ms: { $ref: '#/components/schemas/Timings' }
+    TrackState:
+      type: object
+      additionalProperties: false
+      required: [session_id, timestep, tracks]
+      properties:
+        session_id: { type: string }
+        timestep: { type: [integer, 'null'] }
+        tracks:
+          type: array
+          items: { $ref: '#/components/schemas/Track' }
+    SceneInfo:
+      type: object
+      additionalProperties: false
+      required: [name, cameras, area]
+      properties:
+        name: { type: string }
+        cameras:
+          type: array
+          items: { $ref: '#/components/schemas/CameraInfo' }
+        area: { $ref: '#/components/schemas/Area' }
+    SceneList:
+      type: object
+      additionalProperties: false
+      required: [scenes]
+      properties:
+        scenes:
+          type: array
+          items: { $ref: '#/components/schemas/SceneInfo' }
+    Health:
+      type: object
+      additionalProperties: false
+      required: [status]
+      properties:
+        status: { type: string, const: ok }
+    Readiness:
+      type: object
+      additionalProperties: false
+      required: [status, model, worker_alive]
+      properties:
+        status: { type: string, const: ready }
+        model: { type: string }
+        worker_alive: { type: boolean }

@@ -1,0 +1,100 @@
+//! `mcmot track`: offline tracking of a dataset split with a checkpoint; writes the files
+//! `mcmot eval` scores (`tracks_bev.csv`, `mot/<camera>.txt`).
+use crate::dataset::{Dataset, Split};
+use crate::eval::dataset_eval::write_predictions;
+use crate::model::checkpoint;
+use crate::track::stored_config::read_tracker_config;
+use crate::track::offline::{camera_indices, OfflineRun};
+use crate::track::{TrackerConfig, TrackerKind};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct TrackArgs {
+    /// Checkpoint (safetensors) to track with.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Dataset root in the WILDTRACK layout.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Scene config; defaults to the dataset's own scene.toml.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "test")]
+    pub split: Split,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Association: the model's track queries, or the SORT baseline on its detections.
+    #[arg(long, value_enum, default_value = "queries")]
+    pub tracker: TrackerKind,
+    /// Only these cameras (comma-separated ids), e.g. `--cameras C1` for single-view.
+    #[arg(long, value_delimiter = ',')]
+    pub cameras: Option<Vec<String>>,
+    #[command(flatten)]
+    pub thresholds: ThresholdArgs,
+}
+
+/// Overrides of the tracker's thresholds (DESIGN.md §9 defaults, or the checkpoint's own).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct ThresholdArgs {
+    #[arg(long)]
+    pub det_thresh: Option<f64>,
+    #[arg(long)]
+    pub track_thresh: Option<f64>,
+    #[arg(long)]
+    pub reid_thresh: Option<f64>,
+}
+
+impl ThresholdArgs {
+    pub fn apply(&self, mut config: TrackerConfig) -> Result<TrackerConfig> {
+        if let Some(v) = self.det_thresh {
+            config.det_thresh = v;
+        }
+        if let Some(v) = self.track_thresh {
+            config.track_thresh = v;
+        }
+        if let Some(v) = self.reid_thresh {
+            config.reid_thresh = v;
+        }
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+pub fn run(args: TrackArgs) -> Result<()> {
+    tch::set_num_threads(num_threads());
+    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
+    let model = checkpoint::load(&args.model, tch::Device::Cpu)
+        .with_context(|| format!("cannot load model {}", args.model.display()))?;
+    let config = args.thresholds.apply(read_tracker_config(&args.model)?)?;
+    let run = OfflineRun {
+        model: &model,
+        dataset: &dataset,
+        split: args.split,
+        cameras: camera_indices(&dataset, args.cameras.as_deref())?,
+        kind: args.tracker,
+        config,
+        progress: true,
+    };
+    let rows = run.run()?;
+    write_predictions(&args.out, &dataset, &rows)?;
+    let ids: std::collections::BTreeSet<i64> = rows.iter().map(|r| r.id).collect();
+    println!(
+        "tracked {} frames: {} track rows, {} identities -> {}",
+        dataset.split(args.split).len(),
+        rows.len(),
+        ids.len(),
+        args.out.display()
+    );
+    println!("score it: mcmot eval --data {} --pred {}", args.data.display(), args.out.display());
+    Ok(())
+}
+
+/// Torch's intra-op threads: all cores unless `MCMOT_THREADS` says otherwise.
+pub fn num_threads() -> i32 {
+    std::env::var("MCMOT_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get() as i32))
+}

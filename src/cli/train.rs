@@ -1,0 +1,67 @@
+//! `mcmot train`: run a training recipe on a WILDTRACK-format dataset.
+use crate::cli::track::num_threads;
+use crate::train::trainer::{BEST, LATEST, LOG};
+use crate::train::{TrainConfig, TrainOptions, Trainer};
+use anyhow::Result;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// Training recipe, e.g. configs/train/synth-small.toml.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Dataset root in the WILDTRACK layout (its first 90% of frames train, the rest validate).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Scene config; defaults to the dataset's own scene.toml.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Run directory: checkpoints, log.jsonl, resume state.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out from where it stopped.
+    #[arg(long)]
+    pub resume: bool,
+    /// Stop after this many steps (resume later with --resume).
+    #[arg(long)]
+    pub stop_at: Option<u64>,
+    /// Train on these cameras only (comma-separated ids), e.g. the single-view ablation.
+    #[arg(long, value_delimiter = ',')]
+    pub cameras: Option<Vec<String>>,
+}
+
+pub fn run(args: TrainArgs) -> Result<()> {
+    tch::set_num_threads(num_threads());
+    let config = TrainConfig::read(&args.config)?;
+    let steps = config.steps;
+    let options = TrainOptions {
+        data: args.data,
+        scene: args.scene,
+        out: args.out.clone(),
+        resume: args.resume,
+        stop_at: args.stop_at,
+        cameras: args.cameras,
+        progress: true,
+    };
+    let mut trainer = Trainer::new(config, &options)?;
+    let started = std::time::Instant::now();
+    let validations = trainer.train(&options)?;
+    let reached = args.stop_at.unwrap_or(steps).min(steps);
+    if reached == steps {
+        let best = args.out.join(BEST);
+        let tracker = trainer.choose_det_thresh(&best)?;
+        println!("det_thresh chosen on validation: {} (stored in {})", tracker.det_thresh, best.display());
+    }
+    if let Some(last) = validations.last() {
+        println!("last validation (step {}): IDF1 {:.3}, MOTA {:.3}", last.step, last.idf1, last.mota);
+    }
+    println!(
+        "trained to step {reached} in {:.0} s -> {} ({}, {}, {})",
+        started.elapsed().as_secs_f64(),
+        args.out.display(),
+        LATEST,
+        BEST,
+        LOG
+    );
+    Ok(())
+}

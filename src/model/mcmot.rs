@@ -1,0 +1,434 @@
+//! The MCMOT model (thesis §5.3, DESIGN.md §7): one forward pass per timestep over all cameras,
+//! shared by training, offline tracking and the service.
+use super::backbone::{feature_size, Backbone};
+use super::bev::{BevGrid, BevSamplingGrid};
+use super::bev_decoder::{sample_memory, BevDecoderLayer};
+use super::bev_encoder::BevEncoder;
+use super::config::{Architecture, ModelConfig};
+use super::cylinder_codec::CylinderCodec;
+use super::dense_head::{top_k_proposals, DenseHead, DenseMaps};
+use super::heads::{inverse_sigmoid, Heads, LayerOutput};
+use super::position::{sine2d, CameraEmbedding, GroundEncoding, PointEncoding};
+use super::queries::{LearnedQueries, TrackQueries};
+use super::scene::{SceneCache, SceneGeometry};
+use super::transformer::Transformer;
+use anyhow::{bail, Context};
+use tch::{nn, Device, Kind, Tensor};
+
+/// Everything one step produces.
+#[derive(Debug)]
+pub struct ModelOutput {
+    /// Per decoder layer (aux outputs first, the final layer last), rows = [tracks; objects].
+    pub layers: Vec<LayerOutput>,
+    /// [Q, d] final-layer embeddings: the next step's track queries for kept tracks.
+    pub embeddings: Tensor,
+    pub num_track_queries: i64,
+    /// `bev` only: the dense maps for the heatmap losses.
+    pub dense: Option<DenseMaps>,
+    /// `bev` only: [K, 4] the proposals' normalized cylinders (the object queries' references).
+    pub proposals: Option<Tensor>,
+}
+
+impl ModelOutput {
+    pub fn last(&self) -> &LayerOutput {
+        self.layers
+            .last()
+            .expect("a model has at least one decoder layer")
+    }
+}
+
+/// How a query with a ground reference gets its positional part in `global`.
+#[derive(Debug)]
+enum ReferenceEncoding {
+    /// The `ground` encoding of the vertical line at the point, in the tokens' own space.
+    Ground,
+    /// `query_pos_head`, when the `ground` encoding is off.
+    Sine(PointEncoding),
+}
+
+#[derive(Debug)]
+struct GlobalModules {
+    input_proj: nn::Conv2D,
+    transformer: Transformer,
+    camera_embed: Option<CameraEmbedding>,
+    ground_embed: Option<GroundEncoding>,
+    queries: LearnedQueries,
+    reference: ReferenceEncoding,
+}
+
+#[derive(Debug)]
+struct BevModules {
+    encoder: BevEncoder,
+    head: DenseHead,
+    decoder: Vec<BevDecoderLayer>,
+    query_pos_head: PointEncoding,
+}
+
+#[derive(Debug)]
+enum Modules {
+    Global(Box<GlobalModules>),
+    Bev(Box<BevModules>),
+}
+
+#[derive(Debug)]
+pub struct Mcmot {
+    config: ModelConfig,
+    vs: nn::VarStore,
+    backbone: Backbone,
+    modules: Modules,
+    heads: Heads,
+}
+
+impl Mcmot {
+    /// A randomly initialized model (seed with `tch::manual_seed` first for reproducibility).
+    pub fn new(config: ModelConfig, device: Device) -> anyhow::Result<Self> {
+        config.validate()?;
+        let vs = nn::VarStore::new(device);
+        let root = vs.root();
+        let d = config.d_model;
+        let backbone = Backbone::new(&root, &config.backbone);
+        let modules = match config.architecture {
+            Architecture::Global => {
+                let pos = &config.positional;
+                let ground_embed = pos
+                    .ground
+                    .then(|| GroundEncoding::new(&root / "ground_embed", &pos.ground_heights, d));
+                let reference = if pos.ground {
+                    ReferenceEncoding::Ground
+                } else {
+                    ReferenceEncoding::Sine(PointEncoding::new(&root / "query_pos_head", d))
+                };
+                Modules::Global(Box::new(GlobalModules {
+                    input_proj: nn::conv2d(
+                        &root / "input_proj",
+                        backbone.out_channels(),
+                        d,
+                        1,
+                        Default::default(),
+                    ),
+                    transformer: Transformer::new(&(&root / "transformer"), &config),
+                    camera_embed: pos
+                        .camera
+                        .then(|| CameraEmbedding::new(&root / "camera_embed", pos.max_cameras, d)),
+                    ground_embed,
+                    queries: LearnedQueries::new(
+                        &root,
+                        config.queries.mode,
+                        config.queries.count,
+                        d,
+                    )
+                    .expect("validated global configs use learned or anchor queries"),
+                    reference,
+                }))
+            }
+            Architecture::Bev => {
+                let bev = config.bev();
+                let lifted = bev.heights.len() as i64 * backbone.out_channels();
+                let decoder = (0..config.decoder_layers)
+                    .map(|i| {
+                        BevDecoderLayer::new(
+                            &(&root / "transformer" / "decoder" / "layers" / i),
+                            &config,
+                        )
+                    })
+                    .collect();
+                Modules::Bev(Box::new(BevModules {
+                    encoder: BevEncoder::new(&(&root / "bev"), lifted, d, &bev.encoder_dilations),
+                    head: DenseHead::new(&(&root / "bev" / "head"), d, bev.heatmap_prior),
+                    decoder,
+                    query_pos_head: PointEncoding::new(&root / "query_pos_head", d),
+                }))
+            }
+        };
+        let heads = Heads::new(&root, d, config.architecture == Architecture::Bev);
+        Ok(Self {
+            config,
+            vs,
+            backbone,
+            modules,
+            heads,
+        })
+    }
+
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    pub fn var_store(&self) -> &nn::VarStore {
+        &self.vs
+    }
+
+    pub fn var_store_mut(&mut self) -> &mut nn::VarStore {
+        &mut self.vs
+    }
+
+    pub fn device(&self) -> Device {
+        self.vs.device()
+    }
+
+    /// The normalized ↔ metres conversion for a scene.
+    pub fn codec(&self, scene: &SceneGeometry) -> CylinderCodec {
+        CylinderCodec::new(scene.area, self.config.cylinder_bounds.clone())
+    }
+
+    /// Builds a session's cache: cameras scaled to the model's input size, then the encodings
+    /// and sampling grids that depend only on the calibration.
+    pub fn prepare(&self, scene: &SceneGeometry) -> anyhow::Result<SceneCache> {
+        let [width, height] = self.config.image_size;
+        let cameras: Vec<_> = scene
+            .cameras
+            .iter()
+            .map(|c| c.scaled_to(width, height))
+            .collect();
+        let v = cameras.len() as i64;
+        let max = self.config.positional.max_cameras;
+        if let Some(&slot) = scene.camera_slots.iter().find(|&&s| s >= max) {
+            bail!("scene field `camera_slots`: slot {slot} exceeds the model's max_cameras {max}");
+        }
+        let device = self.device();
+        let stride = self.backbone.stride();
+        let feature_hw = feature_size(height as i64, width as i64, stride);
+        let mut cache = SceneCache {
+            architecture: self.config.architecture,
+            image_hw: [height as i64, width as i64],
+            feature_hw,
+            num_cameras: v,
+            area: scene.area,
+            camera_slots: Tensor::from_slice(&scene.camera_slots).to_device(device),
+            sine2d: None,
+            ground: None,
+            bev: None,
+        };
+        match &self.modules {
+            Modules::Global(global) => {
+                let d = self.config.d_model;
+                if self.config.positional.sine2d {
+                    cache.sine2d = Some(
+                        sine2d(feature_hw[0], feature_hw[1], d, device)
+                            .flatten(1, 2)
+                            .transpose(0, 1),
+                    );
+                }
+                cache.ground = global
+                    .ground_embed
+                    .as_ref()
+                    .map(|g| g.rays(&cameras, scene.area, feature_hw, stride, device));
+            }
+            Modules::Bev(_) => {
+                let bev_config = self.config.bev();
+                let grid = BevGrid::new(scene.area, bev_config.cell_size);
+                let cells = grid.rows * grid.columns;
+                if self.config.queries.count > cells {
+                    bail!(
+                        "model field `queries.count`: {} proposals exceed the {cells} cells of the BEV grid",
+                        self.config.queries.count
+                    );
+                }
+                cache.bev = Some(BevSamplingGrid::new(
+                    &cameras,
+                    grid,
+                    &bev_config.heights,
+                    feature_hw,
+                    stride,
+                    device,
+                ));
+            }
+        }
+        Ok(cache)
+    }
+
+    /// One timestep. images [V, 3, H, W] RGB in [0, 1] at the model's image size, cameras in
+    /// the cache's order; `train` enables dropout and batch-norm updates.
+    pub fn forward(
+        &self,
+        images: &Tensor,
+        cache: &SceneCache,
+        tracks: &TrackQueries,
+        train: bool,
+    ) -> anyhow::Result<ModelOutput> {
+        if cache.architecture != self.config.architecture {
+            bail!(
+                "scene cache: prepared by a {:?} model, used with a {:?} model",
+                cache.architecture,
+                self.config.architecture
+            );
+        }
+        let size = images.size();
+        let expected = [cache.num_cameras, 3, cache.image_hw[0], cache.image_hw[1]];
+        if size != expected {
+            bail!(
+                "images: expected shape {expected:?} (cameras, RGB, height, width), got {size:?}"
+            );
+        }
+        let d = self.config.d_model;
+        if tracks.embeddings.size() != [tracks.len(), d]
+            || tracks.cylinders.size() != [tracks.len(), 4]
+        {
+            bail!(
+                "track queries: expected embeddings [T, {d}] and cylinders [T, 4], got {:?} and {:?}",
+                tracks.embeddings.size(),
+                tracks.cylinders.size()
+            );
+        }
+        let device = self.device();
+        let images = images.to_kind(Kind::Float).to_device(device);
+        let tracks = TrackQueries {
+            embeddings: tracks.embeddings.to_kind(Kind::Float).to_device(device),
+            cylinders: tracks.cylinders.to_kind(Kind::Float).to_device(device),
+        };
+        let tracks = &tracks;
+        let features = self.backbone.forward_t(&images, train);
+        match &self.modules {
+            Modules::Global(global) => {
+                Ok(self.forward_global(global, &features, cache, tracks, train))
+            }
+            Modules::Bev(bev) => self.forward_bev(bev, &features, cache, tracks, train),
+        }
+    }
+
+    fn forward_global(
+        &self,
+        global: &GlobalModules,
+        features: &Tensor,
+        cache: &SceneCache,
+        tracks: &TrackQueries,
+        train: bool,
+    ) -> ModelOutput {
+        let d = self.config.d_model;
+        let x = features.apply(&global.input_proj);
+        let v = x.size()[0];
+        // Per camera: [d, h, w] → [h·w, d]; then cameras one after another. Channels never mix.
+        let src = x.flatten(2, 3).transpose(1, 2);
+        let tokens = src.size()[1];
+        let mut pos = Tensor::zeros([v, tokens, d], (Kind::Float, x.device()));
+        if let Some(sine) = &cache.sine2d {
+            pos += sine.unsqueeze(0);
+        }
+        if let Some(camera_embed) = &global.camera_embed {
+            pos += camera_embed.forward(&cache.camera_slots).unsqueeze(1);
+        }
+        if let (Some(ground_embed), Some(rays)) = (&global.ground_embed, &cache.ground) {
+            pos += ground_embed.forward(rays);
+        }
+        let src = src.reshape([1, v * tokens, d]);
+        let pos = pos.reshape([1, v * tokens, d]);
+        let memory = global.transformer.encode(&src, &pos, train);
+
+        let encode_reference = |points: &Tensor| match (&global.reference, &global.ground_embed) {
+            (ReferenceEncoding::Sine(head), _) => head.forward(points),
+            (ReferenceEncoding::Ground, Some(ground)) => ground.vertical_lines(points),
+            (ReferenceEncoding::Ground, None) => {
+                unreachable!("ground references need the ground encoding")
+            }
+        };
+        let track_xy = tracks.cylinders.narrow(1, 0, 2);
+        let track_pos = encode_reference(&track_xy);
+        let track_reference = inverse_sigmoid(&tracks.cylinders);
+        let n = self.config.queries.count;
+        let options = (Kind::Float, x.device());
+        let (object_pos, object_reference) = match &global.queries {
+            LearnedQueries::Embeddings(embed) => {
+                (embed.shallow_clone(), Tensor::zeros([n, 4], options))
+            }
+            LearnedQueries::Anchors(logits) => (
+                encode_reference(&logits.sigmoid()),
+                Tensor::cat(&[logits.shallow_clone(), Tensor::zeros([n, 2], options)], 1),
+            ),
+        };
+        let tgt = Tensor::cat(
+            &[
+                tracks.embeddings.shallow_clone(),
+                Tensor::zeros([n, d], options),
+            ],
+            0,
+        );
+        let query_pos = Tensor::cat(&[track_pos, object_pos], 0);
+        let reference = Tensor::cat(&[track_reference, object_reference], 0);
+        let hs = global.transformer.decode(
+            &tgt.unsqueeze(0),
+            &memory,
+            &pos,
+            &query_pos.unsqueeze(0),
+            train,
+        );
+        let layers: Vec<LayerOutput> = hs
+            .iter()
+            .map(|h| self.heads.forward(&h.squeeze_dim(0), &reference).0)
+            .collect();
+        ModelOutput {
+            layers,
+            embeddings: hs
+                .last()
+                .expect("at least one decoder layer")
+                .squeeze_dim(0),
+            num_track_queries: tracks.len(),
+            dense: None,
+            proposals: None,
+        }
+    }
+
+    fn forward_bev(
+        &self,
+        bev: &BevModules,
+        features: &Tensor,
+        cache: &SceneCache,
+        tracks: &TrackQueries,
+        train: bool,
+    ) -> anyhow::Result<ModelOutput> {
+        let grid = cache
+            .bev
+            .as_ref()
+            .context("scene cache was prepared by a `global` model")?;
+        let memory = bev.encoder.forward_t(&grid.lift(features), train);
+        let dense = bev.head.forward(&memory);
+        let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
+        let proposal_content =
+            sample_memory(&memory, &grid.bev, &proposals.cylinders.narrow(1, 0, 2));
+        let mut tgt = Tensor::cat(&[tracks.embeddings.shallow_clone(), proposal_content], 0);
+        let mut reference = Tensor::cat(
+            &[
+                inverse_sigmoid(&tracks.cylinders),
+                inverse_sigmoid(&proposals.cylinders),
+            ],
+            0,
+        );
+        let mut layers = Vec::with_capacity(bev.decoder.len());
+        for layer in &bev.decoder {
+            let points = reference.narrow(1, 0, 2).sigmoid();
+            let sampled = sample_memory(&memory, &grid.bev, &points);
+            tgt = layer.forward_t(&tgt, &sampled, &bev.query_pos_head.forward(&points), train);
+            let (output, refined) = self.heads.forward(&tgt, &reference);
+            layers.push(output);
+            // Each layer refines the last one's cylinder; gradients stay within a layer.
+            reference = refined.detach();
+        }
+        Ok(ModelOutput {
+            layers,
+            embeddings: tgt,
+            num_track_queries: tracks.len(),
+            dense: Some(dense),
+            proposals: Some(proposals.cylinders),
+        })
+    }
+
+    /// (name, shape) of every saved tensor (parameters and batch-norm statistics), sorted.
+    pub fn parameter_shapes(&self) -> Vec<(String, Vec<i64>)> {
+        let mut shapes: Vec<_> = self
+            .vs
+            .variables()
+            .into_iter()
+            .map(|(name, tensor)| (name, tensor.size()))
+            .collect();
+        shapes.sort();
+        shapes
+    }
+
+    /// Learned parameters (excluding batch-norm statistics and frozen tensors).
+    pub fn trainable_parameter_count(&self) -> i64 {
+        self.vs
+            .trainable_variables()
+            .iter()
+            .map(|t| t.numel() as i64)
+            .sum()
+    }
+}

@@ -1,0 +1,29 @@
+//! The MCMOT transformer (DESIGN.md §7): a shared backbone over all cameras, then either the
+//! thesis's `global` DETR or the `bev` lifting decoder, with per-query cylinder heads.
+pub mod attention;
+pub mod backbone;
+pub mod bev;
+pub mod bev_decoder;
+pub mod bev_encoder;
+pub mod checkpoint;
+pub mod config;
+pub mod cylinder_codec;
+pub mod dense_head;
+pub mod heads;
+pub mod init;
+pub mod mcmot;
+pub mod mlp;
+pub mod norm;
+pub mod position;
+pub mod queries;
+pub mod scene;
+pub mod transformer;
+
+pub use checkpoint::{LoadReport, ShapeMismatch};
+pub use config::{Architecture, ModelConfig};
+pub use cylinder_codec::CylinderCodec;
+pub use dense_head::DenseMaps;
+pub use heads::LayerOutput;
+pub use mcmot::{Mcmot, ModelOutput};
+pub use queries::TrackQueries;
+pub use scene::{SceneCache, SceneGeometry};

@@ -1,0 +1,92 @@
+//! What the model needs to know about a session's scene, and everything it derives from the
+//! calibration once per session (ground rays, BEV sampling grid) rather than every step.
+use super::bev::BevSamplingGrid;
+use super::config::Architecture;
+use super::position::GroundRays;
+use crate::geometry::Camera;
+use tch::Tensor;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SceneError {
+    #[error("scene field `{field}`: {message}")]
+    Invalid {
+        field: &'static str,
+        message: String,
+    },
+}
+
+/// The cameras (in order, with any calibrated resolution) and the ground area.
+#[derive(Debug, Clone)]
+pub struct SceneGeometry {
+    pub cameras: Vec<Camera>,
+    /// [xmin, xmax, ymin, ymax] in metres: the bounds of normalized x and y.
+    pub area: [f64; 4],
+    /// Row of the camera embedding each camera uses; cameras keep their identity under
+    /// reordering by keeping their slot.
+    pub camera_slots: Vec<i64>,
+}
+
+impl SceneGeometry {
+    /// Slots 0..V in the given order.
+    pub fn new(cameras: Vec<Camera>, area: [f64; 4]) -> Result<Self, SceneError> {
+        let slots = (0..cameras.len() as i64).collect();
+        Self::with_camera_slots(cameras, area, slots)
+    }
+
+    pub fn with_camera_slots(
+        cameras: Vec<Camera>,
+        area: [f64; 4],
+        camera_slots: Vec<i64>,
+    ) -> Result<Self, SceneError> {
+        let invalid = |field, message: String| Err(SceneError::Invalid { field, message });
+        if cameras.is_empty() {
+            return invalid("cameras", "a scene needs at least one camera".into());
+        }
+        let [xmin, xmax, ymin, ymax] = area;
+        if !area.iter().all(|v| v.is_finite()) || xmin >= xmax || ymin >= ymax {
+            return invalid(
+                "area",
+                format!("needs finite xmin < xmax and ymin < ymax, got {area:?}"),
+            );
+        }
+        if camera_slots.len() != cameras.len() {
+            return invalid(
+                "camera_slots",
+                format!("{} slots for {} cameras", camera_slots.len(), cameras.len()),
+            );
+        }
+        let mut seen = camera_slots.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        if seen.len() != camera_slots.len() || camera_slots.iter().any(|&s| s < 0) {
+            return invalid(
+                "camera_slots",
+                format!("must be distinct and non-negative, got {camera_slots:?}"),
+            );
+        }
+        Ok(Self {
+            cameras,
+            area,
+            camera_slots,
+        })
+    }
+}
+
+/// A session's precomputed geometry, built by `Mcmot::prepare`, valid for that model only.
+#[derive(Debug)]
+pub struct SceneCache {
+    /// The architecture of the model that built it: the cached parts differ.
+    pub architecture: Architecture,
+    /// [height, width] of the images `forward` expects.
+    pub image_hw: [i64; 2],
+    /// [h, w] of the backbone's feature maps.
+    pub feature_hw: [i64; 2],
+    pub num_cameras: i64,
+    pub area: [f64; 4],
+    /// [V] int64 camera-embedding rows.
+    pub camera_slots: Tensor,
+    /// [h·w, d] DETR's sine encoding, when enabled.
+    pub sine2d: Option<Tensor>,
+    pub ground: Option<GroundRays>,
+    pub bev: Option<BevSamplingGrid>,
+}

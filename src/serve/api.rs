@@ -1,0 +1,246 @@
+//! The wire types of the HTTP API (api/openapi.yaml). Cameras are named by id, lengths are
+//! metres, boxes `[x1, y1, x2, y2]` are pixels of the camera's calibrated image.
+use crate::dataset::Area;
+use crate::geometry::{Camera, Cylinder};
+use crate::track::{Track, TrackStatus};
+use serde::{Deserialize, Serialize};
+
+/// `POST /v1/sessions`: a configured scene by name, or inline cameras with their ground area.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateSession {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cameras: Option<Vec<InlineCamera>>,
+    /// The ground area people walk in, metres; required with inline cameras.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<Area>,
+    /// The calibration's world frame is left-handed (MultiviewX); see `Camera`.
+    #[serde(default)]
+    pub left_handed_world: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InlineCamera {
+    pub id: String,
+    pub width: u32,
+    pub height: u32,
+    /// Intrinsics, row-major 3×3.
+    #[serde(rename = "K")]
+    pub k: [[Real; 3]; 3],
+    /// OpenCV order k1, k2, p1, p2, k3.
+    pub distortion: [Real; 5],
+    /// Rodrigues vector of the world-to-camera rotation.
+    pub rvec: [Real; 3],
+    /// World-to-camera translation, in `units`.
+    pub tvec: [Real; 3],
+    #[serde(default)]
+    pub units: LengthUnit,
+}
+
+/// A calibration number. JSON has no NaN or infinity, so encoders that meet one spell it as a
+/// string; reading those spellings lets the server reject the value naming its field.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Real {
+    Number(f64),
+    Spelled(NonFinite),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NonFinite {
+    NaN,
+    Infinity,
+    #[serde(rename = "-Infinity")]
+    NegativeInfinity,
+}
+
+impl Real {
+    pub fn value(self) -> f64 {
+        match self {
+            Real::Number(v) => v,
+            Real::Spelled(NonFinite::NaN) => f64::NAN,
+            Real::Spelled(NonFinite::Infinity) => f64::INFINITY,
+            Real::Spelled(NonFinite::NegativeInfinity) => f64::NEG_INFINITY,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum LengthUnit {
+    #[default]
+    #[serde(rename = "m")]
+    Metres,
+    #[serde(rename = "cm")]
+    Centimetres,
+    #[serde(rename = "mm")]
+    Millimetres,
+}
+
+impl LengthUnit {
+    pub fn metres_per_unit(self) -> f64 {
+        match self {
+            LengthUnit::Metres => 1.0,
+            LengthUnit::Centimetres => 0.01,
+            LengthUnit::Millimetres => 0.001,
+        }
+    }
+}
+
+impl InlineCamera {
+    /// The calibration as sent, in metres, for replaying a dataset through the service.
+    pub fn from_camera(camera: &Camera) -> Self {
+        let k = camera.k;
+        Self {
+            id: camera.name.clone(),
+            width: camera.width,
+            height: camera.height,
+            k: std::array::from_fn(|r| std::array::from_fn(|c| Real::Number(k[(r, c)]))),
+            distortion: camera.distortion.map(Real::Number),
+            rvec: [0, 1, 2].map(|i| Real::Number(camera.rvec[i])),
+            tvec: [0, 1, 2].map(|i| Real::Number(camera.tvec[i])),
+            units: LengthUnit::Metres,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraInfo {
+    pub id: String,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl From<&Camera> for CameraInfo {
+    fn from(camera: &Camera) -> Self {
+        Self {
+            id: camera.name.clone(),
+            width: camera.width,
+            height: camera.height,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionInfo {
+    pub session_id: String,
+    /// The configured scene it was opened for; absent for inline cameras.
+    pub scene: Option<String>,
+    pub cameras: Vec<CameraInfo>,
+    /// RFC 3339, UTC.
+    pub created_at: String,
+    /// The last timestep answered; the next must be greater.
+    pub last_timestep: Option<i64>,
+    pub frames_processed: u64,
+    pub idle_timeout_s: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionList {
+    pub sessions: Vec<SessionInfo>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraBox {
+    pub camera: String,
+    /// Clipped to the image; absent when the cylinder is behind the camera.
+    pub bbox: Option<[f64; 4]>,
+    /// In front of the camera with at least 25% of the box inside the image (DESIGN.md §5).
+    pub visible: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackView {
+    pub track_id: u64,
+    pub status: TrackStatus,
+    pub score: f64,
+    pub cylinder: Cylinder,
+    pub boxes: Vec<CameraBox>,
+}
+
+impl TrackView {
+    pub fn new(track: &Track, cameras: &[Camera]) -> Self {
+        let boxes = cameras
+            .iter()
+            .map(|camera| {
+                let projected = track.cylinder.project(camera);
+                CameraBox {
+                    camera: camera.name.clone(),
+                    bbox: projected.map(|b| b.clipped(camera.width, camera.height).as_array()),
+                    visible: track.cylinder.visible_box(camera).is_some(),
+                }
+            })
+            .collect();
+        Self {
+            track_id: track.id,
+            status: track.status,
+            score: track.score,
+            cylinder: track.cylinder,
+            boxes,
+        }
+    }
+
+    /// The tracker's view of an answered track, for code shared with offline tracking.
+    pub fn to_track(&self) -> Track {
+        Track {
+            id: self.track_id,
+            status: self.status,
+            score: self.score,
+            cylinder: self.cylinder,
+            embedding: Vec::new(),
+            inactive_steps: 0,
+            last_active_step: 0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    pub decode: f64,
+    pub model: f64,
+    pub track: f64,
+}
+
+/// `POST /v1/sessions/{id}/frames`: every live track after this timestep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameAnswer {
+    pub timestep: i64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timestamp: Option<f64>,
+    pub tracks: Vec<TrackView>,
+    pub timings_ms: Timings,
+}
+
+/// `GET /v1/sessions/{id}/tracks`: the live tracks, active and inactive, as last answered.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackState {
+    pub session_id: String,
+    pub timestep: Option<i64>,
+    pub tracks: Vec<TrackView>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneInfo {
+    pub name: String,
+    pub cameras: Vec<CameraInfo>,
+    pub area: Area,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneList {
+    pub scenes: Vec<SceneInfo>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Health {
+    pub status: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Readiness {
+    pub status: String,
+    pub model: String,
+    pub worker_alive: bool,
+}

@@ -1,0 +1,175 @@
+//! `configs/serve.toml`: where to listen, which model and scenes to serve, and the limits that
+//! keep the service bounded. Every key can be overridden by an `MCMOT_SERVE_<KEY>` variable.
+use crate::track::{TrackerConfig, TrackerKind};
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+pub const ENV_PREFIX: &str = "MCMOT_SERVE_";
+
+/// What to do with an image whose size differs from its camera's calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ImageSizePolicy {
+    /// Reject it (422): a wrong size usually means a wrong camera or a wrong calibration.
+    Exact,
+    /// Resize it to the model's input like any other image; boxes stay in calibration pixels.
+    Resize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServeConfig {
+    pub listen: SocketAddr,
+    /// The checkpoint to serve; `--model` overrides it.
+    pub model: Option<PathBuf>,
+    /// Scene configs (`*.toml`) that sessions may name; relative to the working directory.
+    pub scenes_dir: PathBuf,
+    /// Model jobs waiting for the worker; beyond this, requests get 503 with Retry-After.
+    pub queue_capacity: usize,
+    /// Open sessions at once; beyond this, new sessions get 429.
+    pub max_sessions: usize,
+    /// A session untouched this long is closed.
+    pub session_idle_timeout_s: u64,
+    /// Largest request body accepted (413 beyond it).
+    pub max_body_bytes: usize,
+    pub image_size_policy: ImageSizePolicy,
+    /// The Retry-After a client gets with a 503 for a full queue.
+    pub retry_after_s: u64,
+    pub tracker_kind: TrackerKind,
+    /// Thresholds over the checkpoint's own (or DESIGN.md §9's defaults).
+    pub det_thresh: Option<f64>,
+    pub track_thresh: Option<f64>,
+    pub reid_thresh: Option<f64>,
+}
+
+impl Default for ServeConfig {
+    fn default() -> Self {
+        Self {
+            listen: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            model: None,
+            scenes_dir: PathBuf::from("configs/scenes"),
+            queue_capacity: 8,
+            max_sessions: 64,
+            session_idle_timeout_s: 600,
+            max_body_bytes: 64 * 1024 * 1024,
+            image_size_policy: ImageSizePolicy::Exact,
+            retry_after_s: 1,
+            tracker_kind: TrackerKind::Queries,
+            det_thresh: None,
+            track_thresh: None,
+            reid_thresh: None,
+        }
+    }
+}
+
+impl ServeConfig {
+    /// The file (absent: defaults), then the `MCMOT_SERVE_*` variables of `env` over it.
+    pub fn load(file: Option<&Path>, env: impl IntoIterator<Item = (String, String)>) -> Result<Self> {
+        let mut table = match file {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read serve config {}", path.display()))?;
+                toml::from_str::<toml::Table>(&text)
+                    .with_context(|| format!("serve config {} is not valid TOML", path.display()))?
+            }
+            None => toml::Table::new(),
+        };
+        for (name, raw) in env {
+            let Some(key) = name.strip_prefix(ENV_PREFIX) else {
+                continue;
+            };
+            table.insert(key.to_lowercase(), env_value(&raw));
+        }
+        let config: ServeConfig = table
+            .try_into()
+            .context("invalid serve config (file keys or MCMOT_SERVE_* variables)")?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("queue_capacity", self.queue_capacity),
+            ("max_sessions", self.max_sessions),
+            ("max_body_bytes", self.max_body_bytes),
+        ] {
+            if value == 0 {
+                bail!("serve config field `{field}`: must be at least 1");
+            }
+        }
+        if self.session_idle_timeout_s == 0 {
+            bail!("serve config field `session_idle_timeout_s`: must be at least 1 second");
+        }
+        self.tracker(TrackerConfig::default()).map(|_| ())
+    }
+
+    /// The tracker thresholds: this config's over `base` (the checkpoint's).
+    pub fn tracker(&self, base: TrackerConfig) -> Result<TrackerConfig> {
+        let mut config = base;
+        if let Some(v) = self.det_thresh {
+            config.det_thresh = v;
+        }
+        if let Some(v) = self.track_thresh {
+            config.track_thresh = v;
+        }
+        if let Some(v) = self.reid_thresh {
+            config.reid_thresh = v;
+        }
+        config.validate().context("serve config")?;
+        Ok(config)
+    }
+}
+
+/// A variable's value as TOML (numbers, booleans) or, failing that, as a plain string
+/// (addresses and paths), so `MCMOT_SERVE_LISTEN=127.0.0.1:0` needs no quotes.
+fn env_value(raw: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("value = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("value"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_owned()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vars(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+        pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
+    }
+
+    #[test]
+    fn env_overrides_numbers_addresses_and_enums() {
+        let config = ServeConfig::load(
+            None,
+            vars(&[
+                ("MCMOT_SERVE_QUEUE_CAPACITY", "1"),
+                ("MCMOT_SERVE_LISTEN", "127.0.0.1:0"),
+                ("MCMOT_SERVE_IMAGE_SIZE_POLICY", "resize"),
+                ("MCMOT_SERVE_DET_THRESH", "0.3"),
+                ("PATH", "/bin"),
+            ]),
+        )
+        .unwrap();
+        assert_eq!(config.queue_capacity, 1);
+        assert_eq!(config.listen.port(), 0);
+        assert_eq!(config.image_size_policy, ImageSizePolicy::Resize);
+        assert_eq!(config.det_thresh, Some(0.3));
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_limits_are_named() {
+        let err = ServeConfig::load(None, vars(&[("MCMOT_SERVE_QUEUE_SIZE", "1")])).unwrap_err();
+        assert!(format!("{err:#}").contains("queue_size"), "{err:#}");
+        let err = ServeConfig::load(None, vars(&[("MCMOT_SERVE_MAX_SESSIONS", "0")])).unwrap_err();
+        assert!(format!("{err:#}").contains("max_sessions"), "{err:#}");
+    }
+
+    #[test]
+    fn the_bundled_config_loads() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/serve.toml");
+        let config = ServeConfig::load(Some(&file), Vec::new()).unwrap();
+        assert_eq!(config.session_idle_timeout_s, 600);
+    }
+}

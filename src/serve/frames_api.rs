@@ -1,0 +1,150 @@
+//! `POST /v1/sessions/{id}/frames`: one synchronized timestep, as multipart with one image
+//! part per camera id and a `timestep` field. Everything about the request is checked before
+//! the worker sees it; the worker checks the order of timesteps.
+use super::api::FrameAnswer;
+use super::app::AppState;
+use super::decode::decode_timestep;
+use super::error::ApiError;
+use super::worker::Job;
+use axum::body::Bytes;
+use axum::extract::multipart::{Field, MultipartError, MultipartRejection};
+use axum::extract::{Multipart, Path, State};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::Json;
+use std::collections::HashMap;
+use std::time::Instant;
+use tokio::sync::oneshot;
+
+pub const TIMESTEP_FIELD: &str = "timestep";
+pub const TIMESTAMP_FIELD: &str = "timestamp";
+/// Part names that can never be camera ids.
+pub const RESERVED_PARTS: [&str; 2] = [TIMESTEP_FIELD, TIMESTAMP_FIELD];
+
+struct Timestep {
+    timestep: i64,
+    timestamp: Option<f64>,
+    images: HashMap<String, Bytes>,
+}
+
+pub async fn post_frames(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    multipart: Result<Multipart, MultipartRejection>,
+) -> Result<Json<FrameAnswer>, ApiError> {
+    let cameras = state.sessions.touch(&id)?;
+    let content_type = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok());
+    let is_multipart = content_type
+        .and_then(|v| v.split(';').next())
+        .is_some_and(|v| v.trim().eq_ignore_ascii_case("multipart/form-data"));
+    if !is_multipart {
+        return Err(ApiError::unsupported_media_type("multipart/form-data", content_type));
+    }
+    let multipart = multipart.map_err(|e| ApiError::malformed("invalid_multipart", e.body_text()))?;
+    let limit = state.config.max_body_bytes;
+    let Timestep {
+        timestep,
+        timestamp,
+        mut images,
+    } = read_parts(multipart, &cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), limit).await?;
+    let ordered: Vec<Bytes> = cameras
+        .iter()
+        .map(|c| images.remove(&c.name).expect("read_parts checked every camera is present"))
+        .collect();
+
+    let policy = state.config.image_size_policy;
+    let model_size = state.worker.model_image_size;
+    let decode_cameras = cameras.clone();
+    let start = Instant::now();
+    let images = tokio::task::spawn_blocking(move || decode_timestep(&decode_cameras, &ordered, policy, model_size))
+        .await
+        .map_err(|e| ApiError::internal(format!("image decoding stopped: {e}")))??;
+    let decode_elapsed = start.elapsed();
+    state.metrics.decode_seconds.observe(decode_elapsed.as_secs_f64());
+
+    let (reply, answer) = oneshot::channel();
+    let job = Job::Step {
+        session_id: id,
+        timestep,
+        timestamp,
+        images,
+        decode_ms: decode_elapsed.as_secs_f64() * 1e3,
+        reply,
+    };
+    if state.queue.try_push(job).is_err() {
+        return Err(ApiError::queue_full(state.config.retry_after_s));
+    }
+    Ok(Json(answer.await.map_err(|_| ApiError::worker_unavailable())??))
+}
+
+async fn read_parts(mut multipart: Multipart, cameras: &[&str], limit: usize) -> Result<Timestep, ApiError> {
+    let mut timestep = None;
+    let mut timestamp = None;
+    let mut images: HashMap<String, Bytes> = HashMap::new();
+    while let Some(field) = multipart.next_field().await.map_err(|e| multipart_error(e, limit))? {
+        let Some(name) = field.name().map(str::to_owned) else {
+            return Err(ApiError::malformed("invalid_multipart", "a part has no name"));
+        };
+        if (name == TIMESTEP_FIELD && timestep.is_some())
+            || (name == TIMESTAMP_FIELD && timestamp.is_some())
+            || images.contains_key(&name)
+        {
+            return Err(ApiError::invalid("duplicate_part", name.as_str(), format!("part `{name}` appears twice")));
+        }
+        match name.as_str() {
+            TIMESTEP_FIELD => {
+                let text = text_of(field, limit).await?;
+                let value = text.trim().parse::<i64>().map_err(|_| {
+                    ApiError::invalid("invalid_field", TIMESTEP_FIELD, format!("`{text}` is not an integer timestep"))
+                })?;
+                timestep = Some(value);
+            }
+            TIMESTAMP_FIELD => {
+                let text = text_of(field, limit).await?;
+                let value = text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                    ApiError::invalid("invalid_field", TIMESTAMP_FIELD, format!("`{text}` is not a finite number of seconds"))
+                })?;
+                timestamp = Some(value);
+            }
+            camera if cameras.contains(&camera) => {
+                let bytes = field.bytes().await.map_err(|e| multipart_error(e, limit))?;
+                images.insert(name, bytes);
+            }
+            other => {
+                return Err(ApiError::invalid(
+                    "unknown_camera",
+                    other,
+                    format!("part `{other}` is not a camera of this session ({})", cameras.join(", ")),
+                ))
+            }
+        }
+    }
+    let timestep = timestep
+        .ok_or_else(|| ApiError::invalid("missing_field", TIMESTEP_FIELD, "the `timestep` field is required"))?;
+    if let Some(missing) = cameras.iter().find(|c| !images.contains_key(**c)) {
+        return Err(ApiError::invalid(
+            "missing_camera",
+            *missing,
+            format!("no image part for camera `{missing}`; every camera of the session needs one"),
+        ));
+    }
+    Ok(Timestep {
+        timestep,
+        timestamp,
+        images,
+    })
+}
+
+async fn text_of(field: Field<'_>, limit: usize) -> Result<String, ApiError> {
+    let name = field.name().unwrap_or_default().to_owned();
+    let bytes = field.bytes().await.map_err(|e| multipart_error(e, limit))?;
+    String::from_utf8(bytes.to_vec())
+        .map_err(|_| ApiError::invalid("invalid_field", name.as_str(), format!("part `{name}` is not UTF-8 text")))
+}
+
+fn multipart_error(error: MultipartError, limit: usize) -> ApiError {
+    match error.status() {
+        StatusCode::PAYLOAD_TOO_LARGE => ApiError::payload_too_large(limit),
+        _ => ApiError::malformed("invalid_multipart", error.body_text()),
+    }
+}

@@ -1,0 +1,87 @@
+//! The service's Prometheus metrics, on a registry of its own (served at `GET /metrics`).
+use prometheus::{
+    Encoder, Histogram, HistogramOpts, HistogramVec, IntCounterVec, IntGauge, Opts, Registry,
+    TextEncoder,
+};
+
+/// Seconds; from a fast metadata read to a slow CPU model step.
+const LATENCY_BUCKETS: [f64; 14] = [
+    0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0,
+];
+
+pub struct Metrics {
+    registry: Registry,
+    /// By matched route, method and status.
+    pub request_seconds: HistogramVec,
+    pub model_step_seconds: Histogram,
+    pub decode_seconds: Histogram,
+    pub queue_depth: IntGauge,
+    pub active_sessions: IntGauge,
+    /// Active (not inactive) tracks over all sessions.
+    pub active_tracks: IntGauge,
+    /// By the error code of the answer, plus `client_gone` for jobs skipped unanswered.
+    pub rejected_requests: IntCounterVec,
+}
+
+impl Metrics {
+    pub fn new() -> Self {
+        let registry = Registry::new_custom(Some("mcmot".into()), None).expect("a valid prefix");
+        let histogram = |name: &str, help: &str| {
+            Histogram::with_opts(HistogramOpts::new(name, help).buckets(LATENCY_BUCKETS.to_vec()))
+                .expect("valid histogram options")
+        };
+        let gauge = |name: &str, help: &str| IntGauge::new(name, help).expect("valid gauge options");
+        let metrics = Self {
+            request_seconds: HistogramVec::new(
+                HistogramOpts::new("http_request_duration_seconds", "HTTP request latency")
+                    .buckets(LATENCY_BUCKETS.to_vec()),
+                &["route", "method", "status"],
+            )
+            .expect("valid histogram options"),
+            model_step_seconds: histogram(
+                "model_step_duration_seconds",
+                "One model forward pass plus the tracker update, on the worker",
+            ),
+            decode_seconds: histogram(
+                "decode_duration_seconds",
+                "Decoding and resizing one timestep's images",
+            ),
+            queue_depth: gauge("queue_depth", "Model jobs waiting for the worker"),
+            active_sessions: gauge("active_sessions", "Open sessions"),
+            active_tracks: gauge("active_tracks", "Active tracks over all sessions"),
+            rejected_requests: IntCounterVec::new(
+                Opts::new("rejected_requests_total", "Requests answered with an error, by reason"),
+                &["reason"],
+            )
+            .expect("valid counter options"),
+            registry,
+        };
+        for collector in [
+            Box::new(metrics.request_seconds.clone()) as Box<dyn prometheus::core::Collector>,
+            Box::new(metrics.model_step_seconds.clone()),
+            Box::new(metrics.decode_seconds.clone()),
+            Box::new(metrics.queue_depth.clone()),
+            Box::new(metrics.active_sessions.clone()),
+            Box::new(metrics.active_tracks.clone()),
+            Box::new(metrics.rejected_requests.clone()),
+        ] {
+            metrics.registry.register(collector).expect("metric names are unique");
+        }
+        metrics
+    }
+
+    /// The text exposition format.
+    pub fn render(&self) -> String {
+        let mut buffer = Vec::new();
+        TextEncoder::new()
+            .encode(&self.registry.gather(), &mut buffer)
+            .expect("encoding to memory cannot fail");
+        String::from_utf8(buffer).expect("the text format is UTF-8")
+    }
+}
+
+impl Default for Metrics {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -1,0 +1,18 @@
+//! Synthetic scenes (DESIGN.md §6): a crowd walking through a calibrated scene, rendered
+//! with real occlusion into a dataset in the WILDTRACK format.
+pub mod appearance;
+pub mod background;
+pub mod config;
+pub mod generate;
+pub mod person;
+pub mod raster;
+pub mod render;
+pub mod walkers;
+
+pub use appearance::{Appearance, Band};
+pub use background::{Backdrop, Background};
+pub use config::SynthConfig;
+pub use generate::{backdrop, generate, simulate, SynthFrame};
+pub use person::Person;
+pub use render::{annotated_box, render_view, ViewRender, Visibility};
+pub use walkers::Crowd;

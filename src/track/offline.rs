@@ -1,0 +1,88 @@
+//! Offline tracking over a dataset split: images from disk, one `OnlineTracker` step per frame.
+use super::frames::to_model_input;
+use super::online::{OnlineTracker, TrackerKind};
+use super::records::bev_rows;
+use super::TrackerConfig;
+use crate::dataset::{Dataset, Split};
+use crate::eval::bev_tracks::BevTrackRow;
+use crate::model::mcmot::Mcmot;
+use crate::model::scene::{SceneCache, SceneGeometry};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The cameras a run looks through: all, or a subset by id (the single-view ablation).
+pub fn camera_indices(dataset: &Dataset, ids: Option<&[String]>) -> Result<Vec<usize>> {
+    match ids {
+        None => Ok((0..dataset.cameras.len()).collect()),
+        Some(ids) => ids
+            .iter()
+            .map(|id| {
+                dataset.camera_index(id).with_context(|| {
+                    let known: Vec<_> = dataset.cameras.iter().map(|c| c.name.as_str()).collect();
+                    format!("--cameras: unknown camera `{id}` (the dataset has {})", known.join(", "))
+                })
+            })
+            .collect(),
+    }
+}
+
+/// The model's view of a dataset through some of its cameras; each camera keeps its own
+/// embedding slot (its index in the dataset), so a subset is the same cameras, fewer.
+pub fn scene_geometry(dataset: &Dataset, cameras: &[usize]) -> Result<SceneGeometry> {
+    let a = &dataset.scene.area;
+    Ok(SceneGeometry::with_camera_slots(
+        cameras.iter().map(|&i| dataset.cameras[i].clone()).collect(),
+        [a.xmin, a.xmax, a.ymin, a.ymax],
+        cameras.iter().map(|&i| i as i64).collect(),
+    )?)
+}
+
+pub struct OfflineRun<'a> {
+    pub model: &'a Mcmot,
+    pub dataset: &'a Dataset,
+    pub split: Split,
+    pub cameras: Vec<usize>,
+    pub kind: TrackerKind,
+    pub config: TrackerConfig,
+    pub progress: bool,
+}
+
+impl OfflineRun<'_> {
+    /// Tracks every frame of the split in order; returns the active tracks of every frame.
+    pub fn run(&self) -> Result<Vec<BevTrackRow>> {
+        let frames = self.dataset.split(self.split);
+        if frames.is_empty() {
+            bail!(
+                "dataset {}: the {:?} split has no frames",
+                self.dataset.root.display(),
+                self.split
+            );
+        }
+        let scene = scene_geometry(self.dataset, &self.cameras)?;
+        let cache: SceneCache = self.model.prepare(&scene)?;
+        let mut online = OnlineTracker::new(self.kind, self.config, self.model.codec(&scene));
+        let [width, height] = self.model.config().image_size;
+        let bar = if self.progress {
+            ProgressBar::new(frames.len() as u64).with_style(
+                ProgressStyle::with_template("tracking {bar:40} {pos}/{len} frames {per_sec} eta {eta}")
+                    .expect("a valid template"),
+            )
+        } else {
+            ProgressBar::hidden()
+        };
+        let mut rows = Vec::new();
+        for frame in frames {
+            let images = self
+                .cameras
+                .iter()
+                .map(|&c| self.dataset.load_image(frame.frame, c))
+                .collect::<Result<Vec<_>>>()?;
+            let input = to_model_input(&images, width, height)?;
+            online.step(self.model, &input, &cache)?;
+            rows.extend(bev_rows(frame.frame, online.tracks()));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        Ok(rows)
+    }
+}

@@ -1,0 +1,125 @@
+//! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
+//! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
+//! service both step through this, so they cannot drift apart.
+use super::{QueryOutput, SortConfig, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
+use crate::model::cylinder_codec::CylinderCodec;
+use crate::model::mcmot::{Mcmot, ModelOutput};
+use crate::model::queries::TrackQueries;
+use crate::model::scene::SceneCache;
+use anyhow::Result;
+use clap::ValueEnum;
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+
+/// Which association turns detections into tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackerKind {
+    /// Trackformer's track queries: the model itself follows each track.
+    #[default]
+    Queries,
+    /// SORT: object-query detections, a Kalman filter and Hungarian matching.
+    Sort,
+}
+
+#[derive(Debug, Clone)]
+enum Association {
+    Queries(Tracker),
+    Sort(SortTracker),
+}
+
+#[derive(Debug, Clone)]
+pub struct OnlineTracker {
+    association: Association,
+    codec: CylinderCodec,
+}
+
+impl OnlineTracker {
+    pub fn new(kind: TrackerKind, config: TrackerConfig, codec: CylinderCodec) -> Self {
+        let association = match kind {
+            TrackerKind::Queries => Association::Queries(Tracker::new(config)),
+            TrackerKind::Sort => Association::Sort(SortTracker::new(SortConfig {
+                det_thresh: config.det_thresh,
+                ..SortConfig::default()
+            })),
+        };
+        Self { association, codec }
+    }
+
+    /// Live tracks, active and inactive.
+    pub fn tracks(&self) -> Vec<&Track> {
+        match &self.association {
+            Association::Queries(t) => t.tracks().iter().collect(),
+            Association::Sort(t) => t.tracks().collect(),
+        }
+    }
+
+    pub fn active_tracks(&self) -> Vec<&Track> {
+        self.tracks()
+            .into_iter()
+            .filter(|t| t.status == TrackStatus::Active)
+            .collect()
+    }
+
+    /// The track queries of the next step, on the model's device.
+    pub fn track_queries(&self, model: &Mcmot) -> TrackQueries {
+        let d = model.config().d_model;
+        let device = model.device();
+        let Association::Queries(tracker) = &self.association else {
+            return TrackQueries::empty(d, device);
+        };
+        let queries = tracker.track_queries();
+        if queries.is_empty() {
+            return TrackQueries::empty(d, device);
+        }
+        let t = queries.len() as i64;
+        let embeddings: Vec<f32> = queries.iter().flat_map(|q| q.embedding.iter().copied()).collect();
+        let cylinders: Vec<f32> = queries
+            .iter()
+            .flat_map(|q| self.codec.encode(&q.cylinder).map(|v| v.clamp(0.0, 1.0) as f32))
+            .collect();
+        TrackQueries {
+            embeddings: Tensor::from_slice(&embeddings).view([t, d]).to_device(device),
+            cylinders: Tensor::from_slice(&cylinders).view([t, 4]).to_device(device),
+        }
+    }
+
+    /// One timestep: images [V, 3, H, W] at the model's size, in the cache's camera order.
+    /// On error the tracker is left exactly as it was.
+    pub fn step(&mut self, model: &Mcmot, images: &Tensor, cache: &SceneCache) -> Result<()> {
+        let queries = self.track_queries(model);
+        let output = tch::no_grad(|| model.forward(images, cache, &queries, false))?;
+        self.apply(&output)
+    }
+
+    /// Hands a model output (for this tracker's current track queries) to the tracker.
+    pub fn apply(&mut self, output: &ModelOutput) -> Result<()> {
+        let outputs = query_outputs(output, &self.codec);
+        let (track_outputs, object_outputs) = outputs.split_at(output.num_track_queries as usize);
+        match &mut self.association {
+            Association::Queries(t) => t.update(track_outputs, object_outputs),
+            Association::Sort(t) => t.update(object_outputs),
+        }
+    }
+}
+
+/// The last decoder layer as one `QueryOutput` per query, rows = [tracks; objects].
+pub fn query_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Vec<QueryOutput> {
+    let last = output.last();
+    let scores: Vec<f64> = Vec::try_from(last.person_scores().to_kind(Kind::Double).flatten(0, -1))
+        .expect("scores are a flat double tensor");
+    let cylinders = codec.decode_rows(&last.cylinders);
+    let embeddings = output.embeddings.to_kind(Kind::Float).contiguous();
+    let d = embeddings.size()[1] as usize;
+    let flat: Vec<f32> = Vec::try_from(embeddings.flatten(0, -1)).expect("embeddings are flat floats");
+    scores
+        .into_iter()
+        .zip(cylinders)
+        .zip(flat.chunks(d.max(1)))
+        .map(|((score, cylinder), embedding)| QueryOutput {
+            score,
+            cylinder,
+            embedding: embedding.to_vec(),
+        })
+        .collect()
+}

@@ -1,0 +1,34 @@
+//! The tracker thresholds chosen on validation data travel inside the checkpoint, as JSON
+//! metadata beside the model config, so `track` and `serve` use what training measured.
+use super::TrackerConfig;
+use crate::model::checkpoint::{read_tensors, write_tensors};
+use crate::model::mcmot::Mcmot;
+use anyhow::{Context, Result};
+use safetensors::SafeTensors;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+pub const TRACKER_KEY: &str = "tracker";
+
+/// The checkpoint's tracker config, or the defaults of DESIGN.md §9 if it stores none.
+pub fn read_tracker_config(checkpoint: &Path) -> Result<TrackerConfig> {
+    let bytes = std::fs::read(checkpoint)
+        .with_context(|| format!("cannot read checkpoint {}", checkpoint.display()))?;
+    let (_, header) = SafeTensors::read_metadata(&bytes)
+        .with_context(|| format!("{} is not a safetensors file", checkpoint.display()))?;
+    let Some(json) = header.metadata().as_ref().and_then(|m| m.get(TRACKER_KEY)) else {
+        return Ok(TrackerConfig::default());
+    };
+    let config: TrackerConfig = serde_json::from_str(json)
+        .with_context(|| format!("{}: metadata `{TRACKER_KEY}` is not a tracker config", checkpoint.display()))?;
+    config.validate()?;
+    Ok(config)
+}
+
+/// Saves the model like `checkpoint::save`, plus the tracker config.
+pub fn save_with_tracker(model: &Mcmot, tracker: &TrackerConfig, path: &Path) -> Result<()> {
+    crate::model::checkpoint::save(model, path)?;
+    let (tensors, mut metadata): (BTreeMap<_, _>, HashMap<_, _>) = read_tensors(path)?;
+    metadata.insert(TRACKER_KEY.to_string(), serde_json::to_string(tracker)?);
+    write_tensors(path, &tensors, metadata)
+}

@@ -1,0 +1,109 @@
+//! A training recipe (`configs/train/*.toml`): which model, the optimizer, the losses, the
+//! track-query sampling and how often to validate.
+use super::criterion::LossWeights;
+use super::matcher::MatcherWeights;
+use super::optimizer::OptimizerConfig;
+use crate::dataset::Split;
+use crate::model::config::ModelConfig;
+use crate::track::TrackerConfig;
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackQueryConfig {
+    /// Share of samples trained with track queries from a previous frame.
+    pub probability: f64,
+    /// The previous frame is 1..=`max_frame_gap` frames back.
+    pub max_frame_gap: usize,
+    /// Chance to drop each matched track query (a false negative to recover from).
+    pub false_negative: f64,
+    /// Chance per kept track query to add an unmatched output as a false-positive track query.
+    pub false_positive: f64,
+}
+
+impl Default for TrackQueryConfig {
+    fn default() -> Self {
+        Self {
+            probability: 0.8,
+            max_frame_gap: 5,
+            false_negative: 0.1,
+            false_positive: 0.1,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Model config, relative to this file.
+    pub model: PathBuf,
+    /// Optimizer steps.
+    pub steps: u64,
+    /// Timesteps per optimizer step (gradient accumulation).
+    #[serde(default = "default_batch")]
+    pub batch: u64,
+    #[serde(default)]
+    pub seed: u64,
+    /// Validate (track the validation frames, score IDF1) every this many steps.
+    #[serde(default = "default_validate_every")]
+    pub validate_every: u64,
+    /// Candidate detection thresholds tried at the end on validation data.
+    #[serde(default = "default_det_thresholds")]
+    pub det_thresh_candidates: Vec<f64>,
+    /// Frames validation tracks: the dataset's held-back test split, or the training frames
+    /// (for overfitting a tiny scene).
+    #[serde(default = "default_validation_split")]
+    pub validation_split: Split,
+    #[serde(default)]
+    pub optimizer: OptimizerConfig,
+    #[serde(default)]
+    pub loss: LossWeights,
+    #[serde(default)]
+    pub matcher: MatcherWeights,
+    #[serde(default)]
+    pub track_queries: TrackQueryConfig,
+    #[serde(default)]
+    pub tracker: TrackerConfig,
+    #[serde(skip)]
+    pub source: Option<PathBuf>,
+}
+
+fn default_validation_split() -> Split {
+    Split::Test
+}
+
+fn default_batch() -> u64 {
+    4
+}
+
+fn default_validate_every() -> u64 {
+    500
+}
+
+fn default_det_thresholds() -> Vec<f64> {
+    vec![0.3, 0.4, 0.5, 0.6, 0.7]
+}
+
+impl TrainConfig {
+    pub fn read(file: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(file)
+            .with_context(|| format!("cannot read training config {}", file.display()))?;
+        let mut config: TrainConfig =
+            toml::from_str(&text).with_context(|| format!("invalid training config {}", file.display()))?;
+        config.source = Some(file.to_path_buf());
+        if config.steps == 0 || config.batch == 0 || config.validate_every == 0 {
+            bail!("{}: fields `steps`, `batch` and `validate_every` must be positive", file.display());
+        }
+        config.tracker.validate().with_context(|| file.display().to_string())?;
+        Ok(config)
+    }
+
+    pub fn model_config(&self) -> Result<ModelConfig> {
+        let base = self.source.as_ref().and_then(|s| s.parent()).unwrap_or(Path::new("."));
+        let path = base.join(&self.model);
+        ModelConfig::from_file(&path)
+            .with_context(|| format!("training config field `model`: cannot use {}", path.display()))
+    }
+}

@@ -1,0 +1,11 @@
+//! Training (DESIGN.md §8): matcher, set criterion with the dense BEV losses, Trackformer's
+//! track-query sampling, AdamW with parameter groups, and the loop.
+pub mod config;
+pub mod criterion;
+pub mod matcher;
+pub mod optimizer;
+pub mod track_queries;
+pub mod trainer;
+
+pub use config::TrainConfig;
+pub use trainer::{TrainOptions, Trainer};

@@ -1,0 +1,292 @@
+//! The training loop (DESIGN.md §8): sample a timestep (and, for track queries, an earlier
+//! one), run the model, the three-part matching and the set + dense losses, accumulate over a
+//! batch, step AdamW; validate by tracking the validation frames and scoring them; keep the
+//! latest and the best checkpoint and everything needed to resume.
+use super::config::TrainConfig;
+use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
+use super::optimizer::AdamW;
+use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
+use crate::dataset::{Dataset, FrameAnnotation, Split};
+use crate::eval::dataset_eval::score_bev;
+use crate::model::bev::BevGrid;
+use crate::model::checkpoint::{load_partial, read_tensors, write_tensors};
+use crate::model::config::Architecture;
+use crate::model::cylinder_codec::CylinderCodec;
+use crate::model::mcmot::Mcmot;
+use crate::model::queries::TrackQueries;
+use crate::model::scene::SceneCache;
+use crate::track::frames::to_model_bytes;
+use crate::track::offline::{scene_geometry, OfflineRun};
+use crate::track::stored_config::save_with_tracker;
+use crate::track::{TrackerConfig, TrackerKind};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tch::{Device, Kind, Tensor};
+
+pub const LATEST: &str = "latest.safetensors";
+pub const BEST: &str = "best.safetensors";
+const OPTIMIZER_STATE: &str = "optimizer.safetensors";
+const RUN_STATE: &str = "state.json";
+pub const LOG: &str = "log.jsonl";
+
+pub struct TrainOptions {
+    pub data: PathBuf,
+    pub scene: Option<PathBuf>,
+    pub out: PathBuf,
+    pub resume: bool,
+    /// Stop after this many steps (a partial run that `resume` continues).
+    pub stop_at: Option<u64>,
+    /// Cameras to train on (ids); all when `None`.
+    pub cameras: Option<Vec<String>>,
+    pub progress: bool,
+}
+
+/// What survives a stop: where the run is and the best validation so far.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+struct RunState {
+    step: u64,
+    best_idf1: f64,
+    tracker: TrackerConfig,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Validation {
+    pub step: u64,
+    pub idf1: f64,
+    pub mota: f64,
+    pub det_thresh: f64,
+}
+
+pub struct Trainer {
+    config: TrainConfig,
+    dataset: Dataset,
+    cameras: Vec<usize>,
+    model: Mcmot,
+    cache: SceneCache,
+    codec: CylinderCodec,
+    grid: Option<BevGrid>,
+    images: HashMap<u32, Tensor>,
+    out: PathBuf,
+}
+
+impl Trainer {
+    pub fn new(config: TrainConfig, options: &TrainOptions) -> Result<Self> {
+        let dataset = Dataset::open(&options.data, options.scene.as_deref())?;
+        if dataset.split(Split::Train).is_empty() {
+            bail!("dataset {}: no training frames (annotations_positions/ is empty or missing)", dataset.root.display());
+        }
+        if dataset.split(config.validation_split).is_empty() {
+            bail!("dataset {}: the {:?} split validation uses has no frames", dataset.root.display(), config.validation_split);
+        }
+        let model_config = config.model_config()?;
+        tch::manual_seed(config.seed as i64);
+        let model = Mcmot::new(model_config, Device::Cpu)?;
+        let cameras = crate::track::offline::camera_indices(&dataset, options.cameras.as_deref())?;
+        let scene = scene_geometry(&dataset, &cameras)?;
+        let cache = model.prepare(&scene)?;
+        let codec = model.codec(&scene);
+        let grid = (model.config().architecture == Architecture::Bev)
+            .then(|| BevGrid::new(scene.area, model.config().bev().cell_size));
+        std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
+        Ok(Self { config, dataset, cameras, model, cache, codec, grid, images: HashMap::new(), out: options.out.clone() })
+    }
+
+    pub fn model(&self) -> &Mcmot {
+        &self.model
+    }
+
+    fn frame_images(&mut self, frame: u32) -> Result<Tensor> {
+        if !self.images.contains_key(&frame) {
+            let [w, h] = self.model.config().image_size;
+            let images = self.cameras.iter().map(|&c| self.dataset.load_image(frame, c)).collect::<Result<Vec<_>>>()?;
+            self.images.insert(frame, to_model_bytes(&images, w, h)?);
+        }
+        Ok(self.images[&frame].to_kind(Kind::Float) / 255.0)
+    }
+
+    fn targets(&self, frame: &FrameAnnotation) -> Vec<(i64, [f64; 4])> {
+        self.dataset
+            .targets(frame)
+            .into_iter()
+            .map(|(id, c)| (id, self.codec.encode(&c).map(|v| v.clamp(0.0, 1.0))))
+            .collect()
+    }
+
+    /// The loss of one timestep, with track queries from an earlier frame when sampled.
+    fn sample_loss(&mut self, index: usize, rng: &mut ChaCha8Rng) -> Result<LossTerms> {
+        let frames = self.dataset.split(Split::Train).to_vec();
+        let tq = self.config.track_queries.clone();
+        let d = self.model.config().d_model;
+        let sampled = if index > 0 && rng.random::<f64>() < tq.probability {
+            let gap = rng.random_range(1..=tq.max_frame_gap.min(index).max(1));
+            let previous = &frames[index - gap];
+            let images = self.frame_images(previous.frame)?;
+            let empty = TrackQueries::empty(d, Device::Cpu);
+            let output = tch::no_grad(|| self.model.forward(&images, &self.cache, &empty, false))?;
+            sample_track_queries(&output, &self.targets(previous), &self.config.matcher, &tq, rng)?
+        } else {
+            SampledTracks { queries: TrackQueries::empty(d, Device::Cpu), ids: Vec::new() }
+        };
+        let current = &frames[index];
+        let images = self.frame_images(current.frame)?;
+        let output = self.model.forward(&images, &self.cache, &sampled.queries, true)?;
+        let targets = self.targets(current);
+        let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
+        let target_tensor = Tensor::from_slice(&target_rows).view([targets.len() as i64, 4]);
+        let num_objects = (targets.len() as f64).max(1.0);
+        let zero = || Tensor::zeros([], (Kind::Float, Device::Cpu));
+        let (mut ce, mut l1) = (zero(), zero());
+        for layer in &output.layers {
+            let assignment = assign_targets(layer, &sampled.ids, &targets, &self.config.matcher)?;
+            let (c, l) = layer_loss(layer, &assignment, &target_tensor, &self.config.loss, num_objects);
+            ce += c;
+            l1 += l;
+        }
+        let (heatmap, offset, size) = match (&output.dense, &self.grid) {
+            (Some(maps), Some(grid)) => {
+                let cylinders: Vec<[f64; 4]> = targets.iter().map(|t| t.1).collect();
+                dense_loss(maps, &dense_targets(grid, &cylinders, self.config.loss.heatmap_sigma))
+            }
+            _ => (zero(), zero(), zero()),
+        };
+        Ok(LossTerms { ce, l1, heatmap, offset, size })
+    }
+
+    /// Tracks the validation frames and scores them in BEV at 1 m.
+    pub fn validate(&self, tracker: TrackerConfig, split: Split) -> Result<(f64, f64)> {
+        let run = OfflineRun {
+            model: &self.model,
+            dataset: &self.dataset,
+            split,
+            cameras: self.cameras.clone(),
+            kind: TrackerKind::Queries,
+            config: tracker,
+            progress: false,
+        };
+        let rows = run.run()?;
+        let metrics = score_bev(&self.dataset, split, &rows, 1.0)?.metrics();
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+        Ok((finite(metrics.idf1), finite(metrics.mota)))
+    }
+
+    fn validation_split(&self) -> Split {
+        self.config.validation_split
+    }
+
+    fn save_state(&self, optimizer: &AdamW, state: &RunState) -> Result<()> {
+        save_with_tracker(&self.model, &state.tracker, &self.out.join(LATEST))?;
+        write_tensors(&self.out.join(OPTIMIZER_STATE), &optimizer.state_tensors(), HashMap::new())?;
+        std::fs::write(self.out.join(RUN_STATE), serde_json::to_string_pretty(state)?)?;
+        Ok(())
+    }
+
+    fn restore(&self, optimizer: &mut AdamW) -> Result<RunState> {
+        let state_file = self.out.join(RUN_STATE);
+        let text = std::fs::read_to_string(&state_file)
+            .with_context(|| format!("--resume: no run to resume in {} ({RUN_STATE} missing)", self.out.display()))?;
+        let state: RunState = serde_json::from_str(&text).with_context(|| format!("{}: malformed", state_file.display()))?;
+        let report = load_partial(&self.model, &self.out.join(LATEST))?;
+        if !report.is_exact() {
+            bail!("--resume: {} does not fit this config: {report:?}", self.out.join(LATEST).display());
+        }
+        let (tensors, _) = read_tensors(&self.out.join(OPTIMIZER_STATE))?;
+        optimizer.load_state(&tensors, state.step)?;
+        Ok(state)
+    }
+
+    /// Runs (or resumes) the recipe; returns every validation.
+    pub fn train(&mut self, options: &TrainOptions) -> Result<Vec<Validation>> {
+        let parameters: Vec<(String, Tensor)> = self.model.var_store().variables().into_iter().collect();
+        let mut optimizer = AdamW::new(self.config.optimizer, parameters);
+        let mut state = RunState { step: 0, best_idf1: -1.0, tracker: self.config.tracker };
+        if options.resume {
+            state = self.restore(&mut optimizer)?;
+        }
+        let end = options.stop_at.unwrap_or(self.config.steps).min(self.config.steps);
+        let num_frames = self.dataset.split(Split::Train).len();
+        let mut log = std::fs::OpenOptions::new().create(true).append(true).open(self.out.join(LOG))?;
+        let bar = if options.progress {
+            ProgressBar::new(self.config.steps).with_style(
+                ProgressStyle::with_template("training {bar:30} {pos}/{len} steps {per_sec} eta {eta} {msg}")
+                    .expect("a valid template"),
+            )
+        } else {
+            ProgressBar::hidden()
+        };
+        bar.set_position(state.step);
+        let mut validations = Vec::new();
+        let started = std::time::Instant::now();
+        while state.step < end {
+            let step = state.step;
+            // Seeded per step, so a resumed run draws exactly what an uninterrupted one would.
+            tch::manual_seed((self.config.seed.wrapping_mul(1_000_003) ^ step) as i64);
+            let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            optimizer.zero_grad();
+            let mut sums: HashMap<&'static str, f64> = HashMap::new();
+            for _ in 0..self.config.batch {
+                let index = rng.random_range(0..num_frames);
+                let terms = self.sample_loss(index, &mut rng)?;
+                let total = terms.total(&self.config.loss) / self.config.batch as f64;
+                total.backward();
+                *sums.entry("loss").or_default() += total.double_value(&[]);
+                for (name, value) in terms.values() {
+                    *sums.entry(name).or_default() += value / self.config.batch as f64;
+                }
+            }
+            let learning_rates = optimizer.learning_rates();
+            let grad_norm = optimizer.step();
+            state.step += 1;
+            let record = serde_json::json!({
+                "step": state.step, "losses": sums, "lr": learning_rates,
+                "grad_norm": grad_norm, "elapsed_s": started.elapsed().as_secs_f64(),
+            });
+            writeln!(log, "{record}")?;
+            bar.set_message(format!("loss {:.3}", sums["loss"]));
+            bar.inc(1);
+            if state.step % self.config.validate_every == 0 || state.step == self.config.steps {
+                let (idf1, mota) = self.validate(state.tracker, self.validation_split())?;
+                let validation = Validation { step: state.step, idf1, mota, det_thresh: state.tracker.det_thresh };
+                writeln!(log, "{}", serde_json::json!({ "validation": validation }))?;
+                bar.println(format!("step {}: validation IDF1 {idf1:.3} MOTA {mota:.3}", state.step));
+                if idf1 > state.best_idf1 {
+                    state.best_idf1 = idf1;
+                    save_with_tracker(&self.model, &state.tracker, &self.out.join(BEST))?;
+                }
+                validations.push(validation);
+                self.save_state(&optimizer, &state)?;
+            }
+        }
+        if state.step % self.config.validate_every != 0 && state.step != self.config.steps {
+            self.save_state(&optimizer, &state)?;
+        }
+        bar.finish_and_clear();
+        Ok(validations)
+    }
+
+    /// Chooses `det_thresh` on the validation frames (DESIGN.md §7: early in training every
+    /// query may fire at 0.5) and stores it in the checkpoint at `path`.
+    pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
+        let split = self.validation_split();
+        let mut best = (f64::NEG_INFINITY, self.config.tracker);
+        for &det_thresh in &self.config.det_thresh_candidates {
+            let tracker = TrackerConfig { det_thresh, ..self.config.tracker };
+            tracker.validate()?;
+            let (idf1, _) = self.validate(tracker, split)?;
+            if idf1 > best.0 {
+                best = (idf1, tracker);
+            }
+        }
+        let report = load_partial(&self.model, path)?;
+        if !report.is_exact() {
+            bail!("{} does not fit the model: {report:?}", path.display());
+        }
+        save_with_tracker(&self.model, &best.1, path)?;
+        Ok(best.1)
+    }
+}

@@ -1,0 +1,134 @@
+//! The BEV lifting is geometrically right: features at a person's projections land in that
+//! person's cell and nowhere 2 m away, and invalid samples are masked.
+mod model_support;
+
+use mcmot::model::bev::{BevGrid, BevSamplingGrid};
+use mcmot::model::{Mcmot, SceneGeometry};
+use model_support::*;
+use nalgebra::Point3;
+use tch::{Device, Kind, Tensor};
+
+const AREA: [f64; 4] = [-4.0, 4.0, -4.0, 4.0];
+const CELL: f64 = 0.25;
+const HEIGHTS: [f64; 3] = [0.2, 0.9, 1.6];
+const STRIDE: i64 = 2;
+
+#[test]
+fn a_cylinders_projections_lift_to_its_cell_only() {
+    let (width, height) = (320u32, 180u32);
+    let cameras = corner_cameras(width, height);
+    let grid = BevGrid::new(AREA, CELL);
+    let [fh, fw] = [height as i64 / STRIDE, width as i64 / STRIDE];
+    // A 1.8 m person standing at a cell centre: it spans all three heights.
+    let (row, column) = (18, 21);
+    let (x, y) = grid.cell_center(row, column);
+    let mut features = vec![0f32; cameras.len() * (fh * fw) as usize];
+    for (v, camera) in cameras.iter().enumerate() {
+        for z in HEIGHTS {
+            let pixel = camera.project(&Point3::new(x, y, z)).expect("in front");
+            let (fx, fy) = (pixel.x / STRIDE as f64, pixel.y / STRIDE as f64);
+            for i in 0..fh {
+                for j in 0..fw {
+                    if (j as f64 - fx).hypot(i as f64 - fy) <= 1.5 {
+                        features[v * (fh * fw) as usize + (i * fw + j) as usize] = 1.0;
+                    }
+                }
+            }
+        }
+    }
+    let features = Tensor::from_slice(&features).view([cameras.len() as i64, 1, fh, fw]);
+    let sampling = BevSamplingGrid::new(&cameras, grid, &HEIGHTS, [fh, fw], STRIDE, Device::Cpu);
+    let lifted = sampling.lift(&features);
+    assert_eq!(lifted.size(), [1, 3, grid.rows, grid.columns]);
+    let cells_away = (2.0 / CELL) as i64;
+    for z in 0..3 {
+        let at = lifted.double_value(&[0, z, row, column]);
+        assert!(
+            at > 0.5,
+            "height {}: the person's cell gets {at}",
+            HEIGHTS[z as usize]
+        );
+        for (dr, dc) in [
+            (cells_away, 0),
+            (-cells_away, 0),
+            (0, cells_away),
+            (0, -cells_away),
+        ] {
+            let away = lifted.double_value(&[0, z, row + dr, column + dc]);
+            assert_eq!(
+                away, 0.0,
+                "height {}: 2 m away ({dr}, {dc}) gets {away}",
+                HEIGHTS[z as usize]
+            );
+        }
+    }
+}
+
+#[test]
+fn samples_behind_the_camera_or_outside_the_image_are_masked() {
+    // Standing at the origin, looking along +x with a ~53° field of view.
+    let camera = look_at("C1", [0.0, 0.0, 1.5], [5.0, 0.0, 1.0], 160, 90, 160.0);
+    let grid = BevGrid::new(AREA, CELL);
+    let sampling = BevSamplingGrid::new(
+        std::slice::from_ref(&camera),
+        grid,
+        &HEIGHTS,
+        [45, 80],
+        STRIDE,
+        Device::Cpu,
+    );
+    let cell = |x: f64, y: f64| (((y - AREA[2]) / CELL) as i64, ((x - AREA[0]) / CELL) as i64);
+    let mask_at =
+        |(r, c): (i64, i64), z: i64| sampling.mask.double_value(&[0, 0, z * grid.rows + r, c]);
+    // Behind: projecting these would land inside the image, mirrored, if not masked.
+    assert!(camera.project(&Point3::new(-3.0, 0.1, 0.9)).is_none());
+    assert_eq!(mask_at(cell(-3.0, 0.1), 1), 0.0, "behind the camera");
+    assert_eq!(
+        mask_at(cell(1.0, 3.5), 1),
+        0.0,
+        "outside the image, to the side"
+    );
+    assert_eq!(mask_at(cell(3.0, 0.1), 1), 1.0, "straight ahead is seen");
+    // Constant features lift to 1 where seen and 0 where masked, never to mirrored samples.
+    let ones = Tensor::ones([1, 4, 45, 80], (Kind::Float, Device::Cpu));
+    let lifted = sampling.lift(&ones);
+    let (r, c) = cell(-3.0, 0.1);
+    assert_eq!(lifted.double_value(&[0, 4, r, c]), 0.0);
+    let (r, c) = cell(3.0, 0.1);
+    assert!((lifted.double_value(&[0, 4, r, c]) - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn the_cached_sampling_grid_equals_a_fresh_one() {
+    tch::manual_seed(0);
+    let model = Mcmot::new(config("tiny-bev"), Device::Cpu).expect("model builds");
+    let cameras = corner_cameras(192, 128);
+    let scene = SceneGeometry::new(cameras, AREA).expect("valid scene");
+    let cache = model.prepare(&scene).expect("cache builds");
+    let cached = cache.bev.as_ref().expect("bev cache");
+    let scaled: Vec<_> = scene.cameras.iter().map(|c| c.scaled_to(96, 64)).collect();
+    let bev = model.config().bev();
+    let fresh = BevSamplingGrid::new(
+        &scaled,
+        BevGrid::new(AREA, bev.cell_size),
+        &bev.heights,
+        cache.feature_hw,
+        8,
+        Device::Cpu,
+    );
+    assert!(cached.grid.equal(&fresh.grid) && cached.mask.equal(&fresh.mask));
+    // The same cache serves every step: two steps on the same images agree exactly.
+    let images = Tensor::rand([4, 3, 64, 96], (Kind::Float, Device::Cpu));
+    let tracks = mcmot::model::TrackQueries::empty(32, Device::Cpu);
+    let a = tch::no_grad(|| model.forward(&images, &cache, &tracks, false)).expect("forward");
+    let b = tch::no_grad(|| {
+        model.forward(
+            &images,
+            &model.prepare(&scene).expect("cache"),
+            &tracks,
+            false,
+        )
+    })
+    .expect("forward");
+    assert!(a.last().cylinders.equal(&b.last().cylinders));
+}
