@@ -12,7 +12,7 @@ use std::process::Command;
 
 fn synth_dataset(dir: &Path) -> Dataset {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenes/wildtrack.toml");
-    let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
         .args([
             "synth", "--frames", "24", "--people", "6", "--width", "160", "--height", "90",
         ])
@@ -20,9 +20,13 @@ fn synth_dataset(dir: &Path) -> Dataset {
         .arg(&scene)
         .arg("--out")
         .arg(dir)
-        .status()
+        .output()
         .unwrap();
-    assert!(status.success());
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     Dataset::open(dir, None).unwrap()
 }
 
@@ -197,4 +201,37 @@ fn one_id_swap_and_one_dropped_frame_give_the_expected_counts() {
         assert!((m.mota - expected_mota).abs() < 1e-12);
         assert!(m.idf1 < 1.0 && m.hota < 1.0);
     }
+}
+
+#[test]
+fn written_prediction_directories_read_back_and_score() {
+    use mcmot::eval::dataset_eval::{
+        project_tracks, read_predictions, score_dataset, write_predictions,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let dataset = synth_dataset(&dir.path().join("data"));
+    let tracks = ground_truth_tracks(&dataset);
+    let pred = dir.path().join("pred");
+    write_predictions(&pred, &dataset, &tracks).unwrap();
+    let read = read_predictions(&pred, &dataset).unwrap();
+    assert_eq!(read.bev, tracks);
+    assert_eq!(read.cameras, project_tracks(&dataset, &tracks).unwrap());
+    assert!(read.cameras.iter().all(|rows| !rows.is_empty()));
+    let scores = score_dataset(&dataset, Split::Test, &read).unwrap();
+    for (_, s) in &scores.bev {
+        assert_eq!(s.metrics().mota, 1.0);
+    }
+    // Without mot/, the camera boxes are the same projection of the tracks.
+    std::fs::remove_dir_all(pred.join("mot")).unwrap();
+    assert_eq!(read_predictions(&pred, &dataset).unwrap(), read);
+    // A track at a frame the dataset lacks is an error, not a silent miss.
+    let mut wrong = tracks.clone();
+    wrong[0].frame = 3;
+    let message = score_bev(&dataset, Split::All, &wrong, 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("frame 3 is not a frame of the dataset"),
+        "{message}"
+    );
 }

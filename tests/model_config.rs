@@ -101,4 +101,16 @@ fn bad_scenes_are_rejected() {
             .expect_err("dup")
     );
     assert!(message.contains("`camera_slots`"), "{message}");
+    let model = Mcmot::new(config("tiny-global"), Device::Cpu).expect("model builds");
+    let scene = SceneGeometry::with_camera_slots(
+        corner_cameras(96, 64),
+        [0.0, 1.0, 0.0, 1.0],
+        vec![0, 1, 2, 7],
+    )
+    .expect("valid scene");
+    let message = format!("{:#}", model.prepare(&scene).expect_err("slot 7 of 4"));
+    assert!(
+        message.contains("`camera_slots`") && message.contains("max_cameras"),
+        "{message}"
+    );
 }

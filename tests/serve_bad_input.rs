@@ -227,18 +227,12 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
     let request = suite.sessions().json(&json!({}));
     suite.case("neither scene nor cameras", CREATE_OP, request, 422, "missing_field", Some("scene"));
     let request = suite.sessions().json(&json!({ "scene": "synth-duo", "colour": "red" }));
-    suite.case("an unknown field", CREATE_OP, request, 422, "invalid_field", None);
-    let mut crowd = inline.clone();
-    let cameras: Vec<Value> = (0..5)
-        .map(|i| {
-            let mut c = inline["cameras"][0].clone();
-            c["id"] = json!(format!("K{i}"));
-            c
-        })
-        .collect();
-    crowd["cameras"] = json!(cameras);
-    let request = suite.sessions().json(&crowd);
-    suite.case("more cameras than the model takes", CREATE_OP, request, 422, "scene_unsupported", Some("cameras"));
+    suite.case("an unknown field", CREATE_OP, request, 422, "invalid_field", Some("colour"));
+    // The tiny model has more proposals than a 1 m x 1 m area has BEV cells.
+    let mut tiny_area = inline.clone();
+    tiny_area["area"] = json!({ "xmin": 0.0, "xmax": 1.0, "ymin": 0.0, "ymax": 1.0 });
+    let request = suite.sessions().json(&tiny_area);
+    suite.case("a scene the model cannot take", CREATE_OP, request, 422, "scene_unsupported", Some("cameras"));
     let request = suite.sessions().json(&json!({ "scene": "x".repeat(BODY_LIMIT + 10) }));
     suite.case("an oversized JSON body", CREATE_OP, request, 413, "payload_too_large", None);
     let extra: Vec<String> = (1..MAX_SESSIONS).map(|_| open_session(&client, &url, &inline)).collect();

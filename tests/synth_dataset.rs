@@ -68,12 +68,16 @@ fn every_box_is_the_clipped_projection_of_its_cylinder() {
             })
             .map(|p| p.id)
             .collect();
-        let annotated: Vec<i64> = frame.persons.iter().map(|p| p.person_id).collect();
-        assert_eq!(
-            annotated, in_area,
-            "frame {}: annotated people are those in the area",
-            frame.frame
-        );
+        // Annotated: the people in the area whom at least one camera sees.
+        for person in &frame.persons {
+            assert!(
+                in_area.contains(&person.person_id),
+                "frame {}: person {} is annotated outside the area",
+                frame.frame,
+                person.person_id
+            );
+            assert!(person.views.iter().any(Option::is_some), "frame {}: person {} is annotated but seen nowhere", frame.frame, person.person_id);
+        }
         for person in &frame.persons {
             let cylinder = true_frame
                 .people

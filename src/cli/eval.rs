@@ -52,7 +52,7 @@ fn table_rows(scores: &DatasetScores) -> Vec<(String, Metrics, MotpColumn)> {
         .iter()
         .map(|(t, s)| {
             (
-                format!("BEV {t} m"),
+                format!("BEV {t:.1} m"),
                 s.metrics(),
                 MotpColumn::PercentOfThreshold(*t),
             )
@@ -87,7 +87,7 @@ fn report_json(scores: &DatasetScores) -> Value {
     let bev: Map<String, Value> = scores
         .bev
         .iter()
-        .map(|(t, s)| (format!("{t}"), row(s.metrics(), *t)))
+        .map(|(t, s)| (format!("{t:.1}"), row(s.metrics(), *t)))
         .collect();
     let mut cameras: Map<String, Value> = scores
         .cameras

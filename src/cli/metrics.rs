@@ -3,7 +3,9 @@
 //!
 //! Files ending in `.csv` are BEV track files (`frame,id,x,y,height,radius,score`); any other
 //! file is MOTChallenge text. `--iou` compares boxes; `--dist` compares ground-plane points
-//! (a BEV file's x, y or a MOTChallenge file's world x, y).
+//! (a BEV file's x, y or a MOTChallenge file's world x, y). On points, TrackEval's CLEAR,
+//! Identity and HOTA use its Euclidean similarity `max(0, 1 − d / (2·dist))` with a match at
+//! similarity 0.5, i.e. at `d ≤ dist`.
 use crate::eval::bev_tracks::{bev_sequence, read_bev_tracks};
 use crate::eval::motchallenge::{box_sequence, read_motchallenge, world_sequence};
 use crate::eval::report::{metrics_json, render_table, MotpColumn};

@@ -16,11 +16,13 @@ pub struct SynthArgs {
     /// Number of frames (timesteps) to render.
     #[arg(long, default_value_t = 400)]
     pub frames: usize,
+    /// Random seed; the same seed gives the same dataset, byte for byte.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Rendered image width; the written calibration is scaled to it.
     #[arg(long, default_value_t = 480)]
     pub width: u32,
+    /// Rendered image height.
     #[arg(long, default_value_t = 270)]
     pub height: u32,
     /// How many people walk in the scene at once.

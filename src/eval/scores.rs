@@ -132,6 +132,7 @@ impl Scores {
     /// Combines sequences or cameras: counts add up, ratios are recomputed from the sums.
     /// `parts` must be non-empty and all of one mode.
     pub fn combine(parts: &[Scores]) -> Scores {
+        assert!(!parts.is_empty(), "combining needs at least one sequence");
         let mode = parts[0].mode;
         let mut clear = ClearCounts::default();
         let mut identity = IdentityCounts::default();

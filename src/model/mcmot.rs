@@ -182,7 +182,12 @@ impl Mcmot {
             .collect();
         let v = cameras.len() as i64;
         let max = self.config.positional.max_cameras;
-        if let Some(&slot) = scene.camera_slots.iter().find(|&&s| s >= max) {
+        let embeds_cameras = self.config.positional.camera;
+        if let Some(&slot) = scene
+            .camera_slots
+            .iter()
+            .find(|&&s| embeds_cameras && s >= max)
+        {
             bail!("scene field `camera_slots`: slot {slot} exceeds the model's max_cameras {max}");
         }
         let device = self.device();

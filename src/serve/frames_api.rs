@@ -2,14 +2,15 @@
 //! part per camera id and a `timestep` field. Everything about the request is checked before
 //! the worker sees it; the worker checks the order of timesteps.
 use super::api::FrameAnswer;
+use super::body::read_limited;
 use super::app::AppState;
 use super::decode::decode_timestep;
 use super::error::ApiError;
 use super::worker::Job;
-use axum::body::Bytes;
-use axum::extract::multipart::{Field, MultipartError, MultipartRejection};
-use axum::extract::{Multipart, Path, State};
-use axum::http::{header, HeaderMap, StatusCode};
+use axum::body::{Body, Bytes};
+use axum::extract::multipart::{Field, MultipartError};
+use axum::extract::{FromRequest, Multipart, Path, Request, State};
+use axum::http::{header, HeaderMap};
 use axum::Json;
 use std::collections::HashMap;
 use std::time::Instant;
@@ -30,23 +31,32 @@ pub async fn post_frames(
     State(state): State<AppState>,
     Path(id): Path<String>,
     headers: HeaderMap,
-    multipart: Result<Multipart, MultipartRejection>,
+    body: Body,
 ) -> Result<Json<FrameAnswer>, ApiError> {
+    // The whole body is read before any check, so an early rejection never closes the
+    // connection on a client that is still sending.
+    let body = read_limited(body, state.config.max_body_bytes).await?;
     let cameras = state.sessions.touch(&id)?;
     let content_type = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok());
     let is_multipart = content_type
         .and_then(|v| v.split(';').next())
         .is_some_and(|v| v.trim().eq_ignore_ascii_case("multipart/form-data"));
-    if !is_multipart {
+    let (Some(content_type), true) = (content_type, is_multipart) else {
         return Err(ApiError::unsupported_media_type("multipart/form-data", content_type));
-    }
-    let multipart = multipart.map_err(|e| ApiError::malformed("invalid_multipart", e.body_text()))?;
-    let limit = state.config.max_body_bytes;
+    };
+    let request = Request::builder()
+        .header(header::CONTENT_TYPE, content_type)
+        .body(Body::from(body))
+        .map_err(|e| ApiError::malformed("invalid_multipart", e.to_string()))?;
+    let multipart = Multipart::from_request(request, &())
+        .await
+        .map_err(|e| ApiError::malformed("invalid_multipart", e.body_text()))?;
+    let camera_ids: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
     let Timestep {
         timestep,
         timestamp,
         mut images,
-    } = read_parts(multipart, &cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), limit).await?;
+    } = read_parts(multipart, &camera_ids).await?;
     let ordered: Vec<Bytes> = cameras
         .iter()
         .map(|c| images.remove(&c.name).expect("read_parts checked every camera is present"))
@@ -77,11 +87,11 @@ pub async fn post_frames(
     Ok(Json(answer.await.map_err(|_| ApiError::worker_unavailable())??))
 }
 
-async fn read_parts(mut multipart: Multipart, cameras: &[&str], limit: usize) -> Result<Timestep, ApiError> {
+async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Timestep, ApiError> {
     let mut timestep = None;
     let mut timestamp = None;
     let mut images: HashMap<String, Bytes> = HashMap::new();
-    while let Some(field) = multipart.next_field().await.map_err(|e| multipart_error(e, limit))? {
+    while let Some(field) = multipart.next_field().await.map_err(|e| multipart_error(e))? {
         let Some(name) = field.name().map(str::to_owned) else {
             return Err(ApiError::malformed("invalid_multipart", "a part has no name"));
         };
@@ -93,21 +103,21 @@ async fn read_parts(mut multipart: Multipart, cameras: &[&str], limit: usize) ->
         }
         match name.as_str() {
             TIMESTEP_FIELD => {
-                let text = text_of(field, limit).await?;
+                let text = text_of(field).await?;
                 let value = text.trim().parse::<i64>().map_err(|_| {
                     ApiError::invalid("invalid_field", TIMESTEP_FIELD, format!("`{text}` is not an integer timestep"))
                 })?;
                 timestep = Some(value);
             }
             TIMESTAMP_FIELD => {
-                let text = text_of(field, limit).await?;
+                let text = text_of(field).await?;
                 let value = text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
                     ApiError::invalid("invalid_field", TIMESTAMP_FIELD, format!("`{text}` is not a finite number of seconds"))
                 })?;
                 timestamp = Some(value);
             }
             camera if cameras.contains(&camera) => {
-                let bytes = field.bytes().await.map_err(|e| multipart_error(e, limit))?;
+                let bytes = field.bytes().await.map_err(|e| multipart_error(e))?;
                 images.insert(name, bytes);
             }
             other => {
@@ -135,16 +145,14 @@ async fn read_parts(mut multipart: Multipart, cameras: &[&str], limit: usize) ->
     })
 }
 
-async fn text_of(field: Field<'_>, limit: usize) -> Result<String, ApiError> {
+async fn text_of(field: Field<'_>) -> Result<String, ApiError> {
     let name = field.name().unwrap_or_default().to_owned();
-    let bytes = field.bytes().await.map_err(|e| multipart_error(e, limit))?;
+    let bytes = field.bytes().await.map_err(|e| multipart_error(e))?;
     String::from_utf8(bytes.to_vec())
         .map_err(|_| ApiError::invalid("invalid_field", name.as_str(), format!("part `{name}` is not UTF-8 text")))
 }
 
-fn multipart_error(error: MultipartError, limit: usize) -> ApiError {
-    match error.status() {
-        StatusCode::PAYLOAD_TOO_LARGE => ApiError::payload_too_large(limit),
-        _ => ApiError::malformed("invalid_multipart", error.body_text()),
-    }
+/// The body is already in memory, so any error here is a malformed body.
+fn multipart_error(error: MultipartError) -> ApiError {
+    ApiError::malformed("invalid_multipart", error.body_text())
 }

@@ -2,6 +2,7 @@
 //! timestep of frames per request, tracks kept between timesteps by one model worker thread.
 pub mod api;
 pub mod app;
+pub mod body;
 pub mod config;
 pub mod decode;
 pub mod error;

@@ -5,8 +5,8 @@ use super::error::ApiError;
 use super::session::{new_session_id, SessionRecord};
 use super::session_request::resolve;
 use super::worker::Job;
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
+use super::body::read_limited;
+use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
@@ -15,9 +15,10 @@ use tokio::sync::oneshot;
 pub async fn create(
     State(state): State<AppState>,
     headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
+    body: Body,
 ) -> Result<(StatusCode, Json<SessionInfo>), ApiError> {
-    let request = parse_json_body(&headers, body, state.config.max_body_bytes)?;
+    let body = read_limited(body, state.config.max_body_bytes).await?;
+    let request = parse_json_body(&headers, &body)?;
     let geometry = resolve(request, &state.catalog)?;
     let reservation = state.sessions.reserve()?;
     let record = SessionRecord::new(new_session_id(), geometry.scene, geometry.cameras);
@@ -37,13 +38,9 @@ pub async fn create(
     Ok((StatusCode::CREATED, Json(state.sessions.info(&id)?)))
 }
 
-/// A JSON body, with 415 for another content type, 413 beyond the limit, 400 for bad syntax
-/// and 422 naming the path of a field with a wrong value.
-fn parse_json_body(
-    headers: &HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-    limit: usize,
-) -> Result<CreateSession, ApiError> {
+/// A JSON body, with 415 for another content type, 400 for bad syntax and 422 naming the path
+/// of a field with a wrong value.
+fn parse_json_body(headers: &HeaderMap, body: &[u8]) -> Result<CreateSession, ApiError> {
     let content_type = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok());
     let is_json = content_type
         .and_then(|v| v.split(';').next())
@@ -51,14 +48,10 @@ fn parse_json_body(
     if !is_json {
         return Err(ApiError::unsupported_media_type("application/json", content_type));
     }
-    let body = body.map_err(|rejection| match rejection.status() {
-        StatusCode::PAYLOAD_TOO_LARGE => ApiError::payload_too_large(limit),
-        _ => ApiError::malformed("invalid_body", rejection.body_text()),
-    })?;
     if body.is_empty() {
         return Err(ApiError::malformed("invalid_json", "the body is empty; expected a JSON object"));
     }
-    let mut deserializer = serde_json::Deserializer::from_slice(&body);
+    let mut deserializer = serde_json::Deserializer::from_slice(body);
     let request = serde_path_to_error::deserialize(&mut deserializer).map_err(|err| {
         let path = err.path().to_string();
         let inner = err.into_inner();

@@ -126,13 +126,13 @@ fn write_frame(
         .iter()
         .zip(views)
         .filter_map(|(person, views)| {
-            // People on their way in or out, outside the area, are seen but not annotated.
+            // People on their way in or out, outside the area, are seen but not annotated;
+            // nor is anyone no camera sees, as in WILDTRACK and MultiviewX.
             let position_id = scene
                 .grid
                 .to_position_id(person.cylinder.x, person.cylinder.y)?;
-            scene
-                .area
-                .contains(person.cylinder.x, person.cylinder.y)
+            let seen = views.iter().any(Option::is_some);
+            (seen && scene.area.contains(person.cylinder.x, person.cylinder.y))
                 .then_some(PersonAnnotation {
                     person_id: person.id,
                     position_id,

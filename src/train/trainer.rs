@@ -110,10 +110,19 @@ impl Trainer {
         Ok(self.images[&frame].to_kind(Kind::Float) / 255.0)
     }
 
+    /// Normalized targets of the people the training cameras see: a model cannot learn to
+    /// find someone none of its cameras shows (the single-view ablation trains on one).
     fn targets(&self, frame: &FrameAnnotation) -> Vec<(i64, [f64; 4])> {
+        let seen: Vec<i64> = frame
+            .persons
+            .iter()
+            .filter(|p| self.cameras.iter().any(|&c| p.views[c].is_some()))
+            .map(|p| p.person_id)
+            .collect();
         self.dataset
             .targets(frame)
             .into_iter()
+            .filter(|(id, _)| seen.contains(id))
             .map(|(id, c)| (id, self.codec.encode(&c).map(|v| v.clamp(0.0, 1.0))))
             .collect()
     }

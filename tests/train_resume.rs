@@ -1,0 +1,125 @@
+//! Training is deterministic per seed and a stopped run resumes to identical parameters;
+//! bad training input gives clear errors.
+use mcmot::train::{TrainConfig, TrainOptions, Trainer};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn synth(out: &Path, frames: u32) {
+    let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["synth", "--frames", &frames.to_string(), "--seed", "3", "--people", "3"])
+        .args(["--cameras", "C1,C5", "--width", "192", "--height", "108", "--out"])
+        .arg(out)
+        .current_dir(repo())
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+/// A copy of the overfit recipe cut down to a few steps.
+fn short_recipe(dir: &Path, steps: u64) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("configs/train/tiny-overfit.toml")).unwrap();
+    let model = repo().join("configs/model/tiny-train.toml");
+    let text = text
+        .lines()
+        .map(|line| match line.split(" = ").next() {
+            Some("model") => format!("model = {:?}", model.display().to_string()),
+            Some("steps") => format!("steps = {steps}"),
+            Some("validate_every") => "validate_every = 2".to_string(),
+            _ => line.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let path = dir.join("recipe.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn options(data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> TrainOptions {
+    TrainOptions { data: data.into(), scene: None, out: out.into(), resume, stop_at, cameras: None, progress: false }
+}
+
+fn parameters(trainer: &Trainer) -> Vec<(String, Vec<f32>)> {
+    let mut vars: Vec<_> = trainer.model().var_store().variables().into_iter().collect();
+    vars.sort_by(|a, b| a.0.cmp(&b.0));
+    vars.into_iter().map(|(n, t)| (n, Vec::<f32>::try_from(t.flatten(0, -1)).unwrap())).collect()
+}
+
+#[test]
+fn a_resumed_run_equals_an_uninterrupted_one() {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    synth(&data, 6);
+    let recipe = short_recipe(dir.path(), 4);
+
+    let whole = dir.path().join("whole");
+    let mut uninterrupted = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &whole, false, None)).unwrap();
+    uninterrupted.train(&options(&data, &whole, false, None)).unwrap();
+
+    let parts = dir.path().join("parts");
+    let mut first = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &parts, false, Some(3))).unwrap();
+    first.train(&options(&data, &parts, false, Some(3))).unwrap();
+    drop(first);
+    let mut resumed = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &parts, true, None)).unwrap();
+    resumed.train(&options(&data, &parts, true, None)).unwrap();
+
+    let (a, b) = (parameters(&uninterrupted), parameters(&resumed));
+    assert_eq!(a.len(), b.len());
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert_eq!(x, y, "parameter {name} differs after resuming");
+    }
+    let log = std::fs::read_to_string(parts.join("log.jsonl")).unwrap();
+    let steps: Vec<u64> = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok()?.get("step")?.as_u64())
+        .collect();
+    assert_eq!(steps, [1, 2, 3, 4], "every step logged once across the two runs");
+    assert!(log.contains("\"lr\"") && log.contains("\"backbone\"") && log.contains("\"heatmap\""));
+}
+
+#[test]
+fn bad_training_input_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = short_recipe(dir.path(), 2);
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    std::fs::copy(repo().join("configs/scenes/wildtrack.toml"), empty.join("scene.toml")).unwrap();
+    let copy_calibration = |to: &Path| {
+        let status = Command::new("cp").arg("-r").arg(repo().join("configs/scenes/wildtrack/calibrations")).arg(to).status().unwrap();
+        assert!(status.success());
+    };
+    copy_calibration(&empty.join("calibrations"));
+    let err = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&empty, &dir.path().join("o"), false, None)).err().unwrap();
+    assert!(format!("{err:#}").contains("no training frames"), "{err:#}");
+
+    let unknown = dir.path().join("unknown.toml");
+    std::fs::write(&unknown, "model = \"no-such-model.toml\"\nsteps = 2\n").unwrap();
+    let err = TrainConfig::read(&unknown).unwrap().model_config().unwrap_err();
+    assert!(format!("{err:#}").contains("field `model`") && format!("{err:#}").contains("no-such-model.toml"), "{err:#}");
+
+    let zero = dir.path().join("zero.toml");
+    std::fs::write(&zero, "model = \"x.toml\"\nsteps = 0\n").unwrap();
+    assert!(format!("{:#}", TrainConfig::read(&zero).unwrap_err()).contains("steps"));
+
+    // A checkpoint of another config cannot be resumed into this one.
+    let data = dir.path().join("data");
+    synth(&data, 4);
+    let out = dir.path().join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["init", "--config"])
+        .arg(repo().join("configs/model/tiny-global.toml"))
+        .arg("--out")
+        .arg(out.join("latest.safetensors"))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    std::fs::write(out.join("state.json"), r#"{"step": 1, "best_idf1": 0.0, "tracker": {}}"#).unwrap();
+    let mut trainer = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &out, true, None)).unwrap();
+    let err = trainer.train(&options(&data, &out, true, None)).unwrap_err();
+    assert!(format!("{err:#}").contains("does not fit this config"), "{err:#}");
+}
