@@ -1,6 +1,12 @@
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    // Die quietly on a closed pipe (`mcmot inspect --json | head`), as Unix tools do, instead
+    // of panicking inside println!.
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = mcmot::cli::Cli::parse();
     mcmot::cli::init_logging(cli.log_json);
     match mcmot::cli::run(cli.command) {

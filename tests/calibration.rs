@@ -15,7 +15,11 @@ fn all_seven_wildtrack_cameras_load_in_metres() {
         let c = cam.center();
         // Cameras stand a few metres above the ground near the 12 m x 36 m square, not 100x off.
         assert!(c.z > 1.0 && c.z < 20.0, "{}: centre {c}", cam.name);
-        assert!(c.x.abs() < 60.0 && c.y.abs() < 60.0, "{}: centre {c}", cam.name);
+        assert!(
+            c.x.abs() < 60.0 && c.y.abs() < 60.0,
+            "{}: centre {c}",
+            cam.name
+        );
         assert_eq!((cam.width, cam.height), (1920, 1080));
         assert_eq!(cam.distortion, [0.0; 5]);
     }
@@ -27,7 +31,9 @@ fn all_seven_wildtrack_cameras_load_in_metres() {
 #[test]
 fn all_six_multiviewx_cameras_load() {
     let scene = SceneConfig::read(&common::scene_config("multiviewx")).unwrap();
-    let cameras = scene.load_cameras(&common::shared_data().join("multiviewx/calibrations")).unwrap();
+    let cameras = scene
+        .load_cameras(&common::shared_data().join("multiviewx/calibrations"))
+        .unwrap();
     assert_eq!(cameras.len(), 6);
     for cam in &cameras {
         assert!(cam.center().z > 1.0, "{}", cam.name);
@@ -38,10 +44,23 @@ fn all_six_multiviewx_cameras_load() {
 fn write_then_read_is_exact() {
     let dir = tempfile::tempdir().unwrap();
     let intr = Intrinsics {
-        k: Matrix3::new(1743.4478759765625, 0.0, 934.52, 0.0, 1735.1, 444.3, 0.0, 0.0, 1.0),
+        k: Matrix3::new(
+            1743.4478759765625,
+            0.0,
+            934.52,
+            0.0,
+            1735.1,
+            444.3,
+            0.0,
+            0.0,
+            1.0,
+        ),
         distortion: [-0.1, 0.01, 1e-4, -2e-4, 0.003],
     };
-    let extr = Extrinsics { rvec: Vector3::new(1.7590990066, 0.467, -0.3316), tvec: Vector3::new(-5.25, 0.45, 9.86) };
+    let extr = Extrinsics {
+        rvec: Vector3::new(1.7590990066, 0.467, -0.3316),
+        tvec: Vector3::new(-5.25, 0.45, 9.86),
+    };
     write_intrinsics(&dir.path().join("i.xml"), &intr).unwrap();
     assert_eq!(read_intrinsics(&dir.path().join("i.xml")).unwrap(), intr);
     for style in [ExtrinsicStyle::BareText, ExtrinsicStyle::Matrix] {
@@ -71,11 +90,31 @@ fn bad_files_name_the_file_and_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let cases = [
         ("missing.xml", None, "(file)"),
-        ("malformed.xml", Some("<opencv_storage><rvec>1 2 3</rvec"), "(xml)"),
-        ("nan.xml", Some("<opencv_storage><rvec>1 nan 3</rvec><tvec>1 2 3</tvec></opencv_storage>"), "rvec"),
-        ("short.xml", Some("<opencv_storage><rvec>1 2 3</rvec><tvec>1 2</tvec></opencv_storage>"), "tvec"),
-        ("word.xml", Some("<opencv_storage><rvec>1 x 3</rvec><tvec>1 2 3</tvec></opencv_storage>"), "rvec"),
-        ("notvec.xml", Some("<opencv_storage><rvec>1 2 3</rvec></opencv_storage>"), "tvec"),
+        (
+            "malformed.xml",
+            Some("<opencv_storage><rvec>1 2 3</rvec"),
+            "(xml)",
+        ),
+        (
+            "nan.xml",
+            Some("<opencv_storage><rvec>1 nan 3</rvec><tvec>1 2 3</tvec></opencv_storage>"),
+            "rvec",
+        ),
+        (
+            "short.xml",
+            Some("<opencv_storage><rvec>1 2 3</rvec><tvec>1 2</tvec></opencv_storage>"),
+            "tvec",
+        ),
+        (
+            "word.xml",
+            Some("<opencv_storage><rvec>1 x 3</rvec><tvec>1 2 3</tvec></opencv_storage>"),
+            "rvec",
+        ),
+        (
+            "notvec.xml",
+            Some("<opencv_storage><rvec>1 2 3</rvec></opencv_storage>"),
+            "tvec",
+        ),
     ];
     for (name, text, field) in cases {
         let path = match text {
@@ -85,7 +124,10 @@ fn bad_files_name_the_file_and_the_field() {
         let err = read_extrinsics(&path).unwrap_err();
         assert_eq!(err.field, field, "{name}: {err}");
         let message = err.to_string();
-        assert!(message.contains(name) && message.contains(field), "{message}");
+        assert!(
+            message.contains(name) && message.contains(field),
+            "{message}"
+        );
     }
     let inf = write(dir.path(), "inf.xml", "<opencv_storage><camera_matrix><data>1 0 0 0 inf 0 0 0 1</data></camera_matrix><distortion_coefficients><data>0 0 0 0 0</data></distortion_coefficients></opencv_storage>");
     assert_eq!(read_intrinsics(&inf).unwrap_err().field, "camera_matrix");

@@ -6,7 +6,10 @@ use std::path::Path;
 /// A copy of the MultiviewX calibration with one annotation file of the given text.
 fn dataset_with_annotation(text: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    copy_dir(&common::shared_data().join("multiviewx/calibrations"), &dir.path().join("calibrations"));
+    copy_dir(
+        &common::shared_data().join("multiviewx/calibrations"),
+        &dir.path().join("calibrations"),
+    );
     std::fs::create_dir_all(dir.path().join("annotations_positions")).unwrap();
     std::fs::write(dir.path().join("annotations_positions/00000.json"), text).unwrap();
     dir
@@ -25,7 +28,10 @@ fn copy_dir(from: &Path, to: &Path) {
 }
 
 fn open_error(dir: &Path) -> String {
-    format!("{:#}", Dataset::open(dir, Some(&common::scene_config("multiviewx"))).unwrap_err())
+    format!(
+        "{:#}",
+        Dataset::open(dir, Some(&common::scene_config("multiviewx"))).unwrap_err()
+    )
 }
 
 #[test]
@@ -43,7 +49,10 @@ fn wrong_json_shapes_name_the_file_and_field() {
     for (text, needle) in cases {
         let dir = dataset_with_annotation(&text);
         let message = open_error(dir.path());
-        assert!(message.contains("00000.json") && message.contains(needle), "{text}: {message}");
+        assert!(
+            message.contains("00000.json") && message.contains(needle),
+            "{text}: {message}"
+        );
     }
 }
 
@@ -68,10 +77,16 @@ fn minus_one_views_are_invisible_and_boxes_are_clamped() {
 fn missing_calibration_and_scene_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
     let message = format!("{:#}", Dataset::open(dir.path(), None).unwrap_err());
-    assert!(message.contains("scene.toml") && message.contains("--scene"), "{message}");
+    assert!(
+        message.contains("scene.toml") && message.contains("--scene"),
+        "{message}"
+    );
     let message = open_error(dir.path());
     assert!(message.contains("intr_Camera1.xml"), "{message}");
-    let message = format!("{:#}", Dataset::open(&dir.path().join("nope"), None).unwrap_err());
+    let message = format!(
+        "{:#}",
+        Dataset::open(&dir.path().join("nope"), None).unwrap_err()
+    );
     assert!(message.contains("not a directory"), "{message}");
 }
 
@@ -80,7 +95,11 @@ fn a_bad_scene_config_names_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(common::scene_config("multiviewx")).unwrap();
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, text.replace("metres_per_unit = 1.0", "metres_per_unit = -1.0")).unwrap();
+    std::fs::write(
+        &bad,
+        text.replace("metres_per_unit = 1.0", "metres_per_unit = -1.0"),
+    )
+    .unwrap();
     let message = format!("{:#}", mcmot::dataset::SceneConfig::read(&bad).unwrap_err());
     assert!(message.contains("metres_per_unit"), "{message}");
     std::fs::write(&bad, text.replace("xmax = 25.0", "xmax = -25.0")).unwrap();

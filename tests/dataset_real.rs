@@ -4,7 +4,11 @@ use mcmot::dataset::{Dataset, Split};
 use nalgebra::Point3;
 
 fn multiviewx() -> Dataset {
-    Dataset::open(&common::shared_data().join("multiviewx"), Some(&common::scene_config("multiviewx"))).unwrap()
+    Dataset::open(
+        &common::shared_data().join("multiviewx"),
+        Some(&common::scene_config("multiviewx")),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -12,7 +16,10 @@ fn multiviewx_annotations_load() {
     let ds = multiviewx();
     assert_eq!(ds.cameras.len(), 6);
     assert_eq!(ds.frames.len(), 10);
-    assert_eq!(ds.frames.iter().map(|f| f.frame).collect::<Vec<_>>(), (1..=10).collect::<Vec<_>>());
+    assert_eq!(
+        ds.frames.iter().map(|f| f.frame).collect::<Vec<_>>(),
+        (1..=10).collect::<Vec<_>>()
+    );
     assert!(ds.frames.iter().all(|f| f.persons.len() > 10));
     assert_eq!(ds.split(Split::Train).len(), 9);
     assert_eq!(ds.split(Split::Test).len(), 1);
@@ -26,7 +33,9 @@ fn multiviewx_foot_points_reproject_onto_box_bottoms() {
         for person in &frame.persons {
             let (x, y) = ds.scene.grid.to_world(person.position_id).unwrap();
             for (cam, view) in ds.cameras.iter().zip(&person.views) {
-                let (Some(bbox), Some(p)) = (view, cam.project(&Point3::new(x, y, 0.0))) else { continue };
+                let (Some(bbox), Some(p)) = (view, cam.project(&Point3::new(x, y, 0.0))) else {
+                    continue;
+                };
                 let bottom = ((bbox.x1 + bbox.x2) / 2.0, bbox.y2);
                 errors.push(((p.x - bottom.0).powi(2) + (p.y - bottom.1).powi(2)).sqrt());
             }
@@ -45,7 +54,11 @@ fn multiview_targets_are_finite_and_near_the_position_id() {
     let mut total = 0;
     for frame in &ds.frames {
         let targets = ds.targets(frame);
-        assert_eq!(targets.len(), frame.persons.len(), "every person has a target or a positionID");
+        assert_eq!(
+            targets.len(),
+            frame.persons.len(),
+            "every person has a target or a positionID"
+        );
         for ((id, target), person) in targets.iter().zip(&frame.persons) {
             assert_eq!(*id, person.person_id);
             assert!(target.is_finite());
@@ -54,12 +67,19 @@ fn multiview_targets_are_finite_and_near_the_position_id() {
             near += usize::from(((target.x - x).powi(2) + (target.y - y).powi(2)).sqrt() < 0.5);
         }
     }
-    assert!(near * 10 >= total * 9, "{near} of {total} targets within 0.5 m of the positionID");
+    assert!(
+        near * 10 >= total * 9,
+        "{near} of {total} targets within 0.5 m of the positionID"
+    );
 }
 
 #[test]
 fn the_wildtrack_calibration_folder_opens_as_a_dataset_without_frames() {
-    let ds = Dataset::open(&common::shared_data().join("wildtrack"), Some(&common::scene_config("wildtrack"))).unwrap();
+    let ds = Dataset::open(
+        &common::shared_data().join("wildtrack"),
+        Some(&common::scene_config("wildtrack")),
+    )
+    .unwrap();
     assert_eq!(ds.cameras.len(), 7);
     assert!(ds.frames.is_empty());
 }

@@ -24,7 +24,10 @@ struct FixtureCamera {
 }
 
 fn load() -> Vec<(Camera, FixtureCamera)> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/geometry/opencv_projections.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/geometry/opencv_projections.json"
+    );
     let fixture: Fixture = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     fixture
         .cameras
@@ -52,10 +55,16 @@ fn projection_matches_opencv() {
     let mut checked = 0;
     for (cam, f) in load() {
         for (world, expected) in f.world.iter().zip(&f.pixels) {
-            let p = cam.project(&Point3::from(*world)).expect("fixture points are in front");
+            let p = cam
+                .project(&Point3::from(*world))
+                .expect("fixture points are in front");
             for (got, want) in [(p.x, expected[0]), (p.y, expected[1])] {
                 let tolerance = (1e-6 * want.abs()).max(1e-3);
-                assert!((got - want).abs() <= tolerance, "{}: got {got}, OpenCV {want}", cam.name);
+                assert!(
+                    (got - want).abs() <= tolerance,
+                    "{}: got {got}, OpenCV {want}",
+                    cam.name
+                );
             }
             checked += 1;
         }
@@ -68,7 +77,11 @@ fn undistortion_matches_opencv() {
     for (cam, f) in load() {
         for (pixel, expected) in f.pixels.iter().zip(&f.undistorted) {
             let (x, y) = cam.undistort(&Point2::new(pixel[0], pixel[1]));
-            assert!((x - expected[0]).abs() < 1e-6 && (y - expected[1]).abs() < 1e-6, "{}: ({x}, {y}) vs {expected:?}", cam.name);
+            assert!(
+                (x - expected[0]).abs() < 1e-6 && (y - expected[1]).abs() < 1e-6,
+                "{}: ({x}, {y}) vs {expected:?}",
+                cam.name
+            );
         }
     }
 }
@@ -116,7 +129,10 @@ fn non_finite_and_singular_cameras_are_rejected() {
 fn scaling_the_image_scales_the_projection() {
     for (cam, f) in load().into_iter().take(5) {
         let half = cam.scaled_to(cam.width / 2, cam.height / 2);
-        let (sx, sy) = ((cam.width / 2) as f64 / cam.width as f64, (cam.height / 2) as f64 / cam.height as f64);
+        let (sx, sy) = (
+            (cam.width / 2) as f64 / cam.width as f64,
+            (cam.height / 2) as f64 / cam.height as f64,
+        );
         for world in &f.world {
             let p = cam.project(&Point3::from(*world)).unwrap();
             let q = half.project(&Point3::from(*world)).unwrap();

@@ -24,8 +24,10 @@ fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answe
     let server = fixture.serve(&[("queue_capacity", "1"), ("retry_after_s", "1")]);
     let client = client();
     let url = server.url.clone();
-    let sessions: Vec<String> = (0..CLIENTS).map(|_| open_session(&client, &url, &inline_session(&dataset))).collect();
-    let frames: Vec<(u32, Vec<(String, Vec<u8>)>)> = dataset.frames[..TIMESTEPS]
+    let sessions: Vec<String> = (0..CLIENTS)
+        .map(|_| open_session(&client, &url, &inline_session(&dataset)))
+        .collect();
+    let frames: Vec<(u32, Parts)> = dataset.frames[..TIMESTEPS]
         .iter()
         .map(|f| (f.frame, frame_images(&dataset, f.frame)))
         .collect();
@@ -43,9 +45,17 @@ fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answe
                         loop {
                             tries += 1;
                             assert!(tries < MAX_TRIES, "timestep {frame} never got in");
-                            let response = post_frame(&client, &url, session, form(&frame.to_string(), images));
+                            let response = post_frame(
+                                &client,
+                                &url,
+                                session,
+                                form(&frame.to_string(), images),
+                            );
                             let status = response.status().as_u16();
-                            let retry_after = response.headers().get("retry-after").map(|v| v.to_str().unwrap().to_owned());
+                            let retry_after = response
+                                .headers()
+                                .get("retry-after")
+                                .map(|v| v.to_str().unwrap().to_owned());
                             let body: Value = response.json().unwrap();
                             match status {
                                 200 => {
@@ -70,15 +80,38 @@ fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answe
         workers.into_iter().map(|w| w.join().unwrap()).sum()
     });
 
-    assert!(refused > 0, "{CLIENTS} clients against a queue of one were never refused");
+    assert!(
+        refused > 0,
+        "{CLIENTS} clients against a queue of one were never refused"
+    );
     for session in &sessions {
         let (_, info) = get_json(&client, &format!("{url}/v1/sessions/{session}"));
-        assert_eq!(info["frames_processed"].as_u64(), Some(TIMESTEPS as u64), "{info}");
-        assert_eq!(info["last_timestep"].as_u64(), Some(frames[TIMESTEPS - 1].0 as u64));
+        assert_eq!(
+            info["frames_processed"].as_u64(),
+            Some(TIMESTEPS as u64),
+            "{info}"
+        );
+        assert_eq!(
+            info["last_timestep"].as_u64(),
+            Some(frames[TIMESTEPS - 1].0 as u64)
+        );
     }
-    let metrics = client.get(format!("{url}/metrics")).send().unwrap().text().unwrap();
-    assert!(metrics.contains(&format!("mcmot_rejected_requests_total{{reason=\"queue_full\"}} {refused}")), "{metrics}");
+    let metrics = client
+        .get(format!("{url}/metrics"))
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert!(
+        metrics.contains(&format!(
+            "mcmot_rejected_requests_total{{reason=\"queue_full\"}} {refused}"
+        )),
+        "{metrics}"
+    );
     assert!(metrics.contains("mcmot_queue_depth 0"), "{metrics}");
     let growth_mib = resident_kib(server.pid()).saturating_sub(memory_before) / 1024;
-    assert!(growth_mib < 512, "the server grew by {growth_mib} MiB under load");
+    assert!(
+        growth_mib < 512,
+        "the server grew by {growth_mib} MiB under load"
+    );
 }

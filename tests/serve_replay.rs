@@ -34,31 +34,81 @@ fn replay_through_the_server_writes_the_files_track_writes() {
     let server = fixture.serve(&[]);
     let replayed = fixture.dir.path().join("replayed");
     let tracked = fixture.dir.path().join("tracked");
-    run_ok(&["replay", "--server", &server.url, "--data", path(&fixture.data), "--split", "all", "--out", path(&replayed)]);
     run_ok(&[
-        "track", "--model", path(&fixture.checkpoint), "--data", path(&fixture.data), "--split", "all",
-        "--out", path(&tracked), "--det-thresh", THRESHOLD, "--track-thresh", THRESHOLD, "--reid-thresh", THRESHOLD,
+        "replay",
+        "--server",
+        &server.url,
+        "--data",
+        path(&fixture.data),
+        "--split",
+        "all",
+        "--out",
+        path(&replayed),
+    ]);
+    run_ok(&[
+        "track",
+        "--model",
+        path(&fixture.checkpoint),
+        "--data",
+        path(&fixture.data),
+        "--split",
+        "all",
+        "--out",
+        path(&tracked),
+        "--det-thresh",
+        THRESHOLD,
+        "--track-thresh",
+        THRESHOLD,
+        "--reid-thresh",
+        THRESHOLD,
     ]);
     let (replayed_files, tracked_files) = (files_under(&replayed), files_under(&tracked));
     let names: Vec<&str> = tracked_files.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["mot/C1.txt", "mot/C5.txt", "tracks_bev.csv"]);
-    let rows = String::from_utf8(tracked_files[2].1.clone()).unwrap().lines().count() - 1;
-    assert!(rows > 5, "a comparison worth making needs tracks: {rows} rows");
+    let rows = String::from_utf8(tracked_files[2].1.clone())
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(
+        rows > 5,
+        "a comparison worth making needs tracks: {rows} rows"
+    );
     for ((name, replay_bytes), (_, track_bytes)) in replayed_files.iter().zip(&tracked_files) {
-        assert!(replay_bytes == track_bytes, "{name} differs between replay and track");
+        assert!(
+            replay_bytes == track_bytes,
+            "{name} differs between replay and track"
+        );
     }
     assert_eq!(replayed_files.len(), tracked_files.len());
     // The service's answers score like any prediction directory; the session was closed.
-    run_ok(&["eval", "--data", path(&fixture.data), "--pred", path(&replayed), "--split", "all"]);
+    run_ok(&[
+        "eval",
+        "--data",
+        path(&fixture.data),
+        "--pred",
+        path(&replayed),
+        "--split",
+        "all",
+    ]);
     let (_, sessions) = get_json(&client(), &format!("{}/v1/sessions", server.url));
     assert!(sessions["sessions"].as_array().unwrap().is_empty());
 }
 
 /// A frames request whose body is held back until the server has started on it.
-fn multipart_request(host: &str, session: &str, timestep: u32, images: &[(String, Vec<u8>)]) -> (Vec<u8>, Vec<u8>) {
+fn multipart_request(
+    host: &str,
+    session: &str,
+    timestep: u32,
+    images: &[(String, Vec<u8>)],
+) -> (Vec<u8>, Vec<u8>) {
     let boundary = "mcmotTestBoundary";
     let mut body = Vec::new();
-    write!(body, "--{boundary}\r\nContent-Disposition: form-data; name=\"timestep\"\r\n\r\n{timestep}\r\n").unwrap();
+    write!(
+        body,
+        "--{boundary}\r\nContent-Disposition: form-data; name=\"timestep\"\r\n\r\n{timestep}\r\n"
+    )
+    .unwrap();
     for (camera, bytes) in images {
         write!(
             body,
@@ -85,7 +135,15 @@ fn sigterm_during_a_replay_answers_requests_in_flight_and_exits_0() {
     let held_session = open_session(&client, &server.url, &inline_session(&dataset));
 
     let mut replay = Command::new(BIN)
-        .args(["replay", "--server", &server.url, "--data", path(&fixture.data), "--split", "all"])
+        .args([
+            "replay",
+            "--server",
+            &server.url,
+            "--data",
+            path(&fixture.data),
+            "--split",
+            "all",
+        ])
         .args(["--out", path(&fixture.dir.path().join("replayed"))])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -94,7 +152,11 @@ fn sigterm_during_a_replay_answers_requests_in_flight_and_exits_0() {
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
         let (_, list) = get_json(&client, &format!("{}/v1/sessions", server.url));
-        let replaying = list["sessions"].as_array().unwrap().iter().any(|s| s["frames_processed"].as_u64() >= Some(2));
+        let replaying = list["sessions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s["frames_processed"].as_u64() >= Some(2));
         if replaying {
             break;
         }
@@ -105,24 +167,40 @@ fn sigterm_during_a_replay_answers_requests_in_flight_and_exits_0() {
     // A request the server is reading when the signal comes: its 100 Continue proves it.
     let host = server.url.trim_start_matches("http://").to_owned();
     let mut stream = TcpStream::connect(&host).unwrap();
-    stream.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(60)))
+        .unwrap();
     let frame = dataset.frames[0].frame;
-    let (head, body) = multipart_request(&host, &held_session, frame, &frame_images(&dataset, frame));
+    let (head, body) =
+        multipart_request(&host, &held_session, frame, &frame_images(&dataset, frame));
     stream.write_all(&head).unwrap();
     let mut interim = [0u8; 25];
     stream.read_exact(&mut interim).unwrap();
-    assert!(interim.starts_with(b"HTTP/1.1 100 Continue"), "{}", String::from_utf8_lossy(&interim));
+    assert!(
+        interim.starts_with(b"HTTP/1.1 100 Continue"),
+        "{}",
+        String::from_utf8_lossy(&interim)
+    );
 
     server.terminate();
     stream.write_all(&body).unwrap();
     let mut answer = String::new();
     stream.read_to_string(&mut answer).unwrap();
     let answer = answer.trim_start_matches("\r\n");
-    assert!(answer.starts_with("HTTP/1.1 200 OK"), "the request in flight was answered: {answer}");
-    assert!(answer.contains(&format!("\"timestep\":{frame}")), "{answer}");
+    assert!(
+        answer.starts_with("HTTP/1.1 200 OK"),
+        "the request in flight was answered: {answer}"
+    );
+    assert!(
+        answer.contains(&format!("\"timestep\":{frame}")),
+        "{answer}"
+    );
 
     let status = server.wait_exit();
     assert!(status.success(), "mcmot serve exited with {status}");
     // The replay's own requests were answered or refused, never left hanging.
-    assert!(wait_bounded(&mut replay, Duration::from_secs(60)).is_some(), "the replay hung");
+    assert!(
+        wait_bounded(&mut replay, Duration::from_secs(60)).is_some(),
+        "the replay hung"
+    );
 }

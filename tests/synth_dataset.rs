@@ -76,7 +76,12 @@ fn every_box_is_the_clipped_projection_of_its_cylinder() {
                 frame.frame,
                 person.person_id
             );
-            assert!(person.views.iter().any(Option::is_some), "frame {}: person {} is annotated but seen nowhere", frame.frame, person.person_id);
+            assert!(
+                person.views.iter().any(Option::is_some),
+                "frame {}: person {} is annotated but seen nowhere",
+                frame.frame,
+                person.person_id
+            );
         }
         for person in &frame.persons {
             let cylinder = true_frame

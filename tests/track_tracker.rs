@@ -3,36 +3,77 @@ use mcmot::geometry::Cylinder;
 use mcmot::track::*;
 
 fn out(score: f64, x: f64, y: f64) -> QueryOutput {
-    QueryOutput { score, cylinder: Cylinder { x, y, height: 1.7, radius: 0.3 }, embedding: vec![x as f32, y as f32] }
+    QueryOutput {
+        score,
+        cylinder: Cylinder {
+            x,
+            y,
+            height: 1.7,
+            radius: 0.3,
+        },
+        embedding: vec![x as f32, y as f32],
+    }
 }
 
 fn ids(t: &Tracker, status: TrackStatus) -> Vec<u64> {
-    t.tracks().iter().filter(|t| t.status == status).map(|t| t.id).collect()
+    t.tracks()
+        .iter()
+        .filter(|t| t.status == status)
+        .map(|t| t.id)
+        .collect()
 }
 
 #[test]
 fn detections_start_tracks_and_duplicates_are_suppressed() {
     let mut t = Tracker::new(TrackerConfig::default());
-    t.update(&[], &[out(0.9, 0.0, 0.0), out(0.8, 0.1, 0.0), out(0.3, 5.0, 5.0), out(0.7, 2.0, 0.0)]).unwrap();
+    t.update(
+        &[],
+        &[
+            out(0.9, 0.0, 0.0),
+            out(0.8, 0.1, 0.0),
+            out(0.3, 5.0, 5.0),
+            out(0.7, 2.0, 0.0),
+        ],
+    )
+    .unwrap();
     assert_eq!(ids(&t, TrackStatus::Active), [1, 2]);
     assert_eq!(t.tracks()[1].cylinder.x, 2.0);
     // A new detection on top of a kept track is a duplicate; one 1 m away is a new person.
-    t.update(&[out(0.9, 0.05, 0.0), out(0.9, 2.0, 0.0)], &[out(0.95, 0.1, 0.1), out(0.9, 1.0, 0.0)]).unwrap();
+    t.update(
+        &[out(0.9, 0.05, 0.0), out(0.9, 2.0, 0.0)],
+        &[out(0.95, 0.1, 0.1), out(0.9, 1.0, 0.0)],
+    )
+    .unwrap();
     assert_eq!(ids(&t, TrackStatus::Active), [1, 2, 3]);
-    assert_eq!(t.tracks()[0].cylinder.x, 0.05, "the track follows its query's output");
+    assert_eq!(
+        t.tracks()[0].cylinder.x,
+        0.05,
+        "the track follows its query's output"
+    );
     assert_eq!(t.track_queries()[0].embedding, [0.05f32, 0.0]);
 }
 
 #[test]
 fn tracks_sleep_wake_up_under_their_id_and_expire() {
-    let config = TrackerConfig { inactive_patience: 2, ..TrackerConfig::default() };
+    let config = TrackerConfig {
+        inactive_patience: 2,
+        ..TrackerConfig::default()
+    };
     let mut t = Tracker::new(config);
     t.update(&[], &[out(0.9, 0.0, 0.0)]).unwrap();
     t.update(&[out(0.2, 0.0, 0.0)], &[]).unwrap();
     assert_eq!(ids(&t, TrackStatus::Inactive), [1]);
-    assert_eq!(t.tracks()[0].cylinder.x, 0.0, "a sleeping track keeps its last confident cylinder");
+    assert_eq!(
+        t.tracks()[0].cylinder.x,
+        0.0,
+        "a sleeping track keeps its last confident cylinder"
+    );
     t.update(&[out(0.9, 0.4, 0.0)], &[]).unwrap();
-    assert_eq!(ids(&t, TrackStatus::Active), [1], "revived under the same id");
+    assert_eq!(
+        ids(&t, TrackStatus::Active),
+        [1],
+        "revived under the same id"
+    );
     // Asleep for `inactive_patience` steps: gone, and its id is never given out again.
     for _ in 0..3 {
         let outputs: Vec<_> = t.tracks().iter().map(|_| out(0.1, 0.4, 0.0)).collect();
@@ -54,8 +95,15 @@ fn a_mismatched_output_count_is_an_error_and_changes_nothing() {
 
 #[test]
 fn bad_tracker_config_is_rejected() {
-    let bad = TrackerConfig { det_thresh: 1.5, ..TrackerConfig::default() };
-    assert!(bad.validate().unwrap_err().to_string().contains("det_thresh"));
+    let bad = TrackerConfig {
+        det_thresh: 1.5,
+        ..TrackerConfig::default()
+    };
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("det_thresh"));
 }
 
 #[test]
@@ -69,13 +117,21 @@ fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
             dets.pop(); // the second walker is missed once
         }
         sort.update(&dets).unwrap();
-        let mut active: Vec<(u64, f64)> = sort.tracks().filter(|t| t.status == TrackStatus::Active).map(|t| (t.id, t.cylinder.y)).collect();
+        let mut active: Vec<(u64, f64)> = sort
+            .tracks()
+            .filter(|t| t.status == TrackStatus::Active)
+            .map(|t| (t.id, t.cylinder.y))
+            .collect();
         active.sort_by_key(|a| a.0);
         seen.push(active);
     }
     for (step, active) in seen.iter().enumerate() {
         let expected: Vec<u64> = if step == 6 { vec![1] } else { vec![1, 2] };
-        assert_eq!(active.iter().map(|a| a.0).collect::<Vec<_>>(), expected, "step {step}");
+        assert_eq!(
+            active.iter().map(|a| a.0).collect::<Vec<_>>(),
+            expected,
+            "step {step}"
+        );
     }
     assert!(seen[11][1].1 > 2.0, "id 2 is still the walker at y = 3");
 }

@@ -14,11 +14,23 @@ use std::process::Command;
 
 #[test]
 fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
+    // One thread: the same float reductions, hence the same trajectory, on every machine.
+    tch::set_num_threads(1);
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
-        .args(["synth", "--frames", "10", "--seed", "3", "--people", "3", "--cameras", "C1,C5"])
+        .args([
+            "synth",
+            "--frames",
+            "10",
+            "--seed",
+            "3",
+            "--people",
+            "3",
+            "--cameras",
+            "C1,C5",
+        ])
         .args(["--width", "192", "--height", "108", "--out"])
         .arg(&data)
         .current_dir(&repo)
@@ -27,7 +39,15 @@ fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
     assert!(status.success());
 
     let out = dir.path().join("run");
-    let options = TrainOptions { data: data.clone(), scene: None, out: out.clone(), resume: false, stop_at: None, cameras: None, progress: false };
+    let options = TrainOptions {
+        data: data.clone(),
+        scene: None,
+        out: out.clone(),
+        resume: false,
+        stop_at: None,
+        cameras: None,
+        progress: false,
+    };
     let config = TrainConfig::read(&repo.join("configs/train/tiny-overfit.toml")).unwrap();
     let mut trainer = Trainer::new(config, &options).unwrap();
     trainer.train(&options).unwrap();
@@ -36,11 +56,21 @@ fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
     let losses: Vec<f64> = std::fs::read_to_string(out.join(LOG))
         .unwrap()
         .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok()?.get("losses")?.get("loss")?.as_f64())
+        .filter_map(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()?
+                .get("losses")?
+                .get("loss")?
+                .as_f64()
+        })
         .collect();
     let tail = &losses[losses.len() - 50..];
     let late = tail.iter().sum::<f64>() / tail.len() as f64;
-    assert!(late < 0.25 * losses[0], "loss {} at the start, {late} at the end", losses[0]);
+    assert!(
+        late < 0.25 * losses[0],
+        "loss {} at the start, {late} at the end",
+        losses[0]
+    );
 
     let model = checkpoint::load(&out.join(BEST), tch::Device::Cpu).unwrap();
     let dataset = mcmot::dataset::Dataset::open(&data, None).unwrap();
@@ -54,6 +84,12 @@ fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
         progress: false,
     };
     let rows = run.run().unwrap();
-    let metrics = score_bev(&dataset, Split::Train, &rows, 1.0).unwrap().metrics();
-    assert!(metrics.idf1 >= 0.95, "IDF1 {} on the training sequence", metrics.idf1);
+    let metrics = score_bev(&dataset, Split::Train, &rows, 1.0)
+        .unwrap()
+        .metrics();
+    assert!(
+        metrics.idf1 >= 0.95,
+        "IDF1 {} on the training sequence",
+        metrics.idf1
+    );
 }

@@ -10,8 +10,24 @@ fn repo() -> PathBuf {
 
 fn synth(out: &Path, frames: u32) {
     let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
-        .args(["synth", "--frames", &frames.to_string(), "--seed", "3", "--people", "3"])
-        .args(["--cameras", "C1,C5", "--width", "192", "--height", "108", "--out"])
+        .args([
+            "synth",
+            "--frames",
+            &frames.to_string(),
+            "--seed",
+            "3",
+            "--people",
+            "3",
+        ])
+        .args([
+            "--cameras",
+            "C1,C5",
+            "--width",
+            "192",
+            "--height",
+            "108",
+            "--out",
+        ])
         .arg(out)
         .current_dir(repo())
         .status()
@@ -39,13 +55,28 @@ fn short_recipe(dir: &Path, steps: u64) -> PathBuf {
 }
 
 fn options(data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> TrainOptions {
-    TrainOptions { data: data.into(), scene: None, out: out.into(), resume, stop_at, cameras: None, progress: false }
+    TrainOptions {
+        data: data.into(),
+        scene: None,
+        out: out.into(),
+        resume,
+        stop_at,
+        cameras: None,
+        progress: false,
+    }
 }
 
 fn parameters(trainer: &Trainer) -> Vec<(String, Vec<f32>)> {
-    let mut vars: Vec<_> = trainer.model().var_store().variables().into_iter().collect();
+    let mut vars: Vec<_> = trainer
+        .model()
+        .var_store()
+        .variables()
+        .into_iter()
+        .collect();
     vars.sort_by(|a, b| a.0.cmp(&b.0));
-    vars.into_iter().map(|(n, t)| (n, Vec::<f32>::try_from(t.flatten(0, -1)).unwrap())).collect()
+    vars.into_iter()
+        .map(|(n, t)| (n, Vec::<f32>::try_from(t.flatten(0, -1)).unwrap()))
+        .collect()
 }
 
 #[test]
@@ -57,14 +88,30 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     let recipe = short_recipe(dir.path(), 4);
 
     let whole = dir.path().join("whole");
-    let mut uninterrupted = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &whole, false, None)).unwrap();
-    uninterrupted.train(&options(&data, &whole, false, None)).unwrap();
+    let mut uninterrupted = Trainer::new(
+        TrainConfig::read(&recipe).unwrap(),
+        &options(&data, &whole, false, None),
+    )
+    .unwrap();
+    uninterrupted
+        .train(&options(&data, &whole, false, None))
+        .unwrap();
 
     let parts = dir.path().join("parts");
-    let mut first = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &parts, false, Some(3))).unwrap();
-    first.train(&options(&data, &parts, false, Some(3))).unwrap();
+    let mut first = Trainer::new(
+        TrainConfig::read(&recipe).unwrap(),
+        &options(&data, &parts, false, Some(3)),
+    )
+    .unwrap();
+    first
+        .train(&options(&data, &parts, false, Some(3)))
+        .unwrap();
     drop(first);
-    let mut resumed = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &parts, true, None)).unwrap();
+    let mut resumed = Trainer::new(
+        TrainConfig::read(&recipe).unwrap(),
+        &options(&data, &parts, true, None),
+    )
+    .unwrap();
     resumed.train(&options(&data, &parts, true, None)).unwrap();
 
     let (a, b) = (parameters(&uninterrupted), parameters(&resumed));
@@ -75,9 +122,18 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     let log = std::fs::read_to_string(parts.join("log.jsonl")).unwrap();
     let steps: Vec<u64> = log
         .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok()?.get("step")?.as_u64())
+        .filter_map(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()?
+                .get("step")?
+                .as_u64()
+        })
         .collect();
-    assert_eq!(steps, [1, 2, 3, 4], "every step logged once across the two runs");
+    assert_eq!(
+        steps,
+        [1, 2, 3, 4],
+        "every step logged once across the two runs"
+    );
     assert!(log.contains("\"lr\"") && log.contains("\"backbone\"") && log.contains("\"heatmap\""));
 }
 
@@ -87,19 +143,40 @@ fn bad_training_input_is_a_clear_error() {
     let recipe = short_recipe(dir.path(), 2);
     let empty = dir.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
-    std::fs::copy(repo().join("configs/scenes/wildtrack.toml"), empty.join("scene.toml")).unwrap();
+    std::fs::copy(
+        repo().join("configs/scenes/wildtrack.toml"),
+        empty.join("scene.toml"),
+    )
+    .unwrap();
     let copy_calibration = |to: &Path| {
-        let status = Command::new("cp").arg("-r").arg(repo().join("configs/scenes/wildtrack/calibrations")).arg(to).status().unwrap();
+        let status = Command::new("cp")
+            .arg("-r")
+            .arg(repo().join("configs/scenes/wildtrack/calibrations"))
+            .arg(to)
+            .status()
+            .unwrap();
         assert!(status.success());
     };
     copy_calibration(&empty.join("calibrations"));
-    let err = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&empty, &dir.path().join("o"), false, None)).err().unwrap();
+    let err = Trainer::new(
+        TrainConfig::read(&recipe).unwrap(),
+        &options(&empty, &dir.path().join("o"), false, None),
+    )
+    .err()
+    .unwrap();
     assert!(format!("{err:#}").contains("no training frames"), "{err:#}");
 
     let unknown = dir.path().join("unknown.toml");
     std::fs::write(&unknown, "model = \"no-such-model.toml\"\nsteps = 2\n").unwrap();
-    let err = TrainConfig::read(&unknown).unwrap().model_config().unwrap_err();
-    assert!(format!("{err:#}").contains("field `model`") && format!("{err:#}").contains("no-such-model.toml"), "{err:#}");
+    let err = TrainConfig::read(&unknown)
+        .unwrap()
+        .model_config()
+        .unwrap_err();
+    assert!(
+        format!("{err:#}").contains("field `model`")
+            && format!("{err:#}").contains("no-such-model.toml"),
+        "{err:#}"
+    );
 
     let zero = dir.path().join("zero.toml");
     std::fs::write(&zero, "model = \"x.toml\"\nsteps = 0\n").unwrap();
@@ -118,8 +195,21 @@ fn bad_training_input_is_a_clear_error() {
         .status()
         .unwrap();
     assert!(status.success());
-    std::fs::write(out.join("state.json"), r#"{"step": 1, "best_idf1": 0.0, "tracker": {}}"#).unwrap();
-    let mut trainer = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options(&data, &out, true, None)).unwrap();
-    let err = trainer.train(&options(&data, &out, true, None)).unwrap_err();
-    assert!(format!("{err:#}").contains("does not fit this config"), "{err:#}");
+    std::fs::write(
+        out.join("state.json"),
+        r#"{"step": 1, "best_idf1": 0.0, "tracker": {}}"#,
+    )
+    .unwrap();
+    let mut trainer = Trainer::new(
+        TrainConfig::read(&recipe).unwrap(),
+        &options(&data, &out, true, None),
+    )
+    .unwrap();
+    let err = trainer
+        .train(&options(&data, &out, true, None))
+        .unwrap_err();
+    assert!(
+        format!("{err:#}").contains("does not fit this config"),
+        "{err:#}"
+    );
 }

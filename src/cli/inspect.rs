@@ -102,16 +102,37 @@ pub fn run(args: InspectArgs) -> Result<()> {
     println!("dataset      {}", dataset.root.display());
     println!("scene        {}", dataset.scene.name);
     println!("frames       {}{first_last}", report.frames);
-    println!("cameras      {} ({}x{})", report.cameras.join(" "), dataset.scene.image_width, dataset.scene.image_height);
+    println!(
+        "cameras      {} ({}x{})",
+        report.cameras.join(" "),
+        dataset.scene.image_width,
+        dataset.scene.image_height
+    );
     println!("identities   {}", report.identities);
     let p = &report.persons_per_frame;
-    println!("per frame    mean {:.1}  min {}  max {}", p.mean, p.min, p.max);
-    let boxes: Vec<String> = report.visible_boxes.iter().map(|(c, n)| format!("{c}:{n}")).collect();
+    println!(
+        "per frame    mean {:.1}  min {}  max {}",
+        p.mean, p.min, p.max
+    );
+    let boxes: Vec<String> = report
+        .visible_boxes
+        .iter()
+        .map(|(c, n)| format!("{c}:{n}"))
+        .collect();
     println!("boxes        {}", boxes.join("  "));
-    for (name, s) in [("height", &report.target_height), ("radius", &report.target_radius)] {
-        println!("target {name} mean {:.3} m  min {:.3}  max {:.3}", s.mean, s.min, s.max);
+    for (name, s) in [
+        ("height", &report.target_height),
+        ("radius", &report.target_radius),
+    ] {
+        println!(
+            "target {name} mean {:.3} m  min {:.3}  max {:.3}",
+            s.mean, s.min, s.max
+        );
     }
     let a = &report.area;
-    println!("area         x [{}, {}] m, y [{}, {}] m", a.xmin, a.xmax, a.ymin, a.ymax);
+    println!(
+        "area         x [{}, {}] m, y [{}, {}] m",
+        a.xmin, a.xmax, a.ymin, a.ymax
+    );
     Ok(())
 }

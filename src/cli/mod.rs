@@ -3,18 +3,22 @@ pub mod draw;
 pub mod eval;
 pub mod init;
 pub mod inspect;
-pub mod track;
-pub mod train;
 pub mod metrics;
 pub mod model_info;
 pub mod replay;
 pub mod serve;
 pub mod synth;
+pub mod track;
+pub mod train;
 
 use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
-#[command(name = "mcmot", version, about = "Multi-camera multi-object tracking in 3D")]
+#[command(
+    name = "mcmot",
+    version,
+    about = "Multi-camera multi-object tracking in 3D"
+)]
 pub struct Cli {
     /// Log as JSON lines instead of human-readable text.
     #[arg(long, global = true)]

@@ -28,16 +28,20 @@ pub struct ReplayArgs {
     pub scene: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "test")]
     pub split: Split,
-    /// Output directory (default: `replay` under the dataset).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "out/replay")]
+    pub out: PathBuf,
 }
 
 pub fn run(args: ReplayArgs) -> Result<()> {
     let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
     let frames = dataset.split(args.split);
     if frames.is_empty() {
-        bail!("dataset {}: the {:?} split has no frames", dataset.root.display(), args.split);
+        bail!(
+            "dataset {}: the {:?} split has no frames",
+            dataset.root.display(),
+            args.split
+        );
     }
     let base = args.server.trim_end_matches('/').to_owned();
     let client = Client::builder()
@@ -47,12 +51,21 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     let a = dataset.scene.area;
     let request = CreateSession {
         scene: None,
-        cameras: Some(dataset.cameras.iter().map(InlineCamera::from_camera).collect()),
+        cameras: Some(
+            dataset
+                .cameras
+                .iter()
+                .map(InlineCamera::from_camera)
+                .collect(),
+        ),
         area: Some(a),
         left_handed_world: dataset.scene.left_handed_world,
     };
     let session: SessionInfo = expect_json(
-        client.post(format!("{base}/v1/sessions")).json(&request).send(),
+        client
+            .post(format!("{base}/v1/sessions"))
+            .json(&request)
+            .send(),
         "open a session",
     )?;
     let session_url = format!("{base}/v1/sessions/{}", session.session_id);
@@ -72,31 +85,41 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         .delete(&session_url)
         .send()
         .context("cannot close the session")?;
-    let out = args.out.unwrap_or_else(|| dataset.root.join("replay"));
-    write_predictions(&out, &dataset, &rows)?;
+    write_predictions(&args.out, &dataset, &rows)?;
     println!(
         "replayed {} frames through {base}: {} track rows -> {}",
         frames.len(),
         rows.len(),
-        out.display()
+        args.out.display()
     );
     Ok(())
 }
 
 /// One timestep with the dataset's frame number as `timestep`; waits out a full queue.
-fn post_timestep(client: &Client, session_url: &str, dataset: &Dataset, frame: u32) -> Result<FrameAnswer> {
+fn post_timestep(
+    client: &Client,
+    session_url: &str,
+    dataset: &Dataset,
+    frame: u32,
+) -> Result<FrameAnswer> {
     let parts = (0..dataset.cameras.len())
         .map(|camera| {
             let path = dataset.image_path(frame, camera)?;
-            let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            let bytes =
+                std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
             Ok((dataset.cameras[camera].name.clone(), path, bytes))
         })
         .collect::<Result<Vec<_>>>()?;
     for _ in 0..QUEUE_FULL_RETRIES {
         let mut form = multipart::Form::new().text("timestep", frame.to_string());
         for (camera, path, bytes) in &parts {
-            let file_name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-            form = form.part(camera.clone(), multipart::Part::bytes(bytes.clone()).file_name(file_name));
+            let file_name = path
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            form = form.part(
+                camera.clone(),
+                multipart::Part::bytes(bytes.clone()).file_name(file_name),
+            );
         }
         let response = client
             .post(format!("{session_url}/frames"))
@@ -124,10 +147,15 @@ fn retry_after(response: &Response) -> Option<u64> {
         .ok()
 }
 
-fn expect_json<T: serde::de::DeserializeOwned>(response: reqwest::Result<Response>, what: &str) -> Result<T> {
+fn expect_json<T: serde::de::DeserializeOwned>(
+    response: reqwest::Result<Response>,
+    what: &str,
+) -> Result<T> {
     let response = response.with_context(|| format!("cannot {what}: the server did not answer"))?;
     let status = response.status();
-    let text = response.text().with_context(|| format!("cannot {what}: no answer body"))?;
+    let text = response
+        .text()
+        .with_context(|| format!("cannot {what}: no answer body"))?;
     if !status.is_success() {
         bail!("cannot {what}: the server answered {status}: {text}");
     }

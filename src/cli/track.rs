@@ -3,8 +3,8 @@
 use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::write_predictions;
 use crate::model::checkpoint;
-use crate::track::stored_config::read_tracker_config;
 use crate::track::offline::{camera_indices, OfflineRun};
+use crate::track::stored_config::read_tracker_config;
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -87,7 +87,11 @@ pub fn run(args: TrackArgs) -> Result<()> {
         ids.len(),
         args.out.display()
     );
-    println!("score it: mcmot eval --data {} --pred {}", args.data.display(), args.out.display());
+    println!(
+        "score it: mcmot eval --data {} --pred {}",
+        args.data.display(),
+        args.out.display()
+    );
     Ok(())
 }
 

@@ -50,10 +50,17 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if reached == steps {
         let best = args.out.join(BEST);
         let tracker = trainer.choose_det_thresh(&best)?;
-        println!("det_thresh chosen on validation: {} (stored in {})", tracker.det_thresh, best.display());
+        println!(
+            "det_thresh chosen on validation: {} (stored in {})",
+            tracker.det_thresh,
+            best.display()
+        );
     }
     if let Some(last) = validations.last() {
-        println!("last validation (step {}): IDF1 {:.3}, MOTA {:.3}", last.step, last.idf1, last.mota);
+        println!(
+            "last validation (step {}): IDF1 {:.3}, MOTA {:.3}",
+            last.step, last.idf1, last.mota
+        );
     }
     println!(
         "trained to step {reached} in {:.0} s -> {} ({}, {}, {})",

@@ -73,7 +73,10 @@ pub fn read_annotation(
             })?;
             let values = [view.xmin, view.ymin, view.xmax, view.ymax];
             if !values.iter().all(|v| v.is_finite()) {
-                bail!("{}: entry {index}: field `views`: non-finite box", context());
+                bail!(
+                    "{}: entry {index}: field `views`: non-finite box",
+                    context()
+                );
             }
             if values.iter().all(|&v| v == -1.0) {
                 continue;

@@ -20,8 +20,8 @@ impl Grid {
         if self.width == 0 || self.height == 0 {
             bail!("field `grid`: width and height must be positive");
         }
-        if !(self.cell.is_finite() && self.cell > 0.0) || !self.origin.iter().all(|v| v.is_finite())
-        {
+        let cell_ok = self.cell.is_finite() && self.cell > 0.0;
+        if !cell_ok || !self.origin.iter().all(|v| v.is_finite()) {
             bail!("field `grid`: cell must be positive and origin finite");
         }
         Ok(())
@@ -45,7 +45,8 @@ impl Grid {
     pub fn to_position_id(&self, x: f64, y: f64) -> Option<i64> {
         let gx = ((x - self.origin[0]) / self.cell).round();
         let gy = ((y - self.origin[1]) / self.cell).round();
-        let inside = (0.0..self.width as f64).contains(&gx) && (0.0..self.height as f64).contains(&gy);
+        let inside =
+            (0.0..self.width as f64).contains(&gx) && (0.0..self.height as f64).contains(&gy);
         inside.then(|| gy as i64 * self.width as i64 + gx as i64)
     }
 }

@@ -103,7 +103,9 @@ impl SceneConfig {
             bail!("fields `image_width`/`image_height`: must be positive");
         }
         let a = &self.area;
-        let finite = [a.xmin, a.xmax, a.ymin, a.ymax].iter().all(|v| v.is_finite());
+        let finite = [a.xmin, a.xmax, a.ymin, a.ymax]
+            .iter()
+            .all(|v| v.is_finite());
         if !finite || a.xmin >= a.xmax || a.ymin >= a.ymax {
             bail!("field `area`: needs finite xmin < xmax and ymin < ymax");
         }
@@ -112,9 +114,10 @@ impl SceneConfig {
 
     /// The scene's own calibration directory, resolved against the config file.
     pub fn calibration_root(&self) -> Result<PathBuf> {
-        let rel = self.calibrations.as_ref().with_context(|| {
-            format!("scene `{}`: field `calibrations` is not set", self.name)
-        })?;
+        let rel = self
+            .calibrations
+            .as_ref()
+            .with_context(|| format!("scene `{}`: field `calibrations` is not set", self.name))?;
         let base = self
             .source
             .as_ref()

@@ -32,7 +32,11 @@ pub fn person_target(
             Some((touches_border(bbox, camera), cylinder))
         })
         .collect();
-    let whole: Vec<Cylinder> = per_view.iter().filter(|(cut, _)| !cut).map(|(_, c)| *c).collect();
+    let whole: Vec<Cylinder> = per_view
+        .iter()
+        .filter(|(cut, _)| !cut)
+        .map(|(_, c)| *c)
+        .collect();
     let chosen: Vec<Cylinder> = if whole.is_empty() {
         per_view.iter().map(|(_, c)| *c).collect()
     } else {
@@ -56,7 +60,12 @@ fn mean_cylinder(cylinders: &[Cylinder]) -> Option<Cylinder> {
     }
     let n = cylinders.len() as f64;
     let sum = cylinders.iter().fold([0.0; 4], |acc, c| {
-        [acc[0] + c.x, acc[1] + c.y, acc[2] + c.height, acc[3] + c.radius]
+        [
+            acc[0] + c.x,
+            acc[1] + c.y,
+            acc[2] + c.height,
+            acc[3] + c.radius,
+        ]
     });
     let mean = Cylinder {
         x: sum[0] / n,

@@ -66,7 +66,12 @@ impl Dataset {
         frame
             .persons
             .iter()
-            .filter_map(|p| Some((p.person_id, person_target(&self.cameras, &self.scene.grid, p)?)))
+            .filter_map(|p| {
+                Some((
+                    p.person_id,
+                    person_target(&self.cameras, &self.scene.grid, p)?,
+                ))
+            })
             .collect()
     }
 
@@ -79,13 +84,18 @@ impl Dataset {
             .flat_map(|&pad| IMAGE_EXTENSIONS.map(|ext| dir.join(format!("{frame:0pad$}.{ext}"))))
             .find(|p| p.is_file())
             .with_context(|| {
-                format!("dataset {}: no image for camera {id} at frame {frame} in {}", self.root.display(), dir.display())
+                format!(
+                    "dataset {}: no image for camera {id} at frame {frame} in {}",
+                    self.root.display(),
+                    dir.display()
+                )
             })
     }
 
     pub fn load_image(&self, frame: u32, camera: usize) -> Result<image::RgbImage> {
         let path = self.image_path(frame, camera)?;
-        let img = image::open(&path).with_context(|| format!("cannot decode {}", path.display()))?;
+        let img =
+            image::open(&path).with_context(|| format!("cannot decode {}", path.display()))?;
         Ok(img.to_rgb8())
     }
 }
@@ -96,16 +106,26 @@ fn read_frames(root: &Path, scene: &SceneConfig) -> Result<Vec<FrameAnnotation>>
         return Ok(Vec::new());
     }
     let mut frames = Vec::new();
-    for entry in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
+    for entry in
+        std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))?
+    {
         let path = entry?.path();
         if path.extension().and_then(|e| e.to_str()) != Some("json") {
             continue;
         }
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
-        let frame: u32 = stem.parse().with_context(|| {
-            format!("{}: file name is not a frame number", path.display())
-        })?;
-        let persons = read_annotation(&path, scene.cameras.len(), scene.image_width, scene.image_height)?;
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or_default();
+        let frame: u32 = stem
+            .parse()
+            .with_context(|| format!("{}: file name is not a frame number", path.display()))?;
+        let persons = read_annotation(
+            &path,
+            scene.cameras.len(),
+            scene.image_width,
+            scene.image_height,
+        )?;
         frames.push(FrameAnnotation { frame, persons });
     }
     frames.sort_by_key(|f| f.frame);

@@ -20,7 +20,9 @@ impl DatasetWriter {
     /// Creates the folders and writes the calibration of `cameras` (all at one image size)
     /// and a `scene.toml` derived from `scene` for that size, in metres.
     pub fn create(root: &Path, scene: &SceneConfig, cameras: &[Camera]) -> Result<Self> {
-        let first = cameras.first().context("a dataset needs at least one camera")?;
+        let first = cameras
+            .first()
+            .context("a dataset needs at least one camera")?;
         let mut own_scene = scene.clone();
         own_scene.calibrations = None;
         own_scene.metres_per_unit = 1.0;
@@ -30,7 +32,8 @@ impl DatasetWriter {
         let intr_dir = calib.join(&own_scene.intrinsic_dir);
         let extr_dir = calib.join(&own_scene.extrinsic_dir);
         for dir in [&intr_dir, &extr_dir, &root.join(ANNOTATION_DIR)] {
-            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
         }
         for (camera, entry) in cameras.iter().zip(&own_scene.cameras) {
             std::fs::create_dir_all(root.join(IMAGE_DIR).join(&entry.id))?;
@@ -38,7 +41,10 @@ impl DatasetWriter {
                 k: camera.k,
                 distortion: camera.distortion,
             };
-            write_intrinsics(&intr_dir.join(format!("intr_{}.xml", entry.file)), &intrinsics)?;
+            write_intrinsics(
+                &intr_dir.join(format!("intr_{}.xml", entry.file)),
+                &intrinsics,
+            )?;
             let extrinsics = Extrinsics {
                 rvec: camera.rvec,
                 tvec: camera.tvec,
@@ -58,7 +64,9 @@ impl DatasetWriter {
     }
 
     pub fn annotation_path(&self, frame: u32) -> PathBuf {
-        self.root.join(ANNOTATION_DIR).join(format!("{frame:08}.json"))
+        self.root
+            .join(ANNOTATION_DIR)
+            .join(format!("{frame:08}.json"))
     }
 
     /// Where the PNG of camera `camera` (scene order) at `frame` goes.

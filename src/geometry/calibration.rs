@@ -90,10 +90,12 @@ impl Document {
 
     fn exactly<const N: usize>(&self, field: &str) -> Result<[f64; N], CalibrationError> {
         let values = self.numbers(field)?;
-        values
-            .as_slice()
-            .try_into()
-            .map_err(|_| self.error(field, format!("expected {N} numbers, found {}", values.len())))
+        values.as_slice().try_into().map_err(|_| {
+            self.error(
+                field,
+                format!("expected {N} numbers, found {}", values.len()),
+            )
+        })
     }
 }
 
@@ -104,7 +106,10 @@ pub fn read_intrinsics(file: &Path) -> Result<Intrinsics, CalibrationError> {
     if !matches!(coefficients.len(), 4 | 5 | 8 | 12 | 14) {
         return Err(doc.error(
             "distortion_coefficients",
-            format!("expected 4, 5, 8, 12 or 14 numbers, found {}", coefficients.len()),
+            format!(
+                "expected 4, 5, 8, 12 or 14 numbers, found {}",
+                coefficients.len()
+            ),
         ));
     }
     if coefficients.len() > 5 && coefficients[5..].iter().any(|&c| c != 0.0) {

@@ -3,14 +3,19 @@ use nalgebra::{Matrix3, Point2, Point3, Rotation3, Vector3};
 
 /// Points closer than this to the image plane (camera-frame z, metres) count as behind it.
 const MIN_DEPTH: f64 = 1e-6;
-/// Fixed-point iterations for undistortion; OpenCV's default of 5 is too few for 1e-6 accuracy.
-const UNDISTORT_ITERATIONS: usize = 20;
+/// Fixed-point iterations for undistortion; OpenCV's default of 5 is too few for 1e-6 accuracy,
+/// and points far from the centre of a strong lens converge slowly.
+const UNDISTORT_ITERATIONS: usize = 200;
+/// Undistortion stops once an iteration moves the point less than this (normalized units).
+const UNDISTORT_TOLERANCE: f64 = 1e-15;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum GeometryError {
     #[error("camera `{camera}`: field `{field}` is not finite")]
     NonFinite { camera: String, field: &'static str },
-    #[error("camera `{camera}`: field `K` is not invertible (fx, fy must be non-zero and K[2,2] = 1)")]
+    #[error(
+        "camera `{camera}`: field `K` is not invertible (fx, fy must be non-zero and K[2,2] = 1)"
+    )]
     SingularIntrinsics { camera: String },
     #[error("camera `{camera}`: field `{field}` must be positive, got {value}")]
     BadImageSize {
@@ -167,8 +172,12 @@ impl Camera {
             let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
             let dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
             let dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-            x = (xd - dx) / radial;
-            y = (yd - dy) / radial;
+            let (next_x, next_y) = ((xd - dx) / radial, (yd - dy) / radial);
+            let step = (next_x - x).abs().max((next_y - y).abs());
+            (x, y) = (next_x, next_y);
+            if step < UNDISTORT_TOLERANCE {
+                break;
+            }
         }
         (x, y)
     }

@@ -54,7 +54,11 @@ pub fn router(state: AppState) -> Router {
 }
 
 async fn unknown_route() -> ApiError {
-    ApiError::new(StatusCode::NOT_FOUND, "not_found", "no such endpoint; see GET /openapi.yaml")
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "not_found",
+        "no such endpoint; see GET /openapi.yaml",
+    )
 }
 
 async fn method_not_allowed() -> ApiError {
@@ -74,7 +78,9 @@ async fn observe(State(state): State<AppState>, request: Request, next: Next) ->
         .map_or("unmatched", |p| p.as_str())
         .to_owned();
     let method = request.method().to_string();
-    let session_id = session_id_in(request.uri().path()).unwrap_or_default().to_owned();
+    let session_id = session_id_in(request.uri().path())
+        .unwrap_or_default()
+        .to_owned();
     let span = tracing::info_span!("request", %method, %route, session_id = %session_id);
     let start = Instant::now();
     let response = next.run(request).instrument(span.clone()).await;
@@ -86,14 +92,25 @@ async fn observe(State(state): State<AppState>, request: Request, next: Next) ->
         .with_label_values(&[route.as_str(), method.as_str(), status.as_str()])
         .observe(elapsed.as_secs_f64());
     if let Some(RejectionReason(reason)) = response.extensions().get::<RejectionReason>() {
-        state.metrics.rejected_requests.with_label_values(&[reason]).inc();
+        state
+            .metrics
+            .rejected_requests
+            .with_label_values(&[reason])
+            .inc();
     }
     span.in_scope(|| {
-        tracing::info!(status = status.as_u16(), latency_ms = elapsed.as_secs_f64() * 1e3, "answered")
+        tracing::info!(
+            status = status.as_u16(),
+            latency_ms = elapsed.as_secs_f64() * 1e3,
+            "answered"
+        )
     });
     response.into_response()
 }
 
 fn session_id_in(path: &str) -> Option<&str> {
-    path.strip_prefix("/v1/sessions/")?.split('/').next().filter(|id| !id.is_empty())
+    path.strip_prefix("/v1/sessions/")?
+        .split('/')
+        .next()
+        .filter(|id| !id.is_empty())
 }

@@ -10,7 +10,9 @@ pub async fn read_limited(body: Body, limit: usize) -> Result<Bytes, ApiError> {
     let mut kept: Vec<u8> = Vec::new();
     let mut total = 0usize;
     while let Some(chunk) = stream.next().await {
-        let chunk = chunk.map_err(|e| ApiError::malformed("invalid_body", format!("cannot read the body: {e}")))?;
+        let chunk = chunk.map_err(|e| {
+            ApiError::malformed("invalid_body", format!("cannot read the body: {e}"))
+        })?;
         total += chunk.len();
         if total <= limit {
             kept.extend_from_slice(&chunk);

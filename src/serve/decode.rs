@@ -27,7 +27,11 @@ pub fn decode_timestep(
     to_model_input(&decoded, width, height).map_err(|e| ApiError::internal(format!("{e:#}")))
 }
 
-fn decode_image(camera: &Camera, bytes: &[u8], policy: ImageSizePolicy) -> Result<RgbImage, ApiError> {
+fn decode_image(
+    camera: &Camera,
+    bytes: &[u8],
+    policy: ImageSizePolicy,
+) -> Result<RgbImage, ApiError> {
     let field = camera.name.as_str();
     let format = match image::guess_format(bytes) {
         Ok(format @ (ImageFormat::Jpeg | ImageFormat::Png)) => format,
@@ -43,12 +47,19 @@ fn decode_image(camera: &Camera, bytes: &[u8], policy: ImageSizePolicy) -> Resul
             return Err(ApiError::invalid(
                 "invalid_image",
                 field,
-                format!("camera `{field}`: {} bytes that are neither JPEG nor PNG", bytes.len()),
+                format!(
+                    "camera `{field}`: {} bytes that are neither JPEG nor PNG",
+                    bytes.len()
+                ),
             ))
         }
     };
     let undecodable = |e: image::ImageError| {
-        ApiError::invalid("invalid_image", field, format!("camera `{field}`: cannot decode the {format:?} image: {e}"))
+        ApiError::invalid(
+            "invalid_image",
+            field,
+            format!("camera `{field}`: cannot decode the {format:?} image: {e}"),
+        )
     };
     let (width, height) = ImageReader::with_format(Cursor::new(bytes), format)
         .into_dimensions()

@@ -53,7 +53,11 @@ impl ApiError {
     }
 
     /// 422: well-formed, but a value is not acceptable.
-    pub fn invalid(code: &'static str, field: impl Into<String>, message: impl Into<String>) -> Self {
+    pub fn invalid(
+        code: &'static str,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
         Self::new(StatusCode::UNPROCESSABLE_ENTITY, code, message).with_field(field)
     }
 
@@ -78,7 +82,10 @@ impl ApiError {
         Self::new(
             StatusCode::UNSUPPORTED_MEDIA_TYPE,
             "unsupported_media_type",
-            format!("expected content type {expected}, got {}", got.unwrap_or("none")),
+            format!(
+                "expected content type {expected}, got {}",
+                got.unwrap_or("none")
+            ),
         )
         .with_field("content-type")
     }

@@ -30,7 +30,8 @@ impl Metrics {
             Histogram::with_opts(HistogramOpts::new(name, help).buckets(LATENCY_BUCKETS.to_vec()))
                 .expect("valid histogram options")
         };
-        let gauge = |name: &str, help: &str| IntGauge::new(name, help).expect("valid gauge options");
+        let gauge =
+            |name: &str, help: &str| IntGauge::new(name, help).expect("valid gauge options");
         let metrics = Self {
             request_seconds: HistogramVec::new(
                 HistogramOpts::new("http_request_duration_seconds", "HTTP request latency")
@@ -50,7 +51,10 @@ impl Metrics {
             active_sessions: gauge("active_sessions", "Open sessions"),
             active_tracks: gauge("active_tracks", "Active tracks over all sessions"),
             rejected_requests: IntCounterVec::new(
-                Opts::new("rejected_requests_total", "Requests answered with an error, by reason"),
+                Opts::new(
+                    "rejected_requests_total",
+                    "Requests answered with an error, by reason",
+                ),
                 &["reason"],
             )
             .expect("valid counter options"),
@@ -65,7 +69,10 @@ impl Metrics {
             Box::new(metrics.active_tracks.clone()),
             Box::new(metrics.rejected_requests.clone()),
         ] {
-            metrics.registry.register(collector).expect("metric names are unique");
+            metrics
+                .registry
+                .register(collector)
+                .expect("metric names are unique");
         }
         metrics
     }

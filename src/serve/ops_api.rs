@@ -12,7 +12,9 @@ pub const OPENAPI_YAML: &str = include_str!("../../api/openapi.yaml");
 
 /// The process is up and answering.
 pub async fn healthz() -> Json<Health> {
-    Json(Health { status: "ok".into() })
+    Json(Health {
+        status: "ok".into(),
+    })
 }
 
 /// The model is loaded and its worker is running.
@@ -30,13 +32,20 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Readiness>, Ap
 pub async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
     (
         StatusCode::OK,
-        [(header::CONTENT_TYPE, "text/plain; version=0.0.4; charset=utf-8")],
+        [(
+            header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
         state.metrics.render(),
     )
 }
 
 pub async fn openapi() -> impl IntoResponse {
-    (StatusCode::OK, [(header::CONTENT_TYPE, "application/yaml")], OPENAPI_YAML)
+    (
+        StatusCode::OK,
+        [(header::CONTENT_TYPE, "application/yaml")],
+        OPENAPI_YAML,
+    )
 }
 
 pub async fn scenes(State(state): State<AppState>) -> Json<SceneList> {

@@ -31,7 +31,15 @@ impl<J> JobQueue<J> {
     }
 
     fn lock(&self) -> MutexGuard<'_, State<J>> {
-        self.state.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+        self.state
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// A hint for skipping work whose job could not get in; `try_push` decides.
+    pub fn is_full(&self) -> bool {
+        let state = self.lock();
+        state.closed || state.jobs.len() >= self.capacity
     }
 
     /// Hands the job back when the queue is full or closed.
@@ -69,7 +77,10 @@ impl<J> JobQueue<J> {
             if state.closed {
                 return None;
             }
-            state = self.available.wait(state).unwrap_or_else(|poisoned| poisoned.into_inner());
+            state = self
+                .available
+                .wait(state)
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
         }
     }
 
@@ -87,7 +98,9 @@ mod tests {
     #[test]
     fn refuses_beyond_capacity_but_takes_control_jobs_and_drains_after_close() {
         let queue = JobQueue::new(1, Arc::new(Metrics::new()));
+        assert!(!queue.is_full());
         assert!(queue.try_push(1).is_ok());
+        assert!(queue.is_full());
         assert_eq!(queue.try_push(2), Err(2));
         queue.push_control(3);
         queue.close();

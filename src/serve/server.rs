@@ -23,7 +23,11 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
     let catalog = SceneCatalog::load(&config.scenes_dir)?;
     let metrics = Arc::new(Metrics::new());
     let idle_timeout = Duration::from_secs(config.session_idle_timeout_s);
-    let sessions = Arc::new(Sessions::new(config.max_sessions, idle_timeout, Arc::clone(&metrics)));
+    let sessions = Arc::new(Sessions::new(
+        config.max_sessions,
+        idle_timeout,
+        Arc::clone(&metrics),
+    ));
     let queue = Arc::new(JobQueue::new(config.queue_capacity, Arc::clone(&metrics)));
     let tracker_overrides = config.clone();
     let worker = worker::spawn(
@@ -55,7 +59,11 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         println!("{LISTENING_PREFIX}{address}");
         std::io::stdout().flush()?;
         tracing::info!(%address, scenes = ?state.catalog.names(), "serving");
-        let expiry = tokio::spawn(expire_idle_sessions(Arc::clone(&sessions), Arc::clone(&queue), idle_timeout));
+        let expiry = tokio::spawn(expire_idle_sessions(
+            Arc::clone(&sessions),
+            Arc::clone(&queue),
+            idle_timeout,
+        ));
         let result = axum::serve(listener, router(state))
             .with_graceful_shutdown(shutdown_signal())
             .await
@@ -70,7 +78,11 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
     served
 }
 
-async fn expire_idle_sessions(sessions: Arc<Sessions>, queue: Arc<JobQueue<Job>>, idle_timeout: Duration) {
+async fn expire_idle_sessions(
+    sessions: Arc<Sessions>,
+    queue: Arc<JobQueue<Job>>,
+    idle_timeout: Duration,
+) {
     let period = (idle_timeout / 4).clamp(Duration::from_millis(100), Duration::from_secs(10));
     let mut ticks = tokio::time::interval(period);
     loop {

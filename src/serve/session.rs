@@ -49,7 +49,10 @@ impl SessionRecord {
     }
 
     fn active_tracks(&self) -> usize {
-        self.tracks.iter().filter(|t| t.status == TrackStatus::Active).count()
+        self.tracks
+            .iter()
+            .filter(|t| t.status == TrackStatus::Active)
+            .count()
     }
 }
 
@@ -78,7 +81,10 @@ impl Reservation {
         let mut table = self.sessions.lock();
         table.reserved -= 1;
         table.records.insert(record.id.clone(), record);
-        self.sessions.metrics.active_sessions.set(table.records.len() as i64);
+        self.sessions
+            .metrics
+            .active_sessions
+            .set(table.records.len() as i64);
         self.committed = true;
     }
 }
@@ -103,7 +109,9 @@ impl Sessions {
 
     fn lock(&self) -> MutexGuard<'_, Table> {
         // Every update below leaves the table consistent, so a panic elsewhere cannot poison it.
-        self.table.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+        self.table
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
     pub fn reserve(self: &Arc<Self>) -> Result<Reservation, ApiError> {
@@ -112,7 +120,10 @@ impl Sessions {
             return Err(ApiError::new(
                 StatusCode::TOO_MANY_REQUESTS,
                 "too_many_sessions",
-                format!("{} sessions are open, the configured maximum; delete one first", self.max_sessions),
+                format!(
+                    "{} sessions are open, the configured maximum; delete one first",
+                    self.max_sessions
+                ),
             ));
         }
         table.reserved += 1;
@@ -125,14 +136,20 @@ impl Sessions {
     /// The session's cameras, marking it as used now.
     pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
         let mut table = self.lock();
-        let record = table.records.get_mut(id).ok_or_else(|| ApiError::session_not_found(id))?;
+        let record = table
+            .records
+            .get_mut(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
         record.last_activity = Instant::now();
         Ok(Arc::clone(&record.cameras))
     }
 
     pub fn info(&self, id: &str) -> Result<SessionInfo, ApiError> {
         let mut table = self.lock();
-        let record = table.records.get_mut(id).ok_or_else(|| ApiError::session_not_found(id))?;
+        let record = table
+            .records
+            .get_mut(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
         record.last_activity = Instant::now();
         Ok(self.info_of(record))
     }
@@ -158,7 +175,10 @@ impl Sessions {
 
     pub fn tracks(&self, id: &str) -> Result<TrackState, ApiError> {
         let mut table = self.lock();
-        let record = table.records.get_mut(id).ok_or_else(|| ApiError::session_not_found(id))?;
+        let record = table
+            .records
+            .get_mut(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
         record.last_activity = Instant::now();
         Ok(TrackState {
             session_id: record.id.clone(),
@@ -205,7 +225,11 @@ impl Sessions {
     }
 
     fn update_track_gauge(&self, table: &Table) {
-        let active: usize = table.records.values().map(SessionRecord::active_tracks).sum();
+        let active: usize = table
+            .records
+            .values()
+            .map(SessionRecord::active_tracks)
+            .sum();
         self.metrics.active_tracks.set(active as i64);
     }
 }

@@ -16,7 +16,10 @@ pub struct SessionGeometry {
     pub area: Area,
 }
 
-pub fn resolve(request: CreateSession, catalog: &SceneCatalog) -> Result<SessionGeometry, ApiError> {
+pub fn resolve(
+    request: CreateSession,
+    catalog: &SceneCatalog,
+) -> Result<SessionGeometry, ApiError> {
     match (request.scene, request.cameras) {
         (Some(_), Some(_)) => Err(ApiError::invalid(
             "ambiguous_session",
@@ -40,7 +43,10 @@ pub fn resolve(request: CreateSession, catalog: &SceneCatalog) -> Result<Session
                 ApiError::invalid(
                     "unknown_scene",
                     "scene",
-                    format!("no scene `{name}`; configured: {}", catalog.names().join(", ")),
+                    format!(
+                        "no scene `{name}`; configured: {}",
+                        catalog.names().join(", ")
+                    ),
                 )
             })?;
             Ok(SessionGeometry {
@@ -51,9 +57,15 @@ pub fn resolve(request: CreateSession, catalog: &SceneCatalog) -> Result<Session
         }
         (None, Some(inline)) => {
             let area = request.area.ok_or_else(|| {
-                ApiError::invalid("missing_field", "area", "inline cameras need the ground `area` in metres")
+                ApiError::invalid(
+                    "missing_field",
+                    "area",
+                    "inline cameras need the ground `area` in metres",
+                )
             })?;
-            let finite = [area.xmin, area.xmax, area.ymin, area.ymax].iter().all(|v| v.is_finite());
+            let finite = [area.xmin, area.xmax, area.ymin, area.ymax]
+                .iter()
+                .all(|v| v.is_finite());
             if !finite || area.xmin >= area.xmax || area.ymin >= area.ymax {
                 return Err(ApiError::invalid(
                     "invalid_area",
@@ -62,7 +74,11 @@ pub fn resolve(request: CreateSession, catalog: &SceneCatalog) -> Result<Session
                 ));
             }
             if inline.is_empty() {
-                return Err(ApiError::invalid("invalid_calibration", "cameras", "at least one camera is needed"));
+                return Err(ApiError::invalid(
+                    "invalid_calibration",
+                    "cameras",
+                    "at least one camera is needed",
+                ));
             }
             let mut cameras = Vec::with_capacity(inline.len());
             for (index, camera) in inline.iter().enumerate() {
@@ -112,8 +128,14 @@ fn build_camera(camera: &InlineCamera) -> Result<Camera, GeometryError> {
 
 fn calibration_error(index: usize, error: &GeometryError) -> ApiError {
     let field = match error {
-        GeometryError::NonFinite { field, .. } | GeometryError::BadImageSize { field, .. } => *field,
+        GeometryError::NonFinite { field, .. } | GeometryError::BadImageSize { field, .. } => {
+            *field
+        }
         GeometryError::SingularIntrinsics { .. } => "K",
     };
-    ApiError::invalid("invalid_calibration", format!("cameras[{index}].{field}"), error.to_string())
+    ApiError::invalid(
+        "invalid_calibration",
+        format!("cameras[{index}].{field}"),
+        error.to_string(),
+    )
 }

@@ -1,11 +1,11 @@
 //! `/v1/sessions`: open, list, read, close sessions, and read a session's tracks.
 use super::api::{CreateSession, SessionInfo, SessionList, TrackState};
 use super::app::AppState;
+use super::body::read_limited;
 use super::error::ApiError;
 use super::session::{new_session_id, SessionRecord};
 use super::session_request::resolve;
 use super::worker::Job;
-use super::body::read_limited;
 use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, StatusCode};
@@ -41,22 +41,32 @@ pub async fn create(
 /// A JSON body, with 415 for another content type, 400 for bad syntax and 422 naming the path
 /// of a field with a wrong value.
 fn parse_json_body(headers: &HeaderMap, body: &[u8]) -> Result<CreateSession, ApiError> {
-    let content_type = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok());
+    let content_type = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok());
     let is_json = content_type
         .and_then(|v| v.split(';').next())
         .is_some_and(|v| v.trim().eq_ignore_ascii_case("application/json"));
     if !is_json {
-        return Err(ApiError::unsupported_media_type("application/json", content_type));
+        return Err(ApiError::unsupported_media_type(
+            "application/json",
+            content_type,
+        ));
     }
     if body.is_empty() {
-        return Err(ApiError::malformed("invalid_json", "the body is empty; expected a JSON object"));
+        return Err(ApiError::malformed(
+            "invalid_json",
+            "the body is empty; expected a JSON object",
+        ));
     }
     let mut deserializer = serde_json::Deserializer::from_slice(body);
     let request = serde_path_to_error::deserialize(&mut deserializer).map_err(|err| {
         let path = err.path().to_string();
         let inner = err.into_inner();
         match inner.classify() {
-            serde_json::error::Category::Data => ApiError::invalid("invalid_field", path, inner.to_string()),
+            serde_json::error::Category::Data => {
+                ApiError::invalid("invalid_field", path, inner.to_string())
+            }
             _ => invalid_json(&inner),
         }
     })?;
@@ -65,7 +75,10 @@ fn parse_json_body(headers: &HeaderMap, body: &[u8]) -> Result<CreateSession, Ap
 }
 
 fn invalid_json(error: &serde_json::Error) -> ApiError {
-    ApiError::malformed("invalid_json", format!("the body is not valid JSON: {error}"))
+    ApiError::malformed(
+        "invalid_json",
+        format!("the body is not valid JSON: {error}"),
+    )
 }
 
 pub async fn list(State(state): State<AppState>) -> Json<SessionList> {
@@ -74,15 +87,24 @@ pub async fn list(State(state): State<AppState>) -> Json<SessionList> {
     })
 }
 
-pub async fn info(State(state): State<AppState>, Path(id): Path<String>) -> Result<Json<SessionInfo>, ApiError> {
+pub async fn info(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SessionInfo>, ApiError> {
     Ok(Json(state.sessions.info(&id)?))
 }
 
-pub async fn tracks(State(state): State<AppState>, Path(id): Path<String>) -> Result<Json<TrackState>, ApiError> {
+pub async fn tracks(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<TrackState>, ApiError> {
     Ok(Json(state.sessions.tracks(&id)?))
 }
 
-pub async fn delete(State(state): State<AppState>, Path(id): Path<String>) -> Result<StatusCode, ApiError> {
+pub async fn delete(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
     if !state.sessions.remove(&id) {
         return Err(ApiError::session_not_found(&id));
     }

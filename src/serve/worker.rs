@@ -146,7 +146,11 @@ pub fn spawn(
     })
 }
 
-fn load(settings: &WorkerSettings, registry: Arc<Sessions>, metrics: Arc<Metrics>) -> Result<Worker> {
+fn load(
+    settings: &WorkerSettings,
+    registry: Arc<Sessions>,
+    metrics: Arc<Metrics>,
+) -> Result<Worker> {
     let path = &settings.checkpoint;
     let model = checkpoint::load(path, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", path.display()))?;
@@ -190,18 +194,18 @@ impl Worker {
                         self.skip_for_gone_client();
                         continue;
                     }
-                    let answer = self.step(&session_id, timestep, &images).map(|(tracks, model, track)| {
-                        FrameAnswer {
-                            timestep,
-                            timestamp,
-                            tracks,
-                            timings_ms: Timings {
-                                decode: decode_ms,
-                                model,
-                                track,
-                            },
-                        }
-                    });
+                    let answer =
+                        self.step(&session_id, timestep, &images)
+                            .map(|(tracks, model, track)| FrameAnswer {
+                                timestep,
+                                timestamp,
+                                tracks,
+                                timings_ms: Timings {
+                                    decode: decode_ms,
+                                    model,
+                                    track,
+                                },
+                            });
                     let _ = reply.send(answer);
                 }
                 Job::Close { session_id } => {
@@ -213,11 +217,19 @@ impl Worker {
     }
 
     fn skip_for_gone_client(&self) {
-        self.metrics.rejected_requests.with_label_values(&["client_gone"]).inc();
+        self.metrics
+            .rejected_requests
+            .with_label_values(&["client_gone"])
+            .inc();
         tracing::debug!("skipped a job whose client went away");
     }
 
-    fn open(&mut self, record: SessionRecord, area: [f64; 4], reservation: Reservation) -> Result<(), ApiError> {
+    fn open(
+        &mut self,
+        record: SessionRecord,
+        area: [f64; 4],
+        reservation: Reservation,
+    ) -> Result<(), ApiError> {
         let scene = SceneGeometry::new(record.cameras.to_vec(), area)
             .map_err(|e| ApiError::invalid("invalid_calibration", "cameras", e.to_string()))?;
         let cache = self.model.prepare(&scene).map_err(|e| {
@@ -227,7 +239,11 @@ impl Worker {
                 format!("the served model cannot take this scene: {e:#}"),
             )
         })?;
-        let tracker = OnlineTracker::new(self.tracker_kind, self.tracker_config, self.model.codec(&scene));
+        let tracker = OnlineTracker::new(
+            self.tracker_kind,
+            self.tracker_config,
+            self.model.codec(&scene),
+        );
         self.sessions.insert(
             record.id.clone(),
             WorkerSession {
@@ -244,8 +260,16 @@ impl Worker {
 
     /// One timestep of one session: the same three moves as `OnlineTracker::step`, timed
     /// apart. Any failure leaves the session as it was.
-    fn step(&mut self, id: &str, timestep: i64, images: &Tensor) -> Result<(Vec<TrackView>, f64, f64), ApiError> {
-        let session = self.sessions.get_mut(id).ok_or_else(|| ApiError::session_not_found(id))?;
+    fn step(
+        &mut self,
+        id: &str,
+        timestep: i64,
+        images: &Tensor,
+    ) -> Result<(Vec<TrackView>, f64, f64), ApiError> {
+        let session = self
+            .sessions
+            .get_mut(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
         if let Some(last) = session.last_timestep {
             if timestep <= last {
                 return Err(ApiError::new(
@@ -265,7 +289,9 @@ impl Worker {
             .apply(&output)
             .map_err(|e| ApiError::internal(format!("tracker update failed: {e:#}")))?;
         let model_elapsed = start.elapsed();
-        self.metrics.model_step_seconds.observe(model_elapsed.as_secs_f64());
+        self.metrics
+            .model_step_seconds
+            .observe(model_elapsed.as_secs_f64());
         session.last_timestep = Some(timestep);
         let track_start = Instant::now();
         let tracks: Vec<TrackView> = session
@@ -277,5 +303,93 @@ impl Worker {
         let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
         self.registry.publish(id, timestep, tracks.clone());
         Ok((tracks, model_elapsed.as_secs_f64() * 1e3, track_ms))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::SceneConfig;
+    use crate::model::ModelConfig;
+    use std::path::Path;
+    use std::time::Duration;
+
+    fn tiny_worker(registry: Arc<Sessions>, metrics: Arc<Metrics>) -> Worker {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let config = ModelConfig::from_file(&root.join("configs/model/tiny-bev.toml")).unwrap();
+        Worker {
+            model: Mcmot::new(config, tch::Device::Cpu).unwrap(),
+            tracker_kind: TrackerKind::Queries,
+            tracker_config: TrackerConfig::default(),
+            sessions: HashMap::new(),
+            registry,
+            metrics,
+        }
+    }
+
+    fn step(
+        session_id: &str,
+        timestep: i64,
+    ) -> (Job, oneshot::Receiver<Result<FrameAnswer, ApiError>>) {
+        let (reply, answer) = oneshot::channel();
+        let job = Job::Step {
+            session_id: session_id.to_owned(),
+            timestep,
+            timestamp: None,
+            images: Tensor::zeros([2, 3, 64, 96], (tch::Kind::Float, tch::Device::Cpu)),
+            decode_ms: 0.0,
+            reply,
+        };
+        (job, answer)
+    }
+
+    #[test]
+    fn a_job_whose_client_went_away_is_skipped_and_changes_nothing() {
+        let metrics = Arc::new(Metrics::new());
+        let registry = Arc::new(Sessions::new(
+            4,
+            Duration::from_secs(60),
+            Arc::clone(&metrics),
+        ));
+        let queue = JobQueue::new(8, Arc::clone(&metrics));
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let scene = SceneConfig::read(&root.join("configs/scenes/wildtrack.toml")).unwrap();
+        let cameras: Vec<Camera> = scene
+            .load_cameras(&scene.calibration_root().unwrap())
+            .unwrap()[..2]
+            .iter()
+            .map(|c| c.scaled_to(96, 64))
+            .collect();
+        let record = SessionRecord::new("s".into(), None, cameras);
+        let a = scene.area;
+        let (reply, opened) = oneshot::channel();
+        queue.push_control(Job::Open {
+            record,
+            area: [a.xmin, a.xmax, a.ymin, a.ymax],
+            reservation: registry.reserve().unwrap(),
+            reply,
+        });
+        let (gone, dropped) = step("s", 0);
+        drop(dropped);
+        queue.push_control(gone);
+        let (answered, answer) = step("s", 0);
+        queue.push_control(answered);
+        queue.close();
+        tiny_worker(Arc::clone(&registry), Arc::clone(&metrics)).run(&queue);
+
+        opened.blocking_recv().unwrap().unwrap();
+        let answer = answer.blocking_recv().unwrap();
+        assert!(
+            answer.is_ok(),
+            "timestep 0 is still new after the skipped job: {answer:?}"
+        );
+        assert_eq!(
+            metrics
+                .rejected_requests
+                .with_label_values(&["client_gone"])
+                .get(),
+            1
+        );
+        assert_eq!(registry.info("s").unwrap().frames_processed, 1);
     }
 }

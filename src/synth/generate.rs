@@ -132,12 +132,13 @@ fn write_frame(
                 .grid
                 .to_position_id(person.cylinder.x, person.cylinder.y)?;
             let seen = views.iter().any(Option::is_some);
-            (seen && scene.area.contains(person.cylinder.x, person.cylinder.y))
-                .then_some(PersonAnnotation {
+            (seen && scene.area.contains(person.cylinder.x, person.cylinder.y)).then_some(
+                PersonAnnotation {
                     person_id: person.id,
                     position_id,
                     views,
-                })
+                },
+            )
         })
         .collect();
     writer.write_annotation(frame.frame, &persons)

@@ -5,8 +5,8 @@ pub mod kalman;
 pub mod offline;
 pub mod online;
 pub mod records;
-pub mod stored_config;
 pub mod sort;
+pub mod stored_config;
 pub mod tracker;
 
 pub use online::{OnlineTracker, TrackerKind};

@@ -19,7 +19,10 @@ pub fn camera_indices(dataset: &Dataset, ids: Option<&[String]>) -> Result<Vec<u
             .map(|id| {
                 dataset.camera_index(id).with_context(|| {
                     let known: Vec<_> = dataset.cameras.iter().map(|c| c.name.as_str()).collect();
-                    format!("--cameras: unknown camera `{id}` (the dataset has {})", known.join(", "))
+                    format!(
+                        "--cameras: unknown camera `{id}` (the dataset has {})",
+                        known.join(", ")
+                    )
                 })
             })
             .collect(),
@@ -31,7 +34,10 @@ pub fn camera_indices(dataset: &Dataset, ids: Option<&[String]>) -> Result<Vec<u
 pub fn scene_geometry(dataset: &Dataset, cameras: &[usize]) -> Result<SceneGeometry> {
     let a = &dataset.scene.area;
     Ok(SceneGeometry::with_camera_slots(
-        cameras.iter().map(|&i| dataset.cameras[i].clone()).collect(),
+        cameras
+            .iter()
+            .map(|&i| dataset.cameras[i].clone())
+            .collect(),
         [a.xmin, a.xmax, a.ymin, a.ymax],
         cameras.iter().map(|&i| i as i64).collect(),
     )?)
@@ -64,8 +70,10 @@ impl OfflineRun<'_> {
         let [width, height] = self.model.config().image_size;
         let bar = if self.progress {
             ProgressBar::new(frames.len() as u64).with_style(
-                ProgressStyle::with_template("tracking {bar:40} {pos}/{len} frames {per_sec} eta {eta}")
-                    .expect("a valid template"),
+                ProgressStyle::with_template(
+                    "tracking {bar:40} {pos}/{len} frames {per_sec} eta {eta}",
+                )
+                .expect("a valid template"),
             )
         } else {
             ProgressBar::hidden()

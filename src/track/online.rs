@@ -73,14 +73,25 @@ impl OnlineTracker {
             return TrackQueries::empty(d, device);
         }
         let t = queries.len() as i64;
-        let embeddings: Vec<f32> = queries.iter().flat_map(|q| q.embedding.iter().copied()).collect();
+        let embeddings: Vec<f32> = queries
+            .iter()
+            .flat_map(|q| q.embedding.iter().copied())
+            .collect();
         let cylinders: Vec<f32> = queries
             .iter()
-            .flat_map(|q| self.codec.encode(&q.cylinder).map(|v| v.clamp(0.0, 1.0) as f32))
+            .flat_map(|q| {
+                self.codec
+                    .encode(&q.cylinder)
+                    .map(|v| v.clamp(0.0, 1.0) as f32)
+            })
             .collect();
         TrackQueries {
-            embeddings: Tensor::from_slice(&embeddings).view([t, d]).to_device(device),
-            cylinders: Tensor::from_slice(&cylinders).view([t, 4]).to_device(device),
+            embeddings: Tensor::from_slice(&embeddings)
+                .view([t, d])
+                .to_device(device),
+            cylinders: Tensor::from_slice(&cylinders)
+                .view([t, 4])
+                .to_device(device),
         }
     }
 
@@ -111,7 +122,8 @@ pub fn query_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Vec<QueryOu
     let cylinders = codec.decode_rows(&last.cylinders);
     let embeddings = output.embeddings.to_kind(Kind::Float).contiguous();
     let d = embeddings.size()[1] as usize;
-    let flat: Vec<f32> = Vec::try_from(embeddings.flatten(0, -1)).expect("embeddings are flat floats");
+    let flat: Vec<f32> =
+        Vec::try_from(embeddings.flatten(0, -1)).expect("embeddings are flat floats");
     scores
         .into_iter()
         .zip(cylinders)

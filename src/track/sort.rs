@@ -114,8 +114,17 @@ impl SortTracker {
         }
         let max_age = self.config.max_age;
         self.tracks.retain(|t| t.track.inactive_steps <= max_age);
-        for (d, _) in detections.iter().zip(&matched_detection).filter(|(_, m)| !**m) {
-            let filter = GroundKalman::new(d.cylinder.x, d.cylinder.y, self.config.accel_std, self.config.measure_std);
+        for (d, _) in detections
+            .iter()
+            .zip(&matched_detection)
+            .filter(|(_, m)| !**m)
+        {
+            let filter = GroundKalman::new(
+                d.cylinder.x,
+                d.cylinder.y,
+                self.config.accel_std,
+                self.config.measure_std,
+            );
             self.tracks.push(SortTrack {
                 track: Track {
                     id: self.next_id,

@@ -19,8 +19,12 @@ pub fn read_tracker_config(checkpoint: &Path) -> Result<TrackerConfig> {
     let Some(json) = header.metadata().as_ref().and_then(|m| m.get(TRACKER_KEY)) else {
         return Ok(TrackerConfig::default());
     };
-    let config: TrackerConfig = serde_json::from_str(json)
-        .with_context(|| format!("{}: metadata `{TRACKER_KEY}` is not a tracker config", checkpoint.display()))?;
+    let config: TrackerConfig = serde_json::from_str(json).with_context(|| {
+        format!(
+            "{}: metadata `{TRACKER_KEY}` is not a tracker config",
+            checkpoint.display()
+        )
+    })?;
     config.validate()?;
     Ok(config)
 }

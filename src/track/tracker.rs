@@ -116,7 +116,9 @@ impl Tracker {
     }
 
     pub fn active_tracks(&self) -> impl Iterator<Item = &Track> {
-        self.tracks.iter().filter(|t| t.status == TrackStatus::Active)
+        self.tracks
+            .iter()
+            .filter(|t| t.status == TrackStatus::Active)
     }
 
     /// The track queries of the next step, one per entry of `tracks()`, in that order.
@@ -170,8 +172,9 @@ impl Tracker {
                 track.status = TrackStatus::Inactive;
             }
         }
-        self.tracks
-            .retain(|t| t.status == TrackStatus::Active || t.inactive_steps < config.inactive_patience);
+        self.tracks.retain(|t| {
+            t.status == TrackStatus::Active || t.inactive_steps < config.inactive_patience
+        });
 
         let mut candidates: Vec<&QueryOutput> = object_outputs
             .iter()
@@ -180,7 +183,10 @@ impl Tracker {
         candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
         for detection in candidates {
             let duplicate = self.active_tracks().any(|t| {
-                let (dx, dy) = (t.cylinder.x - detection.cylinder.x, t.cylinder.y - detection.cylinder.y);
+                let (dx, dy) = (
+                    t.cylinder.x - detection.cylinder.x,
+                    t.cylinder.y - detection.cylinder.y,
+                );
                 (dx * dx + dy * dy).sqrt() < config.nms_dist
             });
             if duplicate {

@@ -90,20 +90,34 @@ impl TrainConfig {
     pub fn read(file: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(file)
             .with_context(|| format!("cannot read training config {}", file.display()))?;
-        let mut config: TrainConfig =
-            toml::from_str(&text).with_context(|| format!("invalid training config {}", file.display()))?;
+        let mut config: TrainConfig = toml::from_str(&text)
+            .with_context(|| format!("invalid training config {}", file.display()))?;
         config.source = Some(file.to_path_buf());
         if config.steps == 0 || config.batch == 0 || config.validate_every == 0 {
-            bail!("{}: fields `steps`, `batch` and `validate_every` must be positive", file.display());
+            bail!(
+                "{}: fields `steps`, `batch` and `validate_every` must be positive",
+                file.display()
+            );
         }
-        config.tracker.validate().with_context(|| file.display().to_string())?;
+        config
+            .tracker
+            .validate()
+            .with_context(|| file.display().to_string())?;
         Ok(config)
     }
 
     pub fn model_config(&self) -> Result<ModelConfig> {
-        let base = self.source.as_ref().and_then(|s| s.parent()).unwrap_or(Path::new("."));
+        let base = self
+            .source
+            .as_ref()
+            .and_then(|s| s.parent())
+            .unwrap_or(Path::new("."));
         let path = base.join(&self.model);
-        ModelConfig::from_file(&path)
-            .with_context(|| format!("training config field `model`: cannot use {}", path.display()))
+        ModelConfig::from_file(&path).with_context(|| {
+            format!(
+                "training config field `model`: cannot use {}",
+                path.display()
+            )
+        })
     }
 }

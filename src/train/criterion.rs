@@ -78,10 +78,20 @@ pub fn layer_loss(
     let device = layer.logits.device();
     let classes: Vec<i64> = assignment
         .iter()
-        .map(|a| if a.is_some() { PERSON_CLASS } else { 1 - PERSON_CLASS })
+        .map(|a| {
+            if a.is_some() {
+                PERSON_CLASS
+            } else {
+                1 - PERSON_CLASS
+            }
+        })
         .collect();
     let class_weight = Tensor::from_slice(&[1.0f32, weights.eos_coef as f32]).to_device(device);
-    let class_weight = if PERSON_CLASS == 0 { class_weight } else { class_weight.flip([0]) };
+    let class_weight = if PERSON_CLASS == 0 {
+        class_weight
+    } else {
+        class_weight.flip([0])
+    };
     let ce = layer.logits.cross_entropy_loss::<Tensor>(
         &Tensor::from_slice(&classes).to_device(device),
         Some(class_weight),
@@ -97,7 +107,9 @@ pub fn layer_loss(
     let l1 = if queries.is_empty() {
         layer.cylinders.sum(Kind::Float) * 0.0
     } else {
-        let predicted = layer.cylinders.index_select(0, &Tensor::from_slice(&queries).to_device(device));
+        let predicted = layer
+            .cylinders
+            .index_select(0, &Tensor::from_slice(&queries).to_device(device));
         let wanted = targets.index_select(0, &Tensor::from_slice(&rows).to_device(device));
         (predicted - wanted).abs().sum(Kind::Float) / num_objects
     };
@@ -137,7 +149,10 @@ pub fn dense_targets(grid: &BevGrid, targets: &[[f64; 4]], sigma: f64) -> DenseT
             }
         }
         cells.push(row * grid.columns + column);
-        offsets.extend([(fx - column as f64 - 0.5) as f32, (fy - row as f64 - 0.5) as f32]);
+        offsets.extend([
+            (fx - column as f64 - 0.5) as f32,
+            (fy - row as f64 - 0.5) as f32,
+        ]);
         heights.push(t[2] as f32);
         radii.push(t[3] as f32);
     }
@@ -162,7 +177,8 @@ pub fn dense_loss(maps: &DenseMaps, targets: &DenseTargets) -> (Tensor, Tensor, 
     let one_minus_gt: Tensor = 1.0 - &gt;
     let pos_loss = one_minus_p.pow_tensor_scalar(2) * p.log() * &positive;
     let negative: Tensor = 1.0 - &positive;
-    let neg_loss = one_minus_gt.pow_tensor_scalar(4) * p.pow_tensor_scalar(2) * one_minus_p.log() * negative;
+    let neg_loss =
+        one_minus_gt.pow_tensor_scalar(4) * p.pow_tensor_scalar(2) * one_minus_p.log() * negative;
     let focal = -(pos_loss.sum(Kind::Float) + neg_loss.sum(Kind::Float)) / &num_positive;
     if targets.cells.size()[0] == 0 {
         let zero = maps.offset.sum(Kind::Float) * 0.0;
@@ -175,8 +191,12 @@ pub fn dense_loss(maps: &DenseMaps, targets: &DenseTargets) -> (Tensor, Tensor, 
         .abs()
         .sum(Kind::Float)
         / n;
-    let size = ((at_cells(&maps.height).sigmoid() - targets.heights.to_device(device)).abs().sum(Kind::Float)
-        + (at_cells(&maps.radius).sigmoid() - targets.radii.to_device(device)).abs().sum(Kind::Float))
+    let size = ((at_cells(&maps.height).sigmoid() - targets.heights.to_device(device))
+        .abs()
+        .sum(Kind::Float)
+        + (at_cells(&maps.radius).sigmoid() - targets.radii.to_device(device))
+            .abs()
+            .sum(Kind::Float))
         / n;
     (focal, offset, size)
 }

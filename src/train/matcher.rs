@@ -23,7 +23,11 @@ impl Default for MatcherWeights {
 }
 
 /// Minimum-cost assignment of a `rows` × `cols` row-major matrix; pairs sorted by row.
-pub fn linear_sum_assignment(rows: usize, cols: usize, cost: &[f64]) -> Result<Vec<(usize, usize)>> {
+pub fn linear_sum_assignment(
+    rows: usize,
+    cols: usize,
+    cost: &[f64],
+) -> Result<Vec<(usize, usize)>> {
     let (r, c) = lsap::solve(rows, cols, &cost.to_vec(), false)
         .map_err(|e| anyhow!("linear sum assignment failed: {e:?}"))?;
     Ok(r.into_iter().zip(c).collect())
@@ -41,8 +45,13 @@ pub fn match_queries(
     let mut cost = Vec::with_capacity(q * g);
     for (score, cylinder) in scores.iter().zip(cylinders) {
         for target in targets {
-            let l1: f64 = cylinder.iter().zip(target).map(|(a, b)| (a - b).abs()).sum();
-            let ground = ((cylinder[0] - target[0]).powi(2) + (cylinder[1] - target[1]).powi(2)).sqrt();
+            let l1: f64 = cylinder
+                .iter()
+                .zip(target)
+                .map(|(a, b)| (a - b).abs())
+                .sum();
+            let ground =
+                ((cylinder[0] - target[0]).powi(2) + (cylinder[1] - target[1]).powi(2)).sqrt();
             cost.push(-weights.class * score + weights.l1 * l1 + weights.ground * ground);
         }
     }

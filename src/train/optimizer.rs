@@ -17,14 +17,25 @@ pub enum Group {
 }
 
 impl Group {
-    pub const ALL: [Group; 5] = [Group::Backbone, Group::Encoder, Group::Decoder, Group::Heads, Group::Embeddings];
+    pub const ALL: [Group; 5] = [
+        Group::Backbone,
+        Group::Encoder,
+        Group::Decoder,
+        Group::Heads,
+        Group::Embeddings,
+    ];
 
     /// The group of a parameter, by its DETR-style name.
     pub fn of(name: &str) -> Group {
         let starts = |prefixes: &[&str]| prefixes.iter().any(|p| name.starts_with(p));
         if starts(&["backbone."]) {
             Group::Backbone
-        } else if starts(&["transformer.encoder.", "bev.encoder.", "bev.input_proj.", "input_proj."]) {
+        } else if starts(&[
+            "transformer.encoder.",
+            "bev.encoder.",
+            "bev.input_proj.",
+            "input_proj.",
+        ]) {
             Group::Encoder
         } else if starts(&["transformer.decoder.", "query_pos_head."]) {
             Group::Decoder
@@ -133,7 +144,11 @@ impl AdamW {
                 (name, slot)
             })
             .collect();
-        Self { config, slots, steps: 0 }
+        Self {
+            config,
+            slots,
+            steps: 0,
+        }
     }
 
     pub fn zero_grad(&mut self) {
@@ -155,7 +170,11 @@ impl AdamW {
             .map(|g| g.pow_tensor_scalar(2).sum(Kind::Double).double_value(&[]))
             .sum();
         let norm = norm_sq.sqrt();
-        let clip = if c.clip_norm > 0.0 && norm > c.clip_norm { c.clip_norm / (norm + 1e-6) } else { 1.0 };
+        let clip = if c.clip_norm > 0.0 && norm > c.clip_norm {
+            c.clip_norm / (norm + 1e-6)
+        } else {
+            1.0
+        };
         self.steps += 1;
         let t = self.steps as i32;
         let (bias1, bias2) = (1.0 - c.beta1.powi(t), 1.0 - c.beta2.powi(t));
@@ -167,8 +186,14 @@ impl AdamW {
                 let lr = c.group_lr(slot.group, self.steps - 1);
                 let grad = grad * clip;
                 let _ = slot.param.g_mul_scalar_(1.0 - lr * c.weight_decay);
-                let _ = slot.m.g_mul_scalar_(c.beta1).g_add_(&(&grad * (1.0 - c.beta1)));
-                let _ = slot.v.g_mul_scalar_(c.beta2).g_add_(&(grad.pow_tensor_scalar(2) * (1.0 - c.beta2)));
+                let _ = slot
+                    .m
+                    .g_mul_scalar_(c.beta1)
+                    .g_add_(&(&grad * (1.0 - c.beta1)));
+                let _ = slot
+                    .v
+                    .g_mul_scalar_(c.beta2)
+                    .g_add_(&(grad.pow_tensor_scalar(2) * (1.0 - c.beta2)));
                 let denom = (&slot.v / bias2).sqrt() + c.eps;
                 let update = (&slot.m / bias1) / denom * lr;
                 let _ = slot.param.g_sub_(&update);
@@ -179,14 +204,22 @@ impl AdamW {
 
     /// Learning rate of every group at the next step, for the log.
     pub fn learning_rates(&self) -> BTreeMap<&'static str, f64> {
-        Group::ALL.iter().map(|g| (g.name(), self.config.group_lr(*g, self.steps))).collect()
+        Group::ALL
+            .iter()
+            .map(|g| (g.name(), self.config.group_lr(*g, self.steps)))
+            .collect()
     }
 
     /// Moment estimates by name (`m.<param>`, `v.<param>`), for the resume state.
     pub fn state_tensors(&self) -> BTreeMap<String, Tensor> {
         self.slots
             .iter()
-            .flat_map(|(name, s)| [(format!("m.{name}"), s.m.shallow_clone()), (format!("v.{name}"), s.v.shallow_clone())])
+            .flat_map(|(name, s)| {
+                [
+                    (format!("m.{name}"), s.m.shallow_clone()),
+                    (format!("v.{name}"), s.v.shallow_clone()),
+                ]
+            })
             .collect()
     }
 
@@ -194,9 +227,15 @@ impl AdamW {
         for (name, slot) in &mut self.slots {
             for (prefix, target) in [("m", &mut slot.m), ("v", &mut slot.v)] {
                 let key = format!("{prefix}.{name}");
-                let Some(saved) = tensors.get(&key) else { bail!("optimizer state: `{key}` is missing") };
+                let Some(saved) = tensors.get(&key) else {
+                    bail!("optimizer state: `{key}` is missing")
+                };
                 if saved.size() != target.size() {
-                    bail!("optimizer state: `{key}` has shape {:?}, the model needs {:?}", saved.size(), target.size());
+                    bail!(
+                        "optimizer state: `{key}` has shape {:?}, the model needs {:?}",
+                        saved.size(),
+                        target.size()
+                    );
                 }
                 tch::no_grad(|| target.copy_(saved));
             }

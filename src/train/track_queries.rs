@@ -18,8 +18,16 @@ pub struct SampledTracks {
 }
 
 pub fn layer_predictions(layer: &LayerOutput) -> (Vec<f64>, Vec<[f64; 4]>) {
-    let scores: Vec<f64> = Vec::try_from(layer.person_scores().detach().to_kind(Kind::Double)).expect("flat scores");
-    let flat: Vec<f64> = Vec::try_from(layer.cylinders.detach().to_kind(Kind::Double).flatten(0, -1)).expect("flat cylinders");
+    let scores: Vec<f64> =
+        Vec::try_from(layer.person_scores().detach().to_kind(Kind::Double)).expect("flat scores");
+    let flat: Vec<f64> = Vec::try_from(
+        layer
+            .cylinders
+            .detach()
+            .to_kind(Kind::Double)
+            .flatten(0, -1),
+    )
+    .expect("flat cylinders");
     let cylinders = flat.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
     (scores, cylinders)
 }
@@ -41,10 +49,19 @@ pub fn sample_track_queries(
             chosen.push((query, Some(previous_targets[target].0)));
         }
     }
-    let mut unmatched: Vec<usize> = (0..scores.len()).filter(|q| pairs.iter().all(|p| p.0 != *q)).collect();
+    let mut unmatched: Vec<usize> = (0..scores.len())
+        .filter(|q| pairs.iter().all(|p| p.0 != *q))
+        .collect();
     unmatched.sort_by(|a, b| scores[*b].total_cmp(&scores[*a]));
-    let false_positives = (0..chosen.len()).filter(|_| rng.random::<f64>() < config.false_positive).count();
-    chosen.extend(unmatched.into_iter().take(false_positives).map(|q| (q, None)));
+    let false_positives = (0..chosen.len())
+        .filter(|_| rng.random::<f64>() < config.false_positive)
+        .count();
+    chosen.extend(
+        unmatched
+            .into_iter()
+            .take(false_positives)
+            .map(|q| (q, None)),
+    );
 
     let index = Tensor::from_slice(&chosen.iter().map(|c| c.0 as i64).collect::<Vec<_>>())
         .to_device(previous.embeddings.device());
@@ -78,7 +95,12 @@ pub fn assign_targets(
     }
     let free: Vec<usize> = (0..targets.len()).filter(|&g| !claimed[g]).collect();
     let free_cylinders: Vec<[f64; 4]> = free.iter().map(|&g| targets[g].1).collect();
-    let pairs = match_queries(&scores[num_tracks..], &cylinders[num_tracks..], &free_cylinders, matcher)?;
+    let pairs = match_queries(
+        &scores[num_tracks..],
+        &cylinders[num_tracks..],
+        &free_cylinders,
+        matcher,
+    )?;
     for (query, target) in pairs {
         assignment[num_tracks + query] = Some(free[target]);
     }

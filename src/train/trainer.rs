@@ -79,10 +79,17 @@ impl Trainer {
     pub fn new(config: TrainConfig, options: &TrainOptions) -> Result<Self> {
         let dataset = Dataset::open(&options.data, options.scene.as_deref())?;
         if dataset.split(Split::Train).is_empty() {
-            bail!("dataset {}: no training frames (annotations_positions/ is empty or missing)", dataset.root.display());
+            bail!(
+                "dataset {}: no training frames (annotations_positions/ is empty or missing)",
+                dataset.root.display()
+            );
         }
         if dataset.split(config.validation_split).is_empty() {
-            bail!("dataset {}: the {:?} split validation uses has no frames", dataset.root.display(), config.validation_split);
+            bail!(
+                "dataset {}: the {:?} split validation uses has no frames",
+                dataset.root.display(),
+                config.validation_split
+            );
         }
         let model_config = config.model_config()?;
         tch::manual_seed(config.seed as i64);
@@ -93,8 +100,19 @@ impl Trainer {
         let codec = model.codec(&scene);
         let grid = (model.config().architecture == Architecture::Bev)
             .then(|| BevGrid::new(scene.area, model.config().bev().cell_size));
-        std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
-        Ok(Self { config, dataset, cameras, model, cache, codec, grid, images: HashMap::new(), out: options.out.clone() })
+        std::fs::create_dir_all(&options.out)
+            .with_context(|| format!("cannot create {}", options.out.display()))?;
+        Ok(Self {
+            config,
+            dataset,
+            cameras,
+            model,
+            cache,
+            codec,
+            grid,
+            images: HashMap::new(),
+            out: options.out.clone(),
+        })
     }
 
     pub fn model(&self) -> &Mcmot {
@@ -104,7 +122,11 @@ impl Trainer {
     fn frame_images(&mut self, frame: u32) -> Result<Tensor> {
         if !self.images.contains_key(&frame) {
             let [w, h] = self.model.config().image_size;
-            let images = self.cameras.iter().map(|&c| self.dataset.load_image(frame, c)).collect::<Result<Vec<_>>>()?;
+            let images = self
+                .cameras
+                .iter()
+                .map(|&c| self.dataset.load_image(frame, c))
+                .collect::<Result<Vec<_>>>()?;
             self.images.insert(frame, to_model_bytes(&images, w, h)?);
         }
         Ok(self.images[&frame].to_kind(Kind::Float) / 255.0)
@@ -138,13 +160,24 @@ impl Trainer {
             let images = self.frame_images(previous.frame)?;
             let empty = TrackQueries::empty(d, Device::Cpu);
             let output = tch::no_grad(|| self.model.forward(&images, &self.cache, &empty, false))?;
-            sample_track_queries(&output, &self.targets(previous), &self.config.matcher, &tq, rng)?
+            sample_track_queries(
+                &output,
+                &self.targets(previous),
+                &self.config.matcher,
+                &tq,
+                rng,
+            )?
         } else {
-            SampledTracks { queries: TrackQueries::empty(d, Device::Cpu), ids: Vec::new() }
+            SampledTracks {
+                queries: TrackQueries::empty(d, Device::Cpu),
+                ids: Vec::new(),
+            }
         };
         let current = &frames[index];
         let images = self.frame_images(current.frame)?;
-        let output = self.model.forward(&images, &self.cache, &sampled.queries, true)?;
+        let output = self
+            .model
+            .forward(&images, &self.cache, &sampled.queries, true)?;
         let targets = self.targets(current);
         let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
         let target_tensor = Tensor::from_slice(&target_rows).view([targets.len() as i64, 4]);
@@ -153,18 +186,33 @@ impl Trainer {
         let (mut ce, mut l1) = (zero(), zero());
         for layer in &output.layers {
             let assignment = assign_targets(layer, &sampled.ids, &targets, &self.config.matcher)?;
-            let (c, l) = layer_loss(layer, &assignment, &target_tensor, &self.config.loss, num_objects);
+            let (c, l) = layer_loss(
+                layer,
+                &assignment,
+                &target_tensor,
+                &self.config.loss,
+                num_objects,
+            );
             ce += c;
             l1 += l;
         }
         let (heatmap, offset, size) = match (&output.dense, &self.grid) {
             (Some(maps), Some(grid)) => {
                 let cylinders: Vec<[f64; 4]> = targets.iter().map(|t| t.1).collect();
-                dense_loss(maps, &dense_targets(grid, &cylinders, self.config.loss.heatmap_sigma))
+                dense_loss(
+                    maps,
+                    &dense_targets(grid, &cylinders, self.config.loss.heatmap_sigma),
+                )
             }
             _ => (zero(), zero(), zero()),
         };
-        Ok(LossTerms { ce, l1, heatmap, offset, size })
+        Ok(LossTerms {
+            ce,
+            l1,
+            heatmap,
+            offset,
+            size,
+        })
     }
 
     /// Tracks the validation frames and scores them in BEV at 1 m.
@@ -190,19 +238,34 @@ impl Trainer {
 
     fn save_state(&self, optimizer: &AdamW, state: &RunState) -> Result<()> {
         save_with_tracker(&self.model, &state.tracker, &self.out.join(LATEST))?;
-        write_tensors(&self.out.join(OPTIMIZER_STATE), &optimizer.state_tensors(), HashMap::new())?;
-        std::fs::write(self.out.join(RUN_STATE), serde_json::to_string_pretty(state)?)?;
+        write_tensors(
+            &self.out.join(OPTIMIZER_STATE),
+            &optimizer.state_tensors(),
+            HashMap::new(),
+        )?;
+        std::fs::write(
+            self.out.join(RUN_STATE),
+            serde_json::to_string_pretty(state)?,
+        )?;
         Ok(())
     }
 
     fn restore(&self, optimizer: &mut AdamW) -> Result<RunState> {
         let state_file = self.out.join(RUN_STATE);
-        let text = std::fs::read_to_string(&state_file)
-            .with_context(|| format!("--resume: no run to resume in {} ({RUN_STATE} missing)", self.out.display()))?;
-        let state: RunState = serde_json::from_str(&text).with_context(|| format!("{}: malformed", state_file.display()))?;
+        let text = std::fs::read_to_string(&state_file).with_context(|| {
+            format!(
+                "--resume: no run to resume in {} ({RUN_STATE} missing)",
+                self.out.display()
+            )
+        })?;
+        let state: RunState = serde_json::from_str(&text)
+            .with_context(|| format!("{}: malformed", state_file.display()))?;
         let report = load_partial(&self.model, &self.out.join(LATEST))?;
         if !report.is_exact() {
-            bail!("--resume: {} does not fit this config: {report:?}", self.out.join(LATEST).display());
+            bail!(
+                "--resume: {} does not fit this config: {report:?}",
+                self.out.join(LATEST).display()
+            );
         }
         let (tensors, _) = read_tensors(&self.out.join(OPTIMIZER_STATE))?;
         optimizer.load_state(&tensors, state.step)?;
@@ -211,19 +274,32 @@ impl Trainer {
 
     /// Runs (or resumes) the recipe; returns every validation.
     pub fn train(&mut self, options: &TrainOptions) -> Result<Vec<Validation>> {
-        let parameters: Vec<(String, Tensor)> = self.model.var_store().variables().into_iter().collect();
+        let parameters: Vec<(String, Tensor)> =
+            self.model.var_store().variables().into_iter().collect();
         let mut optimizer = AdamW::new(self.config.optimizer, parameters);
-        let mut state = RunState { step: 0, best_idf1: -1.0, tracker: self.config.tracker };
+        let mut state = RunState {
+            step: 0,
+            best_idf1: -1.0,
+            tracker: self.config.tracker,
+        };
         if options.resume {
             state = self.restore(&mut optimizer)?;
         }
-        let end = options.stop_at.unwrap_or(self.config.steps).min(self.config.steps);
+        let end = options
+            .stop_at
+            .unwrap_or(self.config.steps)
+            .min(self.config.steps);
         let num_frames = self.dataset.split(Split::Train).len();
-        let mut log = std::fs::OpenOptions::new().create(true).append(true).open(self.out.join(LOG))?;
+        let mut log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.out.join(LOG))?;
         let bar = if options.progress {
             ProgressBar::new(self.config.steps).with_style(
-                ProgressStyle::with_template("training {bar:30} {pos}/{len} steps {per_sec} eta {eta} {msg}")
-                    .expect("a valid template"),
+                ProgressStyle::with_template(
+                    "training {bar:30} {pos}/{len} steps {per_sec} eta {eta} {msg}",
+                )
+                .expect("a valid template"),
             )
         } else {
             ProgressBar::hidden()
@@ -235,7 +311,9 @@ impl Trainer {
             let step = state.step;
             // Seeded per step, so a resumed run draws exactly what an uninterrupted one would.
             tch::manual_seed((self.config.seed.wrapping_mul(1_000_003) ^ step) as i64);
-            let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let mut rng = ChaCha8Rng::seed_from_u64(
+                self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
             optimizer.zero_grad();
             let mut sums: HashMap<&'static str, f64> = HashMap::new();
             for _ in 0..self.config.batch {
@@ -258,11 +336,21 @@ impl Trainer {
             writeln!(log, "{record}")?;
             bar.set_message(format!("loss {:.3}", sums["loss"]));
             bar.inc(1);
-            if state.step % self.config.validate_every == 0 || state.step == self.config.steps {
+            if state.step.is_multiple_of(self.config.validate_every)
+                || state.step == self.config.steps
+            {
                 let (idf1, mota) = self.validate(state.tracker, self.validation_split())?;
-                let validation = Validation { step: state.step, idf1, mota, det_thresh: state.tracker.det_thresh };
+                let validation = Validation {
+                    step: state.step,
+                    idf1,
+                    mota,
+                    det_thresh: state.tracker.det_thresh,
+                };
                 writeln!(log, "{}", serde_json::json!({ "validation": validation }))?;
-                bar.println(format!("step {}: validation IDF1 {idf1:.3} MOTA {mota:.3}", state.step));
+                bar.println(format!(
+                    "step {}: validation IDF1 {idf1:.3} MOTA {mota:.3}",
+                    state.step
+                ));
                 if idf1 > state.best_idf1 {
                     state.best_idf1 = idf1;
                     save_with_tracker(&self.model, &state.tracker, &self.out.join(BEST))?;
@@ -271,7 +359,8 @@ impl Trainer {
                 self.save_state(&optimizer, &state)?;
             }
         }
-        if state.step % self.config.validate_every != 0 && state.step != self.config.steps {
+        if !state.step.is_multiple_of(self.config.validate_every) && state.step != self.config.steps
+        {
             self.save_state(&optimizer, &state)?;
         }
         bar.finish_and_clear();
@@ -284,7 +373,10 @@ impl Trainer {
         let split = self.validation_split();
         let mut best = (f64::NEG_INFINITY, self.config.tracker);
         for &det_thresh in &self.config.det_thresh_candidates {
-            let tracker = TrackerConfig { det_thresh, ..self.config.tracker };
+            let tracker = TrackerConfig {
+                det_thresh,
+                ..self.config.tracker
+            };
             tracker.validate()?;
             let (idf1, _) = self.validate(tracker, split)?;
             if idf1 > best.0 {

@@ -32,7 +32,11 @@ pub struct Fixture {
 }
 
 pub fn run_ok(args: &[&str]) {
-    let output = Command::new(BIN).args(args).env("MCMOT_THREADS", "1").output().unwrap();
+    let output = Command::new(BIN)
+        .args(args)
+        .env("MCMOT_THREADS", "1")
+        .output()
+        .unwrap();
     assert!(
         output.status.success(),
         "mcmot {args:?} failed: {}",
@@ -47,11 +51,34 @@ impl Fixture {
         let data = dir.path().join("data");
         let config = repo().join("configs/model/tiny-bev.toml");
         let scene = repo().join("configs/scenes/wildtrack.toml");
-        run_ok(&["init", "--config", path(&config), "--out", path(&checkpoint), "--seed", "0"]);
+        run_ok(&[
+            "init",
+            "--config",
+            path(&config),
+            "--out",
+            path(&checkpoint),
+            "--seed",
+            "0",
+        ]);
         let frames = FRAMES.to_string();
         run_ok(&[
-            "synth", "--scene", path(&scene), "--out", path(&data), "--frames", &frames, "--seed", "3",
-            "--width", "96", "--height", "64", "--people", "6", "--cameras", "C1,C5",
+            "synth",
+            "--scene",
+            path(&scene),
+            "--out",
+            path(&data),
+            "--frames",
+            &frames,
+            "--seed",
+            "3",
+            "--width",
+            "96",
+            "--height",
+            "64",
+            "--people",
+            "6",
+            "--cameras",
+            "C1,C5",
         ]);
         let scenes = dir.path().join("scenes");
         std::fs::create_dir_all(&scenes).unwrap();
@@ -60,7 +87,10 @@ impl Fixture {
         let calibrations = data.join("calibrations");
         std::fs::write(
             scenes.join("synth-duo.toml"),
-            format!("calibrations = {:?}\n{own}", calibrations.display().to_string()),
+            format!(
+                "calibrations = {:?}\n{own}",
+                calibrations.display().to_string()
+            ),
         )
         .unwrap();
         Self {
@@ -94,8 +124,17 @@ impl Server {
     fn start(fixture: &Fixture, settings: &[(&str, &str)]) -> Self {
         let mut command = Command::new(BIN);
         command
-            .args(["serve", "--config", path(&repo().join("configs/serve.toml"))])
-            .args(["--model", path(&fixture.checkpoint), "--listen", "127.0.0.1:0"])
+            .args([
+                "serve",
+                "--config",
+                path(&repo().join("configs/serve.toml")),
+            ])
+            .args([
+                "--model",
+                path(&fixture.checkpoint),
+                "--listen",
+                "127.0.0.1:0",
+            ])
             .env("MCMOT_THREADS", "1")
             .env("MCMOT_SERVE_SCENES_DIR", path(&fixture.scenes))
             .env("MCMOT_SERVE_DET_THRESH", THRESHOLD)
@@ -109,7 +148,9 @@ impl Server {
         }
         let mut child = command.spawn().unwrap();
         let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
         let address = line
             .trim()
             .strip_prefix(LISTENING_PREFIX)
@@ -126,7 +167,10 @@ impl Server {
     }
 
     pub fn terminate(&self) {
-        let status = Command::new("kill").args(["-TERM", &self.pid().to_string()]).status().unwrap();
+        let status = Command::new("kill")
+            .args(["-TERM", &self.pid().to_string()])
+            .status()
+            .unwrap();
         assert!(status.success());
     }
 
@@ -159,14 +203,23 @@ pub fn wait_bounded(child: &mut Child, limit: Duration) -> Option<ExitStatus> {
 }
 
 pub fn client() -> Client {
-    Client::builder().timeout(Duration::from_secs(120)).build().unwrap()
+    Client::builder()
+        .timeout(Duration::from_secs(120))
+        .build()
+        .unwrap()
 }
 
 /// The dataset's own calibration as an inline session request.
 pub fn inline_session(dataset: &Dataset) -> Value {
     serde_json::to_value(CreateSession {
         scene: None,
-        cameras: Some(dataset.cameras.iter().map(InlineCamera::from_camera).collect()),
+        cameras: Some(
+            dataset
+                .cameras
+                .iter()
+                .map(InlineCamera::from_camera)
+                .collect(),
+        ),
         area: Some(dataset.scene.area),
         left_handed_world: false,
     })
@@ -174,14 +227,21 @@ pub fn inline_session(dataset: &Dataset) -> Value {
 }
 
 pub fn open_session(client: &Client, url: &str, body: &Value) -> String {
-    let response = client.post(format!("{url}/v1/sessions")).json(body).send().unwrap();
+    let response = client
+        .post(format!("{url}/v1/sessions"))
+        .json(body)
+        .send()
+        .unwrap();
     assert_eq!(response.status(), 201);
     let info: Value = response.json().unwrap();
     info["session_id"].as_str().unwrap().to_owned()
 }
 
+/// Named multipart parts: (part name, bytes).
+pub type Parts = Vec<(String, Vec<u8>)>;
+
 /// The encoded image files of one dataset frame, by camera id, in camera order.
-pub fn frame_images(dataset: &Dataset, frame: u32) -> Vec<(String, Vec<u8>)> {
+pub fn frame_images(dataset: &Dataset, frame: u32) -> Parts {
     (0..dataset.cameras.len())
         .map(|c| {
             let bytes = std::fs::read(dataset.image_path(frame, c).unwrap()).unwrap();
@@ -194,7 +254,10 @@ pub fn frame_images(dataset: &Dataset, frame: u32) -> Vec<(String, Vec<u8>)> {
 pub fn form(timestep: &str, parts: &[(String, Vec<u8>)]) -> multipart::Form {
     let mut form = multipart::Form::new().text("timestep", timestep.to_owned());
     for (name, bytes) in parts {
-        form = form.part(name.clone(), multipart::Part::bytes(bytes.clone()).file_name(format!("{name}.png")));
+        form = form.part(
+            name.clone(),
+            multipart::Part::bytes(bytes.clone()).file_name(format!("{name}.png")),
+        );
     }
     form
 }
@@ -215,9 +278,15 @@ pub fn get_json(client: &Client, url: &str) -> (u16, Value) {
 
 /// Asserts the one error shape and returns the code and field.
 pub fn error_of(body: &Value) -> (String, Option<String>) {
-    let error = body.get("error").unwrap_or_else(|| panic!("not the error shape: {body}"));
+    let error = body
+        .get("error")
+        .unwrap_or_else(|| panic!("not the error shape: {body}"));
     let object = error.as_object().unwrap();
-    assert_eq!(object.len(), 3, "error has exactly code, message, field: {body}");
+    assert_eq!(
+        object.len(),
+        3,
+        "error has exactly code, message, field: {body}"
+    );
     assert!(!error["message"].as_str().unwrap().is_empty());
     (
         error["code"].as_str().unwrap().to_owned(),
