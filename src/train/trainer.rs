@@ -263,7 +263,7 @@ impl Trainer {
         let report = load_partial(&self.model, &self.out.join(LATEST))?;
         if !report.is_exact() {
             bail!(
-                "--resume: {} does not fit this config: {report:?}",
+                "--resume: {} does not fit this config: {report}",
                 self.out.join(LATEST).display()
             );
         }
@@ -367,9 +367,14 @@ impl Trainer {
         Ok(validations)
     }
 
-    /// Chooses `det_thresh` on the validation frames (DESIGN.md §7: early in training every
-    /// query may fire at 0.5) and stores it in the checkpoint at `path`.
+    /// Loads the checkpoint at `path` (the best one), chooses `det_thresh` for it on the
+    /// validation frames (DESIGN.md §7: early in training every query may fire at 0.5) and
+    /// stores that in the checkpoint.
     pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
+        let report = load_partial(&self.model, path)?;
+        if !report.is_exact() {
+            bail!("{} does not fit the model: {report}", path.display());
+        }
         let split = self.validation_split();
         let mut best = (f64::NEG_INFINITY, self.config.tracker);
         for &det_thresh in &self.config.det_thresh_candidates {
@@ -382,10 +387,6 @@ impl Trainer {
             if idf1 > best.0 {
                 best = (idf1, tracker);
             }
-        }
-        let report = load_partial(&self.model, path)?;
-        if !report.is_exact() {
-            bail!("{} does not fit the model: {report:?}", path.display());
         }
         save_with_tracker(&self.model, &best.1, path)?;
         Ok(best.1)
