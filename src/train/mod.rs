@@ -2,6 +2,7 @@
 //! track-query sampling, AdamW with parameter groups, and the loop.
 pub mod config;
 pub mod criterion;
+pub mod curves;
 pub mod matcher;
 pub mod optimizer;
 pub mod track_queries;

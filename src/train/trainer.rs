@@ -4,6 +4,7 @@
 //! latest and the best checkpoint and everything needed to resume.
 use super::config::TrainConfig;
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
+use super::curves::{plot_curves, CURVES_FILE};
 use super::optimizer::AdamW;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use crate::dataset::{Dataset, FrameAnnotation, Split};
@@ -347,6 +348,8 @@ impl Trainer {
                     det_thresh: state.tracker.det_thresh,
                 };
                 writeln!(log, "{}", serde_json::json!({ "validation": validation }))?;
+                log.flush()?;
+                plot_curves(&self.out.join(LOG), &self.out.join(CURVES_FILE))?;
                 bar.println(format!(
                     "step {}: validation IDF1 {idf1:.3} MOTA {mota:.3}",
                     state.step
