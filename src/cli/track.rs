@@ -47,18 +47,8 @@ pub struct ThresholdArgs {
 }
 
 impl ThresholdArgs {
-    pub fn apply(&self, mut config: TrackerConfig) -> Result<TrackerConfig> {
-        if let Some(v) = self.det_thresh {
-            config.det_thresh = v;
-        }
-        if let Some(v) = self.track_thresh {
-            config.track_thresh = v;
-        }
-        if let Some(v) = self.reid_thresh {
-            config.reid_thresh = v;
-        }
-        config.validate()?;
-        Ok(config)
+    pub fn apply(&self, config: TrackerConfig) -> Result<TrackerConfig> {
+        config.with_overrides(self.det_thresh, self.track_thresh, self.reid_thresh)
     }
 }
 

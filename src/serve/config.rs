@@ -110,18 +110,8 @@ impl ServeConfig {
 
     /// The tracker thresholds: this config's over `base` (the checkpoint's).
     pub fn tracker(&self, base: TrackerConfig) -> Result<TrackerConfig> {
-        let mut config = base;
-        if let Some(v) = self.det_thresh {
-            config.det_thresh = v;
-        }
-        if let Some(v) = self.track_thresh {
-            config.track_thresh = v;
-        }
-        if let Some(v) = self.reid_thresh {
-            config.reid_thresh = v;
-        }
-        config.validate().context("serve config")?;
-        Ok(config)
+        base.with_overrides(self.det_thresh, self.track_thresh, self.reid_thresh)
+            .context("serve config")
     }
 }
 

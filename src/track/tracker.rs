@@ -33,6 +33,21 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
+    /// This config with the given thresholds replaced (from a command line or a serve
+    /// config), validated.
+    pub fn with_overrides(
+        mut self,
+        det_thresh: Option<f64>,
+        track_thresh: Option<f64>,
+        reid_thresh: Option<f64>,
+    ) -> Result<Self> {
+        self.det_thresh = det_thresh.unwrap_or(self.det_thresh);
+        self.track_thresh = track_thresh.unwrap_or(self.track_thresh);
+        self.reid_thresh = reid_thresh.unwrap_or(self.reid_thresh);
+        self.validate()?;
+        Ok(self)
+    }
+
     pub fn validate(&self) -> Result<()> {
         for (field, value) in [
             ("track_thresh", self.track_thresh),
