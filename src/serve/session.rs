@@ -134,24 +134,27 @@ impl Sessions {
     }
 
     /// The session's cameras, marking it as used now.
-    pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
+    /// Reads a session and counts the read as activity (it postpones idle expiry).
+    fn read_active<T>(
+        &self,
+        id: &str,
+        read: impl FnOnce(&SessionRecord) -> T,
+    ) -> Result<T, ApiError> {
         let mut table = self.lock();
         let record = table
             .records
             .get_mut(id)
             .ok_or_else(|| ApiError::session_not_found(id))?;
         record.last_activity = Instant::now();
-        Ok(Arc::clone(&record.cameras))
+        Ok(read(record))
+    }
+
+    pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
+        self.read_active(id, |record| Arc::clone(&record.cameras))
     }
 
     pub fn info(&self, id: &str) -> Result<SessionInfo, ApiError> {
-        let mut table = self.lock();
-        let record = table
-            .records
-            .get_mut(id)
-            .ok_or_else(|| ApiError::session_not_found(id))?;
-        record.last_activity = Instant::now();
-        Ok(self.info_of(record))
+        self.read_active(id, |record| self.info_of(record))
     }
 
     fn info_of(&self, record: &SessionRecord) -> SessionInfo {
@@ -174,13 +177,7 @@ impl Sessions {
     }
 
     pub fn tracks(&self, id: &str) -> Result<TrackState, ApiError> {
-        let mut table = self.lock();
-        let record = table
-            .records
-            .get_mut(id)
-            .ok_or_else(|| ApiError::session_not_found(id))?;
-        record.last_activity = Instant::now();
-        Ok(TrackState {
+        self.read_active(id, |record| TrackState {
             session_id: record.id.clone(),
             timestep: record.last_timestep,
             tracks: record.tracks.clone(),

@@ -64,6 +64,24 @@ fn read_log(log: &Path) -> Result<Curves> {
     Ok(curves)
 }
 
+/// A chart area with room for axis labels and a caption only when text can be drawn.
+fn panel<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    y_label_width: u32,
+    text: bool,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(12)
+        .x_label_area_size(if text { 30 } else { 0 })
+        .y_label_area_size(if text { y_label_width } else { 0 });
+    if text {
+        builder.caption(caption, ("sans-serif", 18));
+    }
+    builder
+}
+
 /// Draws `log.jsonl` of a run as `out` (PNG).
 pub fn plot_curves(log: &Path, out: &Path) -> Result<()> {
     let curves = read_log(log)?;
@@ -86,15 +104,7 @@ pub fn plot_curves(log: &Path, out: &Path) -> Result<()> {
         (0.01, 1.0)
     };
 
-    let mut builder = ChartBuilder::on(&left);
-    builder
-        .margin(12)
-        .x_label_area_size(if text { 30 } else { 0 })
-        .y_label_area_size(if text { 50 } else { 0 });
-    if text {
-        builder.caption("training losses", ("sans-serif", 18));
-    }
-    let mut chart = builder
+    let mut chart = panel(&left, "training losses", 50, text)
         .build_cartesian_2d(0.0..max_step, (lo..hi).log_scale())
         .map_err(|e| plot_error(&e))?;
     let mut mesh = chart.configure_mesh();
@@ -125,21 +135,13 @@ pub fn plot_curves(log: &Path, out: &Path) -> Result<()> {
             .map_err(|e| plot_error(&e))?;
     }
 
-    let mut builder = ChartBuilder::on(&right);
-    builder
-        .margin(12)
-        .x_label_area_size(if text { 30 } else { 0 })
-        .y_label_area_size(if text { 40 } else { 0 });
-    if text {
-        builder.caption("validation (BEV, 1 m)", ("sans-serif", 18));
-    }
     let min_y = curves
         .mota
         .iter()
         .map(|p| p.1)
         .fold(0.0f64, f64::min)
         .max(-1.0);
-    let mut chart = builder
+    let mut chart = panel(&right, "validation (BEV, 1 m)", 40, text)
         .build_cartesian_2d(0.0..max_step, min_y..1.0)
         .map_err(|e| plot_error(&e))?;
     let mut mesh = chart.configure_mesh();
