@@ -152,18 +152,18 @@ impl Trainer {
 
     /// The loss of one timestep, with track queries from an earlier frame when sampled.
     fn sample_loss(&mut self, index: usize, rng: &mut ChaCha8Rng) -> Result<LossTerms> {
-        let frames = self.dataset.split(Split::Train).to_vec();
         let tq = self.config.track_queries.clone();
         let d = self.model.config().d_model;
         let sampled = if index > 0 && rng.random::<f64>() < tq.probability {
             let gap = rng.random_range(1..=tq.max_frame_gap.min(index).max(1));
-            let previous = &frames[index - gap];
+            // Copied because `frame_images` needs `&mut self`.
+            let previous = self.dataset.split(Split::Train)[index - gap].clone();
             let images = self.frame_images(previous.frame)?;
             let empty = TrackQueries::empty(d, Device::Cpu);
             let output = tch::no_grad(|| self.model.forward(&images, &self.cache, &empty, false))?;
             sample_track_queries(
                 &output,
-                &self.targets(previous),
+                &self.targets(&previous),
                 &self.config.matcher,
                 &tq,
                 rng,
@@ -174,12 +174,12 @@ impl Trainer {
                 ids: Vec::new(),
             }
         };
-        let current = &frames[index];
+        let current = self.dataset.split(Split::Train)[index].clone();
         let images = self.frame_images(current.frame)?;
         let output = self
             .model
             .forward(&images, &self.cache, &sampled.queries, true)?;
-        let targets = self.targets(current);
+        let targets = self.targets(&current);
         let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
         let target_tensor = Tensor::from_slice(&target_rows).view([targets.len() as i64, 4]);
         let num_objects = (targets.len() as f64).max(1.0);
