@@ -131,11 +131,6 @@ impl Camera {
         self.rotation * world.coords + self.translation
     }
 
-    /// Whether a world point lies in front of the image plane.
-    pub fn in_front(&self, world: &Point3<f64>) -> bool {
-        self.to_camera_frame(world).z > MIN_DEPTH
-    }
-
     /// Projects a world point to pixels with distortion, as `cv2.projectPoints`;
     /// `None` for points behind the camera.
     pub fn project(&self, world: &Point3<f64>) -> Option<Point2<f64>> {

@@ -121,10 +121,6 @@ impl Tracker {
         }
     }
 
-    pub fn config(&self) -> &TrackerConfig {
-        &self.config
-    }
-
     /// Every live track, active and inactive, in the order their queries are fed.
     pub fn tracks(&self) -> &[Track] {
         &self.tracks
