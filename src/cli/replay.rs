@@ -3,7 +3,7 @@
 //! writes, so `mcmot eval` scores the service end to end.
 use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::write_predictions;
-use crate::serve::api::{CreateSession, FrameAnswer, InlineCamera, SessionInfo};
+use crate::serve::api::{CreateSession, FrameAnswer, SessionInfo};
 use crate::track::records::bev_rows;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -48,19 +48,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         .timeout(Duration::from_secs(600))
         .build()
         .context("cannot build the HTTP client")?;
-    let a = dataset.scene.area;
-    let request = CreateSession {
-        scene: None,
-        cameras: Some(
-            dataset
-                .cameras
-                .iter()
-                .map(InlineCamera::from_camera)
-                .collect(),
-        ),
-        area: Some(a),
-        left_handed_world: dataset.scene.left_handed_world,
-    };
+    let request = CreateSession::inline(&dataset);
     let session: SessionInfo = expect_json(
         client
             .post(format!("{base}/v1/sessions"))

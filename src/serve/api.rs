@@ -1,6 +1,6 @@
 //! The wire types of the HTTP API (api/openapi.yaml). Cameras are named by id, lengths are
 //! metres, boxes `[x1, y1, x2, y2]` are pixels of the camera's calibrated image.
-use crate::dataset::Area;
+use crate::dataset::{Area, Dataset};
 use crate::geometry::{Camera, Cylinder};
 use crate::track::{Track, TrackStatus};
 use serde::{Deserialize, Serialize};
@@ -19,6 +19,24 @@ pub struct CreateSession {
     /// The calibration's world frame is left-handed (MultiviewX); see `Camera`.
     #[serde(default)]
     pub left_handed_world: bool,
+}
+
+impl CreateSession {
+    /// A session with a dataset's own calibration and area, inline.
+    pub fn inline(dataset: &Dataset) -> Self {
+        Self {
+            scene: None,
+            cameras: Some(
+                dataset
+                    .cameras
+                    .iter()
+                    .map(InlineCamera::from_camera)
+                    .collect(),
+            ),
+            area: Some(dataset.scene.area),
+            left_handed_world: dataset.scene.left_handed_world,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -4,7 +4,7 @@
 pub mod spec;
 
 use mcmot::dataset::Dataset;
-use mcmot::serve::api::{CreateSession, InlineCamera};
+use mcmot::serve::api::CreateSession;
 use reqwest::blocking::{multipart, Client, Response};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
@@ -211,19 +211,7 @@ pub fn client() -> Client {
 
 /// The dataset's own calibration as an inline session request.
 pub fn inline_session(dataset: &Dataset) -> Value {
-    serde_json::to_value(CreateSession {
-        scene: None,
-        cameras: Some(
-            dataset
-                .cameras
-                .iter()
-                .map(InlineCamera::from_camera)
-                .collect(),
-        ),
-        area: Some(dataset.scene.area),
-        left_handed_world: false,
-    })
-    .unwrap()
+    serde_json::to_value(CreateSession::inline(dataset)).unwrap()
 }
 
 pub fn open_session(client: &Client, url: &str, body: &Value) -> String {
