@@ -82,6 +82,17 @@ fn panel<'a, 'b, DB: DrawingBackend>(
     builder
 }
 
+/// The series labels in a framed box.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+}
+
 /// Draws `log.jsonl` of a run as `out` (PNG).
 pub fn plot_curves(log: &Path, out: &Path) -> Result<()> {
     let curves = read_log(log)?;
@@ -127,12 +138,7 @@ pub fn plot_curves(log: &Path, out: &Path) -> Result<()> {
         }
     }
     if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| plot_error(&e))?;
+        draw_legend(&mut chart).map_err(|e| plot_error(&e))?;
     }
 
     let min_y = curves
@@ -162,12 +168,7 @@ pub fn plot_curves(log: &Path, out: &Path) -> Result<()> {
         }
     }
     if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| plot_error(&e))?;
+        draw_legend(&mut chart).map_err(|e| plot_error(&e))?;
     }
     root.present().map_err(|e| plot_error(&e))?;
     Ok(())
