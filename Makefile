@@ -3,6 +3,8 @@ TORCH_VERSION := 2.15.0
 VENV          := .venv
 PYTHON        := $(VENV)/bin/python
 TORCH_STAMP   := $(VENV)/.torch-$(TORCH_VERSION)
+# What scripts/bench_pytorch.py needs beside torch (the bench test runs it too).
+BENCH_STAMP   := $(VENV)/.bench-requirements
 # tch builds against the venv's torch; its python must come first on PATH.
 export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
@@ -11,7 +13,7 @@ DEMO_DIR := out/demo
 
 .PHONY: setup build test demo fmt clippy bench clean-venv
 
-setup: $(TORCH_STAMP)
+setup: $(TORCH_STAMP) $(BENCH_STAMP)
 
 $(TORCH_STAMP):
 	python3 -m venv $(VENV)
@@ -19,16 +21,24 @@ $(TORCH_STAMP):
 	$(PYTHON) -m pip install --quiet torch==$(TORCH_VERSION)
 	touch $@
 
+$(BENCH_STAMP): $(TORCH_STAMP) scripts/requirements-bench.txt
+	$(PYTHON) -m pip install --quiet -r scripts/requirements-bench.txt
+	touch $@
+
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP)
+test: $(TORCH_STAMP) $(BENCH_STAMP)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test
 
 demo: build
 	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
+
+# Our model vs PyTorch eager, the matmul peak, decode and HTTP end to end: one table.
+bench: build $(BENCH_STAMP)
+	$(BIN) bench
 
 fmt:
 	cargo fmt

@@ -147,3 +147,37 @@ fn wrong_inputs_are_rejected_by_name() {
     );
     assert!(message.contains("scene cache"), "{message}");
 }
+
+#[test]
+fn channels_last_layout_computes_the_same_outputs() {
+    for name in ["tiny-global", "tiny-bev"] {
+        tch::manual_seed(4);
+        let mut model = Mcmot::new(config(name), Device::Cpu).expect("model builds");
+        let cache = model.prepare(&scene()).expect("cache builds");
+        let images = Tensor::rand([4, 3, 64, 96], (Kind::Float, Device::Cpu));
+        let tracks = tracks();
+        let run = |model: &Mcmot| {
+            tch::no_grad(|| model.forward(&images, &cache, &tracks, false)).expect("forward runs")
+        };
+        let before = run(&model);
+        let shapes = model.parameter_shapes();
+        model.use_channels_last();
+        let after = run(&model);
+        assert_eq!(
+            model.parameter_shapes(),
+            shapes,
+            "{name}: names and shapes kept"
+        );
+        for (a, b) in before.layers.iter().zip(&after.layers) {
+            assert!(max_abs_diff(&a.logits, &b.logits) < 1e-4, "{name}: logits");
+            assert!(
+                max_abs_diff(&a.cylinders, &b.cylinders) < 1e-4,
+                "{name}: cylinders"
+            );
+        }
+        assert!(
+            max_abs_diff(&before.embeddings, &after.embeddings) < 1e-4,
+            "{name}"
+        );
+    }
+}

@@ -1,4 +1,5 @@
 //! The `mcmot` command line: one file per subcommand, each with its clap `Args` and a `run`.
+pub mod bench;
 pub mod draw;
 pub mod eval;
 pub mod init;
@@ -49,6 +50,8 @@ pub enum Command {
     /// Score a prediction directory on a dataset split: the WILDTRACK protocol in BEV at 1 m
     /// and 0.5 m, and per camera in 2D at IoU 0.5.
     Eval(eval::EvalArgs),
+    /// Time the model against PyTorch eager and the matmul peak, and the service end to end.
+    Bench(bench::BenchArgs),
     /// Run the HTTP tracking service: sessions, one timestep of frames per request.
     Serve(serve::ServeArgs),
     /// Stream a dataset through a running service; writes the files `mcmot track` writes.
@@ -68,6 +71,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Eval(args) => eval::run(args),
         Command::Serve(args) => serve::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }
 

@@ -3,17 +3,12 @@
 //! writes, so `mcmot eval` scores the service end to end.
 use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::write_predictions;
-use crate::serve::api::{CreateSession, FrameAnswer, SessionInfo};
+use crate::serve::api::CreateSession;
+use crate::serve::client::{read_timestep, ApiClient};
 use crate::track::records::bev_rows;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use reqwest::blocking::{multipart, Client, Response};
-use reqwest::StatusCode;
 use std::path::PathBuf;
-use std::time::Duration;
-
-/// How often one timestep is retried while the server's queue is full.
-const QUEUE_FULL_RETRIES: usize = 100;
 
 #[derive(clap::Args, Debug)]
 pub struct ReplayArgs {
@@ -43,109 +38,29 @@ pub fn run(args: ReplayArgs) -> Result<()> {
             args.split
         );
     }
-    let base = args.server.trim_end_matches('/').to_owned();
-    let client = Client::builder()
-        .timeout(Duration::from_secs(600))
-        .build()
-        .context("cannot build the HTTP client")?;
-    let request = CreateSession::inline(&dataset);
-    let session: SessionInfo = expect_json(
-        client
-            .post(format!("{base}/v1/sessions"))
-            .json(&request)
-            .send(),
-        "open a session",
-    )?;
-    let session_url = format!("{base}/v1/sessions/{}", session.session_id);
+    let client = ApiClient::new(&args.server)?;
+    let session = client.open_session(&CreateSession::inline(&dataset))?;
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template("replay {bar:40} {pos}/{len} frames {per_sec} eta {eta}")
             .expect("a valid template"),
     );
     let mut rows = Vec::new();
     for frame in frames {
-        let answer = post_timestep(&client, &session_url, &dataset, frame.frame)?;
+        let images = read_timestep(&dataset, frame.frame)?;
+        let answer = client.post_timestep(&session.session_id, frame.frame, &images)?;
         let tracks: Vec<_> = answer.tracks.iter().map(|t| t.to_track()).collect();
         rows.extend(bev_rows(frame.frame, &tracks));
         bar.inc(1);
     }
     bar.finish_and_clear();
-    client
-        .delete(&session_url)
-        .send()
-        .context("cannot close the session")?;
+    client.close_session(&session.session_id)?;
     write_predictions(&args.out, &dataset, &rows)?;
     println!(
-        "replayed {} frames through {base}: {} track rows -> {}",
+        "replayed {} frames through {}: {} track rows -> {}",
         frames.len(),
+        client.base(),
         rows.len(),
         args.out.display()
     );
     Ok(())
-}
-
-/// One timestep with the dataset's frame number as `timestep`; waits out a full queue.
-fn post_timestep(
-    client: &Client,
-    session_url: &str,
-    dataset: &Dataset,
-    frame: u32,
-) -> Result<FrameAnswer> {
-    let parts = (0..dataset.cameras.len())
-        .map(|camera| {
-            let path = dataset.image_path(frame, camera)?;
-            let bytes =
-                std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-            Ok((dataset.cameras[camera].name.clone(), path, bytes))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    for _ in 0..QUEUE_FULL_RETRIES {
-        let mut form = multipart::Form::new().text("timestep", frame.to_string());
-        for (camera, path, bytes) in &parts {
-            let file_name = path
-                .file_name()
-                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-            form = form.part(
-                camera.clone(),
-                multipart::Part::bytes(bytes.clone()).file_name(file_name),
-            );
-        }
-        let response = client
-            .post(format!("{session_url}/frames"))
-            .multipart(form)
-            .send()
-            .with_context(|| format!("frame {frame}: the server did not answer"))?;
-        if response.status() == StatusCode::SERVICE_UNAVAILABLE {
-            if let Some(seconds) = retry_after(&response) {
-                std::thread::sleep(Duration::from_secs(seconds));
-                continue;
-            }
-        }
-        return expect_json(Ok(response), &format!("post frame {frame}"));
-    }
-    bail!("frame {frame}: the server's queue stayed full for {QUEUE_FULL_RETRIES} retries")
-}
-
-fn retry_after(response: &Response) -> Option<u64> {
-    response
-        .headers()
-        .get(reqwest::header::RETRY_AFTER)?
-        .to_str()
-        .ok()?
-        .parse()
-        .ok()
-}
-
-fn expect_json<T: serde::de::DeserializeOwned>(
-    response: reqwest::Result<Response>,
-    what: &str,
-) -> Result<T> {
-    let response = response.with_context(|| format!("cannot {what}: the server did not answer"))?;
-    let status = response.status();
-    let text = response
-        .text()
-        .with_context(|| format!("cannot {what}: no answer body"))?;
-    if !status.is_success() {
-        bail!("cannot {what}: the server answered {status}: {text}");
-    }
-    serde_json::from_str(&text).with_context(|| format!("cannot {what}: unexpected answer {text}"))
 }

@@ -55,7 +55,7 @@ impl ThresholdArgs {
 pub fn run(args: TrackArgs) -> Result<()> {
     tch::set_num_threads(num_threads());
     let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
-    let model = checkpoint::load(&args.model, tch::Device::Cpu)
+    let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let config = args.thresholds.apply(read_tracker_config(&args.model)?)?;
     let run = OfflineRun {

@@ -196,6 +196,13 @@ pub fn load(path: &Path, device: Device) -> anyhow::Result<Mcmot> {
     Ok(model)
 }
 
+/// `load`, laid out for inference (channels-last convolutions): tracking and serving.
+pub fn load_for_inference(path: &Path, device: Device) -> anyhow::Result<Mcmot> {
+    let mut model = load(path, device)?;
+    model.use_channels_last();
+    Ok(model)
+}
+
 /// Loads whatever matches by name and shape (e.g. a DETR checkpoint) into an existing model.
 pub fn load_partial(model: &Mcmot, path: &Path) -> anyhow::Result<LoadReport> {
     let (tensors, _) = read_tensors(path)?;

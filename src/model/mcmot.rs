@@ -8,6 +8,7 @@ use super::config::{Architecture, ModelConfig};
 use super::cylinder_codec::CylinderCodec;
 use super::dense_head::{top_k_proposals, DenseHead, DenseMaps};
 use super::heads::{inverse_sigmoid, Heads, LayerOutput};
+use super::memory_format;
 use super::position::{sine2d, CameraEmbedding, GroundEncoding, PointEncoding};
 use super::queries::{LearnedQueries, TrackQueries};
 use super::scene::{SceneCache, SceneGeometry};
@@ -74,6 +75,8 @@ enum Modules {
 pub struct Mcmot {
     config: ModelConfig,
     vs: nn::VarStore,
+    /// Inference layout: weights and input images channels-last (see `use_channels_last`).
+    channels_last: bool,
     backbone: Backbone,
     modules: Modules,
     heads: Heads,
@@ -144,10 +147,18 @@ impl Mcmot {
         Ok(Self {
             config,
             vs,
+            channels_last: false,
             backbone,
             modules,
             heads,
         })
+    }
+
+    /// Switches to the channels-last layout for inference (after loading weights: the
+    /// layout of loaded tensors is whatever the file gave).
+    pub fn use_channels_last(&mut self) {
+        memory_format::convert_var_store(&self.vs);
+        self.channels_last = true;
     }
 
     pub fn config(&self) -> &ModelConfig {
@@ -277,6 +288,11 @@ impl Mcmot {
         }
         let device = self.device();
         let images = images.to_kind(Kind::Float).to_device(device);
+        let images = if self.channels_last {
+            memory_format::to_channels_last(&images)
+        } else {
+            images
+        };
         let tracks = TrackQueries {
             embeddings: tracks.embeddings.to_kind(Kind::Float).to_device(device),
             cylinders: tracks.cylinders.to_kind(Kind::Float).to_device(device),

@@ -12,6 +12,7 @@ pub mod dense_head;
 pub mod heads;
 pub mod init;
 pub mod mcmot;
+pub mod memory_format;
 pub mod mlp;
 pub mod norm;
 pub mod position;

@@ -3,6 +3,7 @@
 pub mod api;
 pub mod app;
 pub mod body;
+pub mod client;
 pub mod config;
 pub mod decode;
 pub mod error;

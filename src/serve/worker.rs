@@ -152,7 +152,7 @@ fn load(
     metrics: Arc<Metrics>,
 ) -> Result<Worker> {
     let path = &settings.checkpoint;
-    let model = checkpoint::load(path, tch::Device::Cpu)
+    let model = checkpoint::load_for_inference(path, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", path.display()))?;
     let tracker_config = (settings.tracker)(read_tracker_config(path)?)?;
     tracing::info!(model = %model.config().name, checkpoint = %path.display(), "model loaded");

@@ -1,7 +1,25 @@
 //! Camera images → the model's input tensor [V, 3, H, W], RGB in [0, 1] at the model's size.
-use anyhow::{bail, Result};
-use image::{imageops::FilterType, RgbImage};
+use anyhow::{bail, Context, Result};
+use fast_image_resize::{FilterType, ResizeAlg, ResizeOptions, Resizer};
+use image::RgbImage;
 use tch::{Kind, Tensor};
+
+/// An image resized to the model's input: bilinear (a triangle filter widened to the scale
+/// factor, so downscaling averages rather than aliases).
+pub fn resize_for_model(image: &RgbImage, width: u32, height: u32) -> Result<RgbImage> {
+    let mut resized = RgbImage::new(width, height);
+    let options = ResizeOptions::new().resize_alg(ResizeAlg::Convolution(FilterType::Bilinear));
+    Resizer::new()
+        .resize(image, &mut resized, &options)
+        .with_context(|| {
+            format!(
+                "cannot resize a {}x{} image to {width}x{height}",
+                image.width(),
+                image.height()
+            )
+        })?;
+    Ok(resized)
+}
 
 /// Resizes where needed (the calibration is scaled the same way, DESIGN.md §4) and stacks.
 pub fn to_model_input(images: &[RgbImage], width: u32, height: u32) -> Result<Tensor> {
@@ -19,7 +37,7 @@ pub fn to_model_bytes(images: &[RgbImage], width: u32, height: u32) -> Result<Te
         let img = if img.dimensions() == (width, height) {
             img
         } else {
-            resized = image::imageops::resize(img, width, height, FilterType::Triangle);
+            resized = resize_for_model(img, width, height)?;
             &resized
         };
         // HWC bytes → CHW planes.

@@ -1,0 +1,234 @@
+//! `mcmot bench` (issue 8): our model step against the same model in PyTorch eager mode and
+//! against the machine's matmul peak, the service's decode cost, and the end-to-end HTTP
+//! latency and throughput, all measured in one run on the same machine and threads.
+pub mod decode_cost;
+pub mod http_load;
+pub mod matmul_peak;
+pub mod model_step;
+pub mod pytorch_reference;
+pub mod report;
+pub mod server_process;
+pub mod timing;
+
+use crate::cli::synth::SynthArgs;
+use crate::dataset::Dataset;
+use crate::model::checkpoint;
+use crate::model::config::{Architecture, ModelConfig};
+use crate::model::mcmot::Mcmot;
+use crate::track::frames::to_model_input;
+use crate::track::offline::scene_geometry;
+use anyhow::{bail, Context, Result};
+use model_step::StepInputs;
+use pytorch_reference::{PytorchStep, ReferenceProcess};
+use report::{BenchReport, Measurements};
+use std::path::PathBuf;
+use timing::Timings;
+
+/// Alternating blocks of our steps and PyTorch's (each `runs / ROUNDS` steps long).
+const INTERLEAVED_ROUNDS: usize = 5;
+
+/// Sessions posting at once in the throughput run (`timesteps_per_s_8`).
+pub const CONCURRENT_SESSIONS: usize = 8;
+
+/// What to measure, and how long.
+#[derive(Debug, Clone)]
+pub struct BenchPlan {
+    /// The served model: a checkpoint, or a seeded random init of `config` (speed does not
+    /// depend on the weights).
+    pub model: Option<PathBuf>,
+    pub config: PathBuf,
+    /// The big model, measured for latency only.
+    pub large_config: Option<PathBuf>,
+    pub scene: PathBuf,
+    /// Real full-HD JPEGs (`<camera>/<frame>.jpg`) for the decode cost; rendered when absent.
+    pub jpeg_dir: PathBuf,
+    pub serve_config: PathBuf,
+    pub python: PathBuf,
+    pub threads: i32,
+    pub warmup: usize,
+    pub runs: usize,
+    pub http_steps: usize,
+    pub out: PathBuf,
+}
+
+pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
+    tch::set_num_threads(plan.threads);
+    let mut model = load_model(plan)?;
+    let contiguous_model = load_model(plan)?;
+    model.use_channels_last();
+    let config = model.config().clone();
+    let served = synth(
+        plan,
+        "data-model-size",
+        config.image_size,
+        plan.http_steps + 1,
+    )?;
+
+    let scene = scene_geometry(&served, &(0..served.cameras.len()).collect::<Vec<_>>())?;
+    let images = first_timestep(&served, config.image_size)?;
+    let inputs = StepInputs {
+        model: &model,
+        scene: &scene,
+        images: &images,
+    };
+    tracing::info!(config = %config.name, threads = plan.threads, "ours vs PyTorch eager, interleaved");
+    let reference_dir = plan.out.join("pytorch");
+    pytorch_reference::export(&inputs, &reference_dir)?;
+    let mut reference =
+        ReferenceProcess::start(&plan.python, &reference_dir, plan.threads, plan.warmup)?;
+    let contiguous = StepInputs {
+        model: &contiguous_model,
+        ..inputs
+    };
+    let (cache, prepare_ms) = inputs.cache()?;
+    inputs.forward_times(&cache, plan.warmup, false)?;
+    contiguous.forward_times(&cache, plan.warmup, false)?;
+    // Every variant runs in each round, so a slow phase of the machine hits all of them.
+    let per_round = plan.runs.div_ceil(INTERLEAVED_ROUNDS);
+    let mut samples: [Vec<f64>; 4] = Default::default();
+    for _ in 0..INTERLEAVED_ROUNDS {
+        samples[0].extend(inputs.forward_times(&cache, per_round, false)?);
+        samples[1].extend(reference.forward_times(per_round)?);
+        samples[2].extend(contiguous.forward_times(&cache, per_round, false)?);
+        samples[3].extend(inputs.forward_times(&cache, per_round, true)?);
+    }
+    let [ours_ms, pytorch_ms, contiguous_ms, with_grad_ms] = samples;
+    let pytorch = PytorchStep {
+        summary: reference.summary.clone(),
+        no_grad: Timings::from_samples(pytorch_ms),
+    };
+    drop(reference);
+    let ours = inputs.step(Timings::from_samples(ours_ms), prepare_ms);
+    let ours_contiguous = contiguous.step(Timings::from_samples(contiguous_ms), prepare_ms);
+    let ours_with_grad = Timings::from_samples(with_grad_ms);
+    tch::set_num_threads(1);
+    let ours_one_thread = inputs.measure(1, per_round)?;
+    tch::set_num_threads(plan.threads);
+
+    let matmul_gflops = matmul_peak::matmul_gflops(plan.runs)?;
+
+    let large = match &plan.large_config {
+        Some(path) => {
+            let large_config = ModelConfig::from_file(path)?;
+            tracing::info!(config = %large_config.name, "timing the large model");
+            tch::manual_seed(0);
+            let large_model = Mcmot::new(large_config.clone(), tch::Device::Cpu)?;
+            let large_images = first_timestep(&served, large_config.image_size)?;
+            let large_inputs = StepInputs {
+                model: &large_model,
+                scene: &scene,
+                images: &large_images,
+            };
+            Some(large_inputs.measure(1, 3)?)
+        }
+        None => None,
+    };
+
+    tracing::info!("timing JPEG decode and resize");
+    let jpegs = full_hd_jpegs(plan)?;
+    let decode = decode_cost::measure(&jpegs, served.cameras.len(), config.image_size, plan.runs)?;
+
+    tracing::info!("timing the HTTP service end to end");
+    let server = server_process::ServerProcess::start(
+        &plan.serve_config,
+        &reference_dir.join("model.safetensors"),
+        plan.threads,
+    )?;
+    let http_one_session = http_load::run(&server.url, &served, 1, plan.http_steps)?;
+    let http_concurrent = http_load::run(
+        &server.url,
+        &served,
+        CONCURRENT_SESSIONS,
+        plan.http_steps.div_ceil(2),
+    )?;
+    drop(server);
+
+    Ok(BenchReport::new(Measurements {
+        ours,
+        ours_with_grad,
+        ours_contiguous,
+        ours_one_thread,
+        pytorch,
+        matmul_gflops,
+        large,
+        decode,
+        http_one_session,
+        http_concurrent,
+    }))
+}
+
+fn load_model(plan: &BenchPlan) -> Result<Mcmot> {
+    let model = match &plan.model {
+        Some(path) => checkpoint::load(path, tch::Device::Cpu)?,
+        None => {
+            tch::manual_seed(0);
+            Mcmot::new(ModelConfig::from_file(&plan.config)?, tch::Device::Cpu)?
+        }
+    };
+    if model.config().architecture != Architecture::Bev {
+        bail!(
+            "model `{}`: the PyTorch reference covers `bev` models only",
+            model.config().name
+        );
+    }
+    Ok(model)
+}
+
+/// A fresh synthetic dataset of the scene at `size` (rendered again on every run, so the
+/// numbers never depend on stale files).
+fn synth(plan: &BenchPlan, name: &str, size: [u32; 2], frames: usize) -> Result<Dataset> {
+    let out = plan.out.join(name);
+    if out.exists() {
+        std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
+    }
+    crate::cli::synth::run(SynthArgs {
+        scene: plan.scene.clone(),
+        out: out.clone(),
+        frames,
+        seed: 8,
+        width: size[0],
+        height: size[1],
+        people: 20,
+        frame_interval: 0.5,
+        cameras: None,
+    })?;
+    Dataset::open(&out, None)
+}
+
+/// The real frames of `jpeg_dir`, or one rendered full-HD timestep where it is missing.
+fn full_hd_jpegs(plan: &BenchPlan) -> Result<Vec<PathBuf>> {
+    if plan.jpeg_dir.is_dir() {
+        let mut jpegs = Vec::new();
+        for camera in std::fs::read_dir(&plan.jpeg_dir)? {
+            for file in std::fs::read_dir(camera?.path())? {
+                let path = file?.path();
+                if path.extension().is_some_and(|e| e == "jpg") {
+                    jpegs.push(path);
+                }
+            }
+        }
+        jpegs.sort();
+        return Ok(jpegs);
+    }
+    tracing::warn!(dir = %plan.jpeg_dir.display(), "no real frames there; decoding rendered ones");
+    let dataset = synth(plan, "data-1920x1080", [1920, 1080], 1)?;
+    let frame = dataset
+        .frames
+        .first()
+        .context("the rendered dataset has no frames")?;
+    (0..dataset.cameras.len())
+        .map(|camera| dataset.image_path(frame.frame, camera))
+        .collect()
+}
+
+/// The first frame's images of every camera as the model's input.
+fn first_timestep(dataset: &Dataset, size: [u32; 2]) -> Result<tch::Tensor> {
+    let frame = dataset
+        .frames
+        .first()
+        .context("the bench dataset has no frames")?;
+    let images = (0..dataset.cameras.len())
+        .map(|camera| dataset.load_image(frame.frame, camera))
+        .collect::<Result<Vec<_>>>()?;
+    to_model_input(&images, size[0], size[1])
+}

@@ -1,0 +1,73 @@
+//! `mcmot bench`: the performance table (issue 8), or its numbers as JSON with `--json`.
+use crate::bench::{self, BenchPlan};
+use anyhow::Result;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// A checkpoint to time; by default a seeded random init of `--config` (the speed of a
+    /// model does not depend on its weights).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// The `bev` model config timed against PyTorch and served over HTTP.
+    #[arg(long, default_value = "configs/model/small.toml")]
+    pub config: PathBuf,
+    /// A big model timed for latency only (at its config's image size).
+    #[arg(long, default_value = "configs/model/thesis-r50.toml")]
+    pub large_config: PathBuf,
+    /// Skip the big model.
+    #[arg(long)]
+    pub no_large: bool,
+    /// Scene whose cameras are rendered for the inputs.
+    #[arg(long, default_value = "configs/scenes/wildtrack.toml")]
+    pub scene: PathBuf,
+    /// Real 1920x1080 JPEGs (`<camera>/<frame>.jpg`) for the decode cost.
+    #[arg(long, default_value = "../shared/data/multiviewx-frames")]
+    pub jpeg_dir: PathBuf,
+    #[arg(long, default_value = "configs/serve.toml")]
+    pub serve_config: PathBuf,
+    /// Python with torch for the PyTorch eager reference (scripts/bench_pytorch.py).
+    #[arg(long, default_value = ".venv/bin/python")]
+    pub python: PathBuf,
+    /// Torch threads for ours, PyTorch and the server (default: MCMOT_THREADS or all cores).
+    #[arg(long)]
+    pub threads: Option<i32>,
+    #[arg(long, default_value_t = 3)]
+    pub warmup: usize,
+    /// Timed model steps per variant, in interleaved blocks.
+    #[arg(long, default_value_t = 20)]
+    pub runs: usize,
+    /// Timesteps each HTTP session posts (after one warm-up).
+    #[arg(long, default_value_t = 10)]
+    pub http_steps: usize,
+    /// Working directory for the rendered inputs and exported weights.
+    #[arg(long, default_value = "out/bench")]
+    pub out: PathBuf,
+    /// Print the numbers as one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let plan = BenchPlan {
+        model: args.model,
+        config: args.config,
+        large_config: (!args.no_large).then_some(args.large_config),
+        scene: args.scene,
+        jpeg_dir: args.jpeg_dir,
+        serve_config: args.serve_config,
+        python: args.python,
+        threads: args.threads.unwrap_or_else(super::track::num_threads),
+        warmup: args.warmup,
+        runs: args.runs.max(1),
+        http_steps: args.http_steps.max(1),
+        out: args.out,
+    };
+    let report = bench::run(&plan)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(())
+}

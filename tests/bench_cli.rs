@@ -1,0 +1,77 @@
+//! `mcmot bench --json` end to end on a tiny model: every published key is there and finite,
+//! and the PyTorch eager reference computes our outputs (timings themselves are not asserted).
+use std::path::PathBuf;
+use std::process::Command;
+
+const KEYS: [&str; 9] = [
+    "model_step_ms",
+    "pytorch_step_ms",
+    "ratio_vs_pytorch",
+    "matmul_gflops",
+    "model_gflops",
+    "http_step_ms",
+    "http_overhead_fraction",
+    "timesteps_per_s",
+    "timesteps_per_s_8",
+];
+
+#[test]
+fn bench_json_has_every_number_and_the_reference_agrees() {
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .current_dir(&repo)
+        .args([
+            "bench",
+            "--config",
+            "configs/model/tiny-bev.toml",
+            "--no-large",
+        ])
+        .args([
+            "--runs",
+            "2",
+            "--warmup",
+            "0",
+            "--http-steps",
+            "2",
+            "--threads",
+            "1",
+        ])
+        .arg("--out")
+        .arg(out.path())
+        .arg("--json")
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "mcmot bench failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    for key in KEYS {
+        let value = report[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} missing"));
+        assert!(value.is_finite(), "{key} = {value}");
+    }
+    for key in [
+        "model_step_ms",
+        "pytorch_step_ms",
+        "matmul_gflops",
+        "timesteps_per_s_8",
+    ] {
+        assert!(
+            report[key].as_f64().unwrap() > 0.0,
+            "{key} must be positive"
+        );
+    }
+    let reference = &report["measurements"]["pytorch"];
+    assert_eq!(reference["parity_failures"], serde_json::json!([]));
+    for (output, diff) in reference["max_abs_diff"].as_object().unwrap() {
+        assert!(diff.as_f64().unwrap() < 1e-3, "{output} differs by {diff}");
+    }
+    let http = &report["measurements"]["http_concurrent"];
+    assert_eq!(http["sessions"], 8);
+    assert_eq!(http["step"]["runs"], 8, "8 sessions x 1 timed step each");
+}
