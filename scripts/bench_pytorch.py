@@ -8,7 +8,11 @@ dimensions come from the config JSON stored in the checkpoint.
 
 `make bench` runs `mcmot bench`, which exports DIR and calls
 
-    .venv/bin/python scripts/bench_pytorch.py --dir DIR --threads N --warmup W --steps S
+    .venv/bin/python scripts/bench_pytorch.py --dir DIR --threads N --warmup W --steps 1 \
+        --channels-last --interleaved
+
+then writes step counts to its stdin, one per line, and reads back a JSON list of step times
+for each, alternating these blocks with its own (so drifts of the machine hit both alike).
 
 DIR holds `model.safetensors` (every parameter and buffer, config JSON under metadata key
 `mcmot_config`; loaded strictly) and `inputs.safetensors`: `images` [V, 3, H, W] RGB in [0, 1],
@@ -18,7 +22,8 @@ columns], `area` [4], `cell_size` [1], `grid_rows_columns` [2], optional track q
 `expected_proposals`, `expected_logits`, `expected_cylinders` (final decoder layer). The script
 checks its outputs against them (exit 1 beyond 1e-3 absolute), times W + S forwards from `images`
 to the final layer under torch.inference_mode() (the sampling grid is per-session geometry, not
-timed, as in Rust) and prints one JSON object on stdout; everything else goes to stderr.
+timed, as in Rust) and prints one JSON object on stdout (with `parity_failures`); everything
+else goes to stderr.
 
 Without the Rust side: `--self-test --config configs/model/small.toml --cameras 7` runs and times
 a random model on random images and a random sampling grid.
