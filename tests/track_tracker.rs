@@ -54,6 +54,26 @@ fn detections_start_tracks_and_duplicates_are_suppressed() {
 }
 
 #[test]
+fn two_tracks_converging_on_one_person_keep_the_stronger() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    t.update(&[], &[out(0.9, 0.0, 0.0), out(0.8, 1.0, 0.0)])
+        .unwrap();
+    assert_eq!(ids(&t, TrackStatus::Active), [1, 2]);
+    // Track 2's query drifts onto track 1's person with a higher score: track 2 survives.
+    t.update(&[out(0.7, 0.0, 0.0), out(0.95, 0.1, 0.0)], &[])
+        .unwrap();
+    assert_eq!(ids(&t, TrackStatus::Active), [2]);
+    assert!(
+        ids(&t, TrackStatus::Inactive).is_empty(),
+        "the duplicate ends"
+    );
+    // Apart again, nothing is suppressed.
+    t.update(&[out(0.9, 0.1, 0.0)], &[out(0.9, 3.0, 0.0)])
+        .unwrap();
+    assert_eq!(ids(&t, TrackStatus::Active), [2, 3]);
+}
+
+#[test]
 fn tracks_sleep_wake_up_under_their_id_and_expire() {
     let config = TrackerConfig {
         inactive_patience: 2,

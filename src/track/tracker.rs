@@ -186,6 +186,7 @@ impl Tracker {
         self.tracks.retain(|t| {
             t.status == TrackStatus::Active || t.inactive_steps < config.inactive_patience
         });
+        self.end_duplicate_tracks();
 
         let mut candidates: Vec<&QueryOutput> = object_outputs
             .iter()
@@ -215,5 +216,34 @@ impl Tracker {
             self.next_id += 1;
         }
         Ok(())
+    }
+
+    /// Two active tracks whose queries converged on one person: the weaker ends (Trackformer's
+    /// NMS over track queries); otherwise both live on and one of them is a false positive
+    /// every step.
+    fn end_duplicate_tracks(&mut self) {
+        let mut active: Vec<usize> = (0..self.tracks.len())
+            .filter(|&i| self.tracks[i].status == TrackStatus::Active)
+            .collect();
+        active.sort_by(|&a, &b| self.tracks[b].score.total_cmp(&self.tracks[a].score));
+        let mut kept: Vec<usize> = Vec::with_capacity(active.len());
+        let mut ended = vec![false; self.tracks.len()];
+        for i in active {
+            let c = self.tracks[i].cylinder;
+            let duplicate = kept.iter().any(|&k| {
+                let other = self.tracks[k].cylinder;
+                (other.x - c.x).hypot(other.y - c.y) < self.config.nms_dist
+            });
+            if duplicate {
+                ended[i] = true;
+            } else {
+                kept.push(i);
+            }
+        }
+        let mut index = 0;
+        self.tracks.retain(|_| {
+            index += 1;
+            !ended[index - 1]
+        });
     }
 }
