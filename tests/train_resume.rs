@@ -3,6 +3,11 @@
 use mcmot::train::{TrainConfig, TrainOptions, Trainer};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Mutex;
+
+/// torch's RNG is process-global: a model built by one test while the other trains would draw
+/// from the trainer's seeded stream (seen as a flaky resume mismatch on a loaded machine).
+static SERIAL: Mutex<()> = Mutex::new(());
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -81,6 +86,7 @@ fn parameters(trainer: &Trainer) -> Vec<(String, Vec<f32>)> {
 
 #[test]
 fn a_resumed_run_equals_an_uninterrupted_one() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
@@ -139,6 +145,7 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
 
 #[test]
 fn bad_training_input_is_a_clear_error() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let recipe = short_recipe(dir.path(), 2);
     let empty = dir.path().join("empty");
