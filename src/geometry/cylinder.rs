@@ -80,6 +80,11 @@ impl Cylinder {
         Point3::new(self.x, self.y, 0.0)
     }
 
+    /// Metres between the two feet on the ground plane.
+    pub fn ground_distance(&self, other: &Cylinder) -> f64 {
+        (self.x - other.x).hypot(self.y - other.y)
+    }
+
     pub fn is_finite(&self) -> bool {
         [self.x, self.y, self.height, self.radius]
             .iter()

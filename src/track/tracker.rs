@@ -194,13 +194,9 @@ impl Tracker {
             .collect();
         candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
         for detection in candidates {
-            let duplicate = self.active_tracks().any(|t| {
-                let (dx, dy) = (
-                    t.cylinder.x - detection.cylinder.x,
-                    t.cylinder.y - detection.cylinder.y,
-                );
-                (dx * dx + dy * dy).sqrt() < config.nms_dist
-            });
+            let duplicate = self
+                .active_tracks()
+                .any(|t| t.cylinder.ground_distance(&detection.cylinder) < config.nms_dist);
             if duplicate {
                 continue;
             }
@@ -229,11 +225,10 @@ impl Tracker {
         let mut kept: Vec<usize> = Vec::with_capacity(active.len());
         let mut ended = vec![false; self.tracks.len()];
         for i in active {
-            let c = self.tracks[i].cylinder;
-            let duplicate = kept.iter().any(|&k| {
-                let other = self.tracks[k].cylinder;
-                (other.x - c.x).hypot(other.y - c.y) < self.config.nms_dist
-            });
+            let cylinder = &self.tracks[i].cylinder;
+            let duplicate = kept
+                .iter()
+                .any(|&k| self.tracks[k].cylinder.ground_distance(cylinder) < self.config.nms_dist);
             if duplicate {
                 ended[i] = true;
             } else {
