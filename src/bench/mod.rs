@@ -72,15 +72,15 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         images: &images,
     };
     tracing::info!(config = %config.name, threads = plan.threads, "ours vs PyTorch eager, interleaved");
+    let (cache, prepare_ms) = inputs.cache()?;
     let reference_dir = plan.out.join("pytorch");
-    pytorch_reference::export(&inputs, &reference_dir)?;
+    pytorch_reference::export(&inputs, &cache, &reference_dir)?;
     let mut reference =
         ReferenceProcess::start(&plan.python, &reference_dir, plan.threads, plan.warmup)?;
     let contiguous = StepInputs {
         model: &contiguous_model,
         ..inputs
     };
-    let (cache, prepare_ms) = inputs.cache()?;
     inputs.forward_times(&cache, plan.warmup, false)?;
     contiguous.forward_times(&cache, plan.warmup, false)?;
     // Every variant runs in each round, so a slow phase of the machine hits all of them.

@@ -5,6 +5,7 @@ use super::model_step::StepInputs;
 use super::timing::Timings;
 use crate::model::checkpoint::{save, write_tensors};
 use crate::model::queries::TrackQueries;
+use crate::model::scene::SceneCache;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
@@ -38,16 +39,15 @@ pub struct PytorchStep {
 }
 
 /// Writes `model.safetensors` and `inputs.safetensors` into `dir` (the script's contract).
-pub fn export(inputs: &StepInputs, dir: &Path) -> Result<()> {
+pub fn export(inputs: &StepInputs, cache: &SceneCache, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     save(inputs.model, &dir.join("model.safetensors"))?;
-    let (cache, _) = inputs.cache()?;
     let grid = cache
         .bev
         .as_ref()
         .context("the PyTorch reference covers the `bev` architecture only")?;
     let tracks = TrackQueries::empty(inputs.model.config().d_model, inputs.model.device());
-    let output = tch::no_grad(|| inputs.model.forward(inputs.images, &cache, &tracks, false))?;
+    let output = tch::no_grad(|| inputs.model.forward(inputs.images, cache, &tracks, false))?;
     let dense = output
         .dense
         .as_ref()
