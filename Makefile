@@ -11,7 +11,7 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 BIN := target/release/mcmot
 DEMO_DIR := out/demo
 
-.PHONY: setup build test demo fmt clippy bench clean-venv
+.PHONY: setup build test demo train-default fmt clippy bench clean-venv
 
 setup: $(TORCH_STAMP) $(BENCH_STAMP)
 
@@ -35,6 +35,10 @@ test: $(TORCH_STAMP) $(BENCH_STAMP)
 
 demo: build
 	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
+
+# Retrains the bundled model from scratch with its recipe (about two hours on 2 cores).
+train-default: build
+	bash scripts/train_default.sh $(BIN) out/train-default
 
 # Our model vs PyTorch eager, the matmul peak, decode and HTTP end to end: one table.
 bench: build $(BENCH_STAMP)

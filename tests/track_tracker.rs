@@ -146,7 +146,12 @@ fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
         seen.push(active);
     }
     for (step, active) in seen.iter().enumerate() {
-        let expected: Vec<u64> = if step == 6 { vec![1] } else { vec![1, 2] };
+        // New tracks are tentative (unreported) until their second detection.
+        let expected: Vec<u64> = match step {
+            0 => vec![],
+            6 => vec![1],
+            _ => vec![1, 2],
+        };
         assert_eq!(
             active.iter().map(|a| a.0).collect::<Vec<_>>(),
             expected,
@@ -154,4 +159,24 @@ fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
         );
     }
     assert!(seen[11][1].1 > 2.0, "id 2 is still the walker at y = 3");
+}
+
+#[test]
+fn sort_reports_no_one_frame_flicker_and_suppresses_duplicate_detections() {
+    let mut sort = SortTracker::new(SortConfig::default());
+    let mut ids_seen = std::collections::BTreeSet::new();
+    for step in 0..6 {
+        let s = step as f64 * 0.65;
+        // A walker detected twice, 10 cm apart (two queries on one person) ...
+        let mut dets = vec![out(0.9, s, 0.0), out(0.8, s + 0.1, 0.0)];
+        // ... and a false detection that appears once, far away.
+        if step == 3 {
+            dets.push(out(0.95, 20.0, 5.0));
+        }
+        sort.update(&dets).unwrap();
+        for t in sort.tracks().filter(|t| t.status == TrackStatus::Active) {
+            ids_seen.insert(t.id);
+        }
+    }
+    assert_eq!(ids_seen.into_iter().collect::<Vec<_>>(), vec![1]);
 }

@@ -1,6 +1,7 @@
 //! The `mcmot` command line: one file per subcommand, each with its clap `Args` and a `run`.
 pub mod bench;
 pub mod draw;
+pub mod draw_bev;
 pub mod eval;
 pub mod init;
 pub mod inspect;
@@ -44,6 +45,8 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Draw one frame's boxes and 3D targets on all cameras as one PNG contact sheet.
     Draw(draw::DrawArgs),
+    /// Draw a split's ground-truth paths and a tracker's paths from above as one PNG.
+    DrawBev(draw_bev::DrawBevArgs),
     /// Score tracking results against ground truth (MOTChallenge or BEV files): CLEAR,
     /// identity and HOTA in py-motmetrics' or TrackEval's semantics.
     Metrics(metrics::MetricsArgs),
@@ -67,6 +70,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),
+        Command::DrawBev(args) => draw_bev::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Serve(args) => serve::run(args),

@@ -40,6 +40,7 @@ impl OnlineTracker {
             TrackerKind::Queries => Association::Queries(Tracker::new(config)),
             TrackerKind::Sort => Association::Sort(SortTracker::new(SortConfig {
                 det_thresh: config.det_thresh,
+                nms_dist: config.nms_dist,
                 ..SortConfig::default()
             })),
         };

@@ -1,6 +1,8 @@
 //! The classical baseline a user would otherwise pick: SORT in BEV. Detections are the object
-//! queries above `det_thresh`; each track is a constant-velocity Kalman filter; association is a
-//! Hungarian assignment on ground distance with a gate.
+//! queries above `det_thresh`, non-maximum suppressed on the ground; each track is a
+//! constant-velocity Kalman filter; association is a Hungarian assignment on ground distance
+//! with a gate. As in SORT, a new track is tentative (not reported, ended by its first miss)
+//! until it has been detected `min_hits` times in a row.
 use super::kalman::GroundKalman;
 use super::{QueryOutput, Track, TrackStatus};
 use anyhow::Result;
@@ -10,6 +12,10 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct SortConfig {
     pub det_thresh: f64,
+    /// Of two detections closer than this on the ground (metres), the weaker is dropped.
+    pub nms_dist: f64,
+    /// Consecutive detections before a new track is reported.
+    pub min_hits: u32,
     /// Largest detection-to-prediction distance that may be associated, metres.
     pub max_dist: f64,
     /// Steps a track coasts on its prediction without a detection before it is dropped.
@@ -24,6 +30,8 @@ impl Default for SortConfig {
     fn default() -> Self {
         Self {
             det_thresh: 0.5,
+            nms_dist: 0.3,
+            min_hits: 2,
             max_dist: 1.0,
             max_age: 3,
             dt: 0.5,
@@ -37,6 +45,8 @@ impl Default for SortConfig {
 struct SortTrack {
     track: Track,
     filter: GroundKalman,
+    /// Detections so far, while tentative; confirmed from `min_hits` on.
+    hits: u32,
 }
 
 #[derive(Debug, Clone)]
@@ -60,18 +70,38 @@ impl SortTracker {
         }
     }
 
-    /// Live tracks; `Active` ones were matched to a detection this step.
+    /// Live confirmed tracks; `Active` ones were matched to a detection this step.
     pub fn tracks(&self) -> impl Iterator<Item = &Track> {
-        self.tracks.iter().map(|t| &t.track)
+        self.tracks
+            .iter()
+            .filter(|t| t.hits >= self.config.min_hits)
+            .map(|t| &t.track)
+    }
+
+    /// The detections of one step: above `det_thresh`, strongest first, none within
+    /// `nms_dist` of a stronger one.
+    fn detections<'a>(&self, object_outputs: &'a [QueryOutput]) -> Vec<&'a QueryOutput> {
+        let mut candidates: Vec<&QueryOutput> = object_outputs
+            .iter()
+            .filter(|o| o.score > self.config.det_thresh && o.cylinder.is_finite())
+            .collect();
+        candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let mut kept: Vec<&QueryOutput> = Vec::with_capacity(candidates.len());
+        for candidate in candidates {
+            let duplicate = kept
+                .iter()
+                .any(|k| k.cylinder.ground_distance(&candidate.cylinder) < self.config.nms_dist);
+            if !duplicate {
+                kept.push(candidate);
+            }
+        }
+        kept
     }
 
     pub fn update(&mut self, object_outputs: &[QueryOutput]) -> Result<()> {
         let step = self.steps;
         self.steps += 1;
-        let detections: Vec<&QueryOutput> = object_outputs
-            .iter()
-            .filter(|o| o.score > self.config.det_thresh && o.cylinder.is_finite())
-            .collect();
+        let detections = self.detections(object_outputs);
         for t in &mut self.tracks {
             t.filter.predict(self.config.dt);
         }
@@ -105,6 +135,13 @@ impl SortTracker {
             t.track.status = TrackStatus::Active;
             t.track.inactive_steps = 0;
             t.track.last_active_step = step;
+            if t.hits < self.config.min_hits {
+                t.hits += 1;
+                if t.hits == self.config.min_hits {
+                    t.track.id = self.next_id;
+                    self.next_id += 1;
+                }
+            }
         }
         for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
             if !matched {
@@ -112,8 +149,13 @@ impl SortTracker {
                 t.track.inactive_steps += 1;
             }
         }
-        let max_age = self.config.max_age;
-        self.tracks.retain(|t| t.track.inactive_steps <= max_age);
+        let SortConfig {
+            max_age, min_hits, ..
+        } = self.config;
+        self.tracks.retain(|t| {
+            let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
+            t.track.inactive_steps <= max_age && !tentative_missed
+        });
         for (d, _) in detections
             .iter()
             .zip(&matched_detection)
@@ -125,9 +167,11 @@ impl SortTracker {
                 self.config.accel_std,
                 self.config.measure_std,
             );
+            // Ids are given on confirmation, so tentative tracks that die use none up.
+            let confirmed = self.config.min_hits <= 1;
             self.tracks.push(SortTrack {
                 track: Track {
-                    id: self.next_id,
+                    id: if confirmed { self.next_id } else { 0 },
                     status: TrackStatus::Active,
                     score: d.score,
                     cylinder: d.cylinder,
@@ -136,8 +180,11 @@ impl SortTracker {
                     last_active_step: step,
                 },
                 filter,
+                hits: 1,
             });
-            self.next_id += 1;
+            if confirmed {
+                self.next_id += 1;
+            }
         }
         Ok(())
     }

@@ -1,31 +1,12 @@
 //! The training curves as a PNG (refreshed at every validation): the loss terms over steps on
-//! the left, validation IDF1 and MOTA on the right. Text needs a TrueType font; without one on
-//! the machine the plot is drawn without labels rather than not at all.
+//! the left, validation IDF1 and MOTA on the right.
+use crate::viz::fonts::font_available;
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use std::path::Path;
-use std::sync::OnceLock;
 
 pub const CURVES_FILE: &str = "curves.png";
-const FONT_FILES: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
 const LOSS_TERMS: [&str; 6] = ["loss", "ce", "l1", "heatmap", "offset", "size"];
-
-/// Registers the first system font found, once; false when there is none.
-fn font_available() -> bool {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    *REGISTERED.get_or_init(|| {
-        FONT_FILES.iter().any(|file| {
-            std::fs::read(file).ok().is_some_and(|bytes| {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-            })
-        })
-    })
-}
 
 struct Curves {
     losses: Vec<(&'static str, Vec<(f64, f64)>)>,
