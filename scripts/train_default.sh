@@ -5,7 +5,7 @@
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
-RECIPE=${RECIPE:-configs/train/synth-small-240.toml}
+RECIPE=${RECIPE:-configs/train/synth-small.toml}
 MODEL_OUT=${MODEL_OUT:-models/default.safetensors}
 mkdir -p "$OUT"
 

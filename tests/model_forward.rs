@@ -64,7 +64,7 @@ fn outputs_cover_every_layer_and_every_query() {
             let mean = dense.heatmap.sigmoid().mean(Kind::Float).double_value(&[]);
             assert!((mean - 0.1).abs() < 0.05, "initial heatmap mean {mean}");
             // Untrained heads start at the references: the first layer reproduces them.
-            let proposals = out.proposals.as_ref().expect("proposals");
+            let proposals = &out.proposals.as_ref().expect("proposals").cylinders;
             let first = out.layers[0]
                 .cylinders
                 .narrow(0, 3, model.config().queries.count);

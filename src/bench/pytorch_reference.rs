@@ -75,7 +75,10 @@ pub fn export(inputs: &StepInputs, cache: &SceneCache, dir: &Path) -> Result<()>
             "expected_heatmap".to_string(),
             dense.heatmap.shallow_clone(),
         ),
-        ("expected_proposals".to_string(), proposals.shallow_clone()),
+        (
+            "expected_proposals".to_string(),
+            proposals.cylinders.shallow_clone(),
+        ),
         ("expected_logits".to_string(), last.logits.shallow_clone()),
         (
             "expected_cylinders".to_string(),

@@ -6,7 +6,7 @@ use super::bev_decoder::{sample_memory, BevDecoderLayer};
 use super::bev_encoder::BevEncoder;
 use super::config::{Architecture, ModelConfig};
 use super::cylinder_codec::CylinderCodec;
-use super::dense_head::{top_k_proposals, DenseHead, DenseMaps};
+use super::dense_head::{top_k_proposals, DenseHead, DenseMaps, Proposals};
 use super::heads::{inverse_sigmoid, Heads, LayerOutput};
 use super::memory_format;
 use super::position::{sine2d, CameraEmbedding, GroundEncoding, PointEncoding};
@@ -26,8 +26,8 @@ pub struct ModelOutput {
     pub num_track_queries: i64,
     /// `bev` only: the dense maps for the heatmap losses.
     pub dense: Option<DenseMaps>,
-    /// `bev` only: [K, 4] the proposals' normalized cylinders (the object queries' references).
-    pub proposals: Option<Tensor>,
+    /// `bev` only: the heatmap peaks that became the object queries (their references).
+    pub proposals: Option<Proposals>,
 }
 
 impl ModelOutput {
@@ -428,7 +428,7 @@ impl Mcmot {
             embeddings: tgt,
             num_track_queries: tracks.len(),
             dense: Some(dense),
-            proposals: Some(proposals.cylinders),
+            proposals: Some(proposals),
         })
     }
 

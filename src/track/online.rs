@@ -6,7 +6,7 @@ use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::{Mcmot, ModelOutput};
 use crate::model::queries::TrackQueries;
 use crate::model::scene::SceneCache;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
@@ -20,12 +20,18 @@ pub enum TrackerKind {
     Queries,
     /// SORT: object-query detections, a Kalman filter and Hungarian matching.
     Sort,
+    /// SORT on the BEV heatmap's peaks (the dense head alone, no decoder): what the
+    /// decoder's queries must beat (`bev` models only).
+    #[value(name = "sort-heatmap")]
+    #[serde(rename = "sort-heatmap")]
+    SortHeatmap,
 }
 
 #[derive(Debug, Clone)]
 enum Association {
     Queries(Tracker),
     Sort(SortTracker),
+    SortHeatmap(SortTracker),
 }
 
 #[derive(Debug, Clone)]
@@ -38,11 +44,10 @@ impl OnlineTracker {
     pub fn new(kind: TrackerKind, config: TrackerConfig, codec: CylinderCodec) -> Self {
         let association = match kind {
             TrackerKind::Queries => Association::Queries(Tracker::new(config)),
-            TrackerKind::Sort => Association::Sort(SortTracker::new(SortConfig {
-                det_thresh: config.det_thresh,
-                nms_dist: config.nms_dist,
-                ..SortConfig::default()
-            })),
+            TrackerKind::Sort => Association::Sort(SortTracker::new(sort_config(&config))),
+            TrackerKind::SortHeatmap => {
+                Association::SortHeatmap(SortTracker::new(sort_config(&config)))
+            }
         };
         Self { association, codec }
     }
@@ -51,7 +56,7 @@ impl OnlineTracker {
     pub fn tracks(&self) -> Vec<&Track> {
         match &self.association {
             Association::Queries(t) => t.tracks().iter().collect(),
-            Association::Sort(t) => t.tracks().collect(),
+            Association::Sort(t) | Association::SortHeatmap(t) => t.tracks().collect(),
         }
     }
 
@@ -111,8 +116,38 @@ impl OnlineTracker {
         match &mut self.association {
             Association::Queries(t) => t.update(track_outputs, object_outputs),
             Association::Sort(t) => t.update(object_outputs),
+            Association::SortHeatmap(t) => t.update(&proposal_outputs(output, &self.codec)?),
         }
     }
+}
+
+/// SORT takes the thresholds the checkpoint stores for detections and duplicates.
+fn sort_config(config: &TrackerConfig) -> SortConfig {
+    SortConfig {
+        det_thresh: config.det_thresh,
+        nms_dist: config.nms_dist,
+        ..SortConfig::default()
+    }
+}
+
+/// The heatmap peaks as detections: the peak's probability as score, the dense head's
+/// cylinder (offset, height and radius maps at the peak).
+pub fn proposal_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Result<Vec<QueryOutput>> {
+    let proposals = output
+        .proposals
+        .as_ref()
+        .context("the sort-heatmap tracker needs a `bev` model (heatmap proposals)")?;
+    let scores: Vec<f64> = Vec::try_from(proposals.scores.to_kind(Kind::Double).flatten(0, -1))
+        .expect("scores are a flat double tensor");
+    Ok(scores
+        .into_iter()
+        .zip(codec.decode_rows(&proposals.cylinders))
+        .map(|(score, cylinder)| QueryOutput {
+            score,
+            cylinder,
+            embedding: Vec::new(),
+        })
+        .collect())
 }
 
 /// The last decoder layer as one `QueryOutput` per query, rows = [tracks; objects].
