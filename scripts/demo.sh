@@ -12,9 +12,12 @@ MODEL=${DEMO_MODEL:-models/default.safetensors}
 mkdir -p "$OUT"
 
 if [ ! -f "$MODEL" ]; then
-    echo "no model at $MODEL: the bundled one ships in the repository (models/README.md);"
-    echo "restore it with git, or point DEMO_MODEL at a checkpoint"
-    exit 1
+    # No trained model is bundled until one meets its quality bar (models/README.md).
+    MODEL="$OUT/untrained.safetensors"
+    echo "== no model at models/default.safetensors: serving a RANDOMLY INITIALIZED small-240 model"
+    echo "   ($MODEL); the API works end to end, the tracks and scores below are meaningless."
+    echo "   DEMO_MODEL=path/to/checkpoint make demo serves a trained one (make train-default)."
+    "$BIN" init --config configs/model/small-240.toml --out "$MODEL"
 fi
 
 echo "== 1. synthetic sequence: seed $SEED (not a training seed), $FRAMES frames, 7 WILDTRACK cameras -> $OUT/data"

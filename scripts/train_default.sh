@@ -10,8 +10,9 @@ MODEL_OUT=${MODEL_OUT:-models/default.safetensors}
 mkdir -p "$OUT"
 
 if [ ! -d "$OUT/train" ]; then
-    echo "== 1. training data: seed 1, 1200 frames, 7 WILDTRACK cameras -> $OUT/train"
-    "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/train" --frames 1200 --seed 1
+    echo "== 1. training data: seed 1, 1200 frames, a new site look every 50, 7 WILDTRACK cameras -> $OUT/train"
+    "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/train" --frames 1200 --seed 1 \
+        --backdrop-every 50
 fi
 if [ ! -d "$OUT/test" ]; then
     echo "== 2. held-out test sequence: seed 2, 100 frames -> $OUT/test"

@@ -126,7 +126,7 @@ fn people_hidden_behind_others_lose_their_boxes() {
     let scene = tiny_scene();
     let backgrounds: Vec<_> = cameras
         .iter()
-        .map(|c| backdrop(&config).render(c, &scene.area))
+        .map(|c| backdrop(&config, 0).render(c, &scene.area))
         .collect();
 
     let mut hidden = 0;
@@ -182,4 +182,44 @@ fn the_same_seed_gives_the_same_files() {
         assert_eq!(read(&dirs[0], &image), read(&dirs[1], &image));
     }
     assert_eq!(read(&dirs[0], "scene.toml"), read(&dirs[1], "scene.toml"));
+}
+
+#[test]
+fn backdrop_every_changes_the_site_look_between_segments_only() {
+    let (one, many) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let config = SynthConfig {
+        frames: 4,
+        ..tiny_config(3)
+    };
+    let (_, truth_one) = render(one.path(), &config);
+    let (_, truth_many) = render(
+        many.path(),
+        &SynthConfig {
+            backdrop_every: Some(2),
+            ..config.clone()
+        },
+    );
+    // The crowd is the same; only the look changes, and only from frame index 2 on.
+    assert_eq!(
+        format!("{truth_one:?}"),
+        format!("{truth_many:?}"),
+        "the walkers do not depend on the looks"
+    );
+    let (a, b) = (
+        Dataset::open(one.path(), None).unwrap(),
+        Dataset::open(many.path(), None).unwrap(),
+    );
+    for (index, frame) in a.frames.iter().enumerate() {
+        for camera in 0..2 {
+            let same = a.load_image(frame.frame, camera).unwrap()
+                == b.load_image(frame.frame, camera).unwrap();
+            assert_eq!(same, index < 2, "frame index {index}, camera {camera}");
+        }
+    }
+    let zero = SynthConfig {
+        backdrop_every: Some(0),
+        ..config
+    };
+    let message = format!("{:#}", zero.validate().unwrap_err());
+    assert!(message.contains("`backdrop_every`"), "{message}");
 }

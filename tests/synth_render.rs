@@ -58,7 +58,7 @@ fn a_convex_fill_covers_the_pixels_whose_centres_are_inside() {
 fn a_lone_person_is_fully_visible_within_its_box() {
     let scene = SceneConfig::read(&common::scene_config("wildtrack")).unwrap();
     let camera = camera();
-    let background = backdrop(&SynthConfig::default()).render(&camera, &scene.area);
+    let background = backdrop(&SynthConfig::default(), 0).render(&camera, &scene.area);
     let (x, y) = along_ray(&camera, 120.0, 110.0, 1.0);
     let lone = person(1, x, y, 1.8, 0.3);
     let render = render_view(&camera, &background, &[lone]);
@@ -89,7 +89,7 @@ fn a_lone_person_is_fully_visible_within_its_box() {
 fn a_person_behind_a_bigger_one_is_hidden_and_loses_its_box() {
     let scene = SceneConfig::read(&common::scene_config("wildtrack")).unwrap();
     let camera = camera();
-    let background = backdrop(&SynthConfig::default()).render(&camera, &scene.area);
+    let background = backdrop(&SynthConfig::default(), 0).render(&camera, &scene.area);
     let (fx, fy) = along_ray(&camera, 120.0, 110.0, 1.0);
     let (nx, ny) = along_ray(&camera, 120.0, 110.0, 0.75);
     let far = person(1, fx, fy, 1.6, 0.2);

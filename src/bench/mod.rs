@@ -190,6 +190,7 @@ fn synth(plan: &BenchPlan, name: &str, size: [u32; 2], frames: usize) -> Result<
         height: size[1],
         people: 20,
         frame_interval: 0.5,
+        backdrop_every: None,
         cameras: None,
     })?;
     Dataset::open(&out, None)

@@ -12,6 +12,7 @@ pub mod serve;
 pub mod synth;
 pub mod track;
 pub mod train;
+pub mod tune;
 
 use clap::{Parser, Subcommand};
 
@@ -41,6 +42,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Track a dataset split offline with a checkpoint; writes files `mcmot eval` scores.
     Track(track::TrackArgs),
+    /// Choose a checkpoint's detection threshold for one tracker on validation frames.
+    Tune(tune::TuneArgs),
     /// Render a synthetic multi-camera dataset in the WILDTRACK format.
     Synth(synth::SynthArgs),
     /// Draw one frame's boxes and 3D targets on all cameras as one PNG contact sheet.
@@ -68,6 +71,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Track(args) => track::run(args),
         Command::Train(args) => train::run(args),
+        Command::Tune(args) => tune::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),
         Command::DrawBev(args) => draw_bev::run(args),

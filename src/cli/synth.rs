@@ -31,6 +31,10 @@ pub struct SynthArgs {
     /// Seconds between frames.
     #[arg(long, default_value_t = 0.5)]
     pub frame_interval: f64,
+    /// A new site look (ground, walls, props) every N frames, so that one sequence trains a
+    /// model on many sites; one look for the whole sequence by default.
+    #[arg(long)]
+    pub backdrop_every: Option<usize>,
     /// Keep only these cameras (ids, comma-separated, e.g. `C1,C5`), in scene order.
     #[arg(long, value_delimiter = ',')]
     pub cameras: Option<Vec<String>>,
@@ -44,6 +48,7 @@ pub fn run(args: SynthArgs) -> Result<()> {
         height: args.height,
         people: args.people,
         frame_interval: args.frame_interval,
+        backdrop_every: args.backdrop_every,
         ..SynthConfig::default()
     };
     config.validate()?;

@@ -23,6 +23,9 @@ pub struct SynthConfig {
     /// A box is annotated in a view only if at least this share of the person's in-image
     /// silhouette survives occlusion (DESIGN.md §6).
     pub min_visible_silhouette: f64,
+    /// A new site look (ground, walls, props) every this many frames; one look when `None`.
+    /// A model trained on one look learns that look: many make it learn people.
+    pub backdrop_every: Option<usize>,
 }
 
 impl Default for SynthConfig {
@@ -36,6 +39,7 @@ impl Default for SynthConfig {
             frame_interval: 0.5,
             frame_step: WILDTRACK_FRAME_STEP,
             min_visible_silhouette: 0.1,
+            backdrop_every: None,
         }
     }
 }
@@ -71,10 +75,18 @@ impl SynthConfig {
                 self.frames
             );
         }
+        if self.backdrop_every == Some(0) {
+            bail!("field `backdrop_every`: must be at least 1 frame");
+        }
         if !(0.0..=1.0).contains(&self.min_visible_silhouette) {
             bail!("field `min_visible_silhouette`: must be in [0, 1]");
         }
         Ok(())
+    }
+
+    /// Which site look the `index`-th rendered frame has.
+    pub fn backdrop_index(&self, index: usize) -> usize {
+        self.backdrop_every.map_or(0, |every| index / every)
     }
 
     /// The dataset frame number of the `index`-th rendered frame.

@@ -43,11 +43,10 @@ pub fn simulate(area: &Area, config: &SynthConfig) -> Vec<SynthFrame> {
         .collect()
 }
 
-/// The site's look for this seed.
-pub fn backdrop(config: &SynthConfig) -> Backdrop {
-    Backdrop::sample(&mut ChaCha8Rng::seed_from_u64(
-        config.seed ^ BACKDROP_STREAM,
-    ))
+/// The site's `index`-th look for this seed (the first is the seed's only one by default).
+pub fn backdrop(config: &SynthConfig, index: usize) -> Backdrop {
+    let stream = BACKDROP_STREAM.wrapping_add((index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    Backdrop::sample(&mut ChaCha8Rng::seed_from_u64(config.seed ^ stream))
 }
 
 /// Writes the dataset for `scene` to `out`, with `cameras` already at the rendered size,
@@ -84,12 +83,15 @@ pub fn generate(
     }
     let writer = DatasetWriter::create(out, scene, cameras)?;
     let frames = simulate(&scene.area, config);
-    let backdrop = backdrop(config);
-    let backgrounds = parallel_map(cameras.len(), threads, |i| {
-        Ok(backdrop.render(&cameras[i], &scene.area))
+    let looks = config.backdrop_index(frames.len().saturating_sub(1)) + 1;
+    let backgrounds = parallel_map(looks * cameras.len(), threads, |i| {
+        let (look, camera) = (i / cameras.len(), i % cameras.len());
+        Ok(backdrop(config, look).render(&cameras[camera], &scene.area))
     })?;
     parallel_map(frames.len(), threads, |i| {
-        write_frame(&writer, scene, cameras, &backgrounds, &frames[i], config)?;
+        let look = config.backdrop_index(i) * cameras.len();
+        let backgrounds = &backgrounds[look..look + cameras.len()];
+        write_frame(&writer, scene, cameras, backgrounds, &frames[i], config)?;
         on_frame();
         Ok(())
     })?;

@@ -32,7 +32,14 @@ pub fn read_tracker_config(checkpoint: &Path) -> Result<TrackerConfig> {
 /// Saves the model like `checkpoint::save`, plus the tracker config.
 pub fn save_with_tracker(model: &Mcmot, tracker: &TrackerConfig, path: &Path) -> Result<()> {
     crate::model::checkpoint::save(model, path)?;
-    let (tensors, mut metadata): (BTreeMap<_, _>, HashMap<_, _>) = read_tensors(path)?;
+    store_tracker_config(path, tracker, path)
+}
+
+/// Writes the checkpoint `from` to `to` (which may be the same file) with `tracker` as its
+/// tracker config; the tensors and the model config are copied unchanged.
+pub fn store_tracker_config(from: &Path, tracker: &TrackerConfig, to: &Path) -> Result<()> {
+    tracker.validate()?;
+    let (tensors, mut metadata): (BTreeMap<_, _>, HashMap<_, _>) = read_tensors(from)?;
     metadata.insert(TRACKER_KEY.to_string(), serde_json::to_string(tracker)?);
-    write_tensors(path, &tensors, metadata)
+    write_tensors(to, &tensors, metadata)
 }

@@ -1,0 +1,106 @@
+//! `mcmot tune`: choose a checkpoint's detection threshold for one association on validation
+//! frames (never the test sequence) and store it in the checkpoint, so `track` and `serve` use
+//! what was measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
+use crate::cli::track::num_threads;
+use crate::dataset::{Dataset, Split};
+use crate::eval::dataset_eval::score_bev;
+use crate::model::checkpoint;
+use crate::track::offline::{camera_indices, OfflineRun};
+use crate::track::stored_config::{read_tracker_config, store_tracker_config};
+use crate::track::{TrackerConfig, TrackerKind};
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+
+/// The WILDTRACK protocol's main threshold: a track within 1 m of a person matches.
+const MATCH_DISTANCE_M: f64 = 1.0;
+
+#[derive(clap::Args, Debug)]
+pub struct TuneArgs {
+    /// Checkpoint (safetensors) to tune.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Validation dataset root in the WILDTRACK layout.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Scene config; defaults to the dataset's own scene.toml.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Frames to tune on: the training data's held-back split by default.
+    #[arg(long, value_enum, default_value = "test")]
+    pub split: Split,
+    /// The association the threshold is for.
+    #[arg(long, value_enum, default_value = "queries")]
+    pub tracker: TrackerKind,
+    /// Only these cameras (comma-separated ids), for a model trained on them.
+    #[arg(long, value_delimiter = ',')]
+    pub cameras: Option<Vec<String>>,
+    /// Detection thresholds to try.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.3,0.4,0.5,0.6,0.7,0.8,0.9"
+    )]
+    pub candidates: Vec<f64>,
+    /// Where to write the tuned checkpoint; the input file itself by default.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: TuneArgs) -> Result<()> {
+    tch::set_num_threads(num_threads());
+    if args.candidates.is_empty() {
+        bail!("field `--candidates`: give at least one threshold");
+    }
+    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
+    let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
+        .with_context(|| format!("cannot load model {}", args.model.display()))?;
+    let stored = read_tracker_config(&args.model)?;
+    let cameras = camera_indices(&dataset, args.cameras.as_deref())?;
+    let mut best: Option<(f64, f64, TrackerConfig)> = None;
+    println!(
+        "det_thresh  IDF1    MOTA   (BEV at {MATCH_DISTANCE_M} m, {:?} split, {:?})",
+        args.split, args.tracker
+    );
+    for &det_thresh in &args.candidates {
+        let config = TrackerConfig {
+            det_thresh,
+            ..stored
+        };
+        config
+            .validate()
+            .with_context(|| format!("field `--candidates`: {det_thresh}"))?;
+        let run = OfflineRun {
+            model: &model,
+            dataset: &dataset,
+            split: args.split,
+            cameras: cameras.clone(),
+            kind: args.tracker,
+            config,
+            progress: false,
+        };
+        let metrics = score_bev(&dataset, args.split, &run.run()?, MATCH_DISTANCE_M)?.metrics();
+        let (idf1, mota) = (metrics.idf1, metrics.mota);
+        println!(
+            "{det_thresh:>10.2}  {:>5.1}%  {:>5.1}%",
+            100.0 * idf1,
+            100.0 * mota
+        );
+        let better = best
+            .as_ref()
+            .is_none_or(|(i, m, _)| (idf1, mota) > (*i, *m));
+        if better && idf1.is_finite() {
+            best = Some((idf1, mota, config));
+        }
+    }
+    let (idf1, mota, config) = best.context("no candidate threshold gave a finite IDF1")?;
+    let out = args.out.as_ref().unwrap_or(&args.model);
+    store_tracker_config(&args.model, &config, out)?;
+    println!(
+        "det_thresh {} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
+        config.det_thresh,
+        100.0 * idf1,
+        100.0 * mota,
+        out.display()
+    );
+    Ok(())
+}
