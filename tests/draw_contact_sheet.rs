@@ -2,24 +2,11 @@
 //! the cameras, and datasets without images get a grey canvas.
 mod common;
 
+use common::{mcmot, near};
 use image::{Rgb, RgbImage};
 use mcmot::dataset::Dataset;
 use mcmot::geometry::BBox;
 use mcmot::viz::{contact_sheet, id_colour, LabeledBox, Tile};
-use std::process::Command;
-
-fn mcmot(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_mcmot"))
-        .args(args)
-        .current_dir(common::repo())
-        .output()
-        .unwrap()
-}
-
-fn near(sheet: &RgbImage, x: u32, y: u32, colour: Rgb<u8>) -> bool {
-    (x.saturating_sub(1)..=x + 1)
-        .any(|px| (y.saturating_sub(1)..=y + 1).any(|py| *sheet.get_pixel(px, py) == colour))
-}
 
 #[test]
 fn tiles_are_scaled_with_their_boxes_and_titled() {

@@ -2,28 +2,14 @@
 //! service's boxes are, in each track id's colour, and a whole split is drawn from above.
 mod common;
 
-use image::{Rgb, RgbImage};
+use common::{mcmot, near};
 use mcmot::dataset::Dataset;
 use mcmot::eval::bev_tracks::{write_bev_tracks, BevTrackRow};
 use mcmot::viz::id_colour;
 use std::path::Path;
-use std::process::Command;
 
 /// Track ids differ from person ids, so a box in a track's colour cannot be an annotation.
 const TRACK_ID_OFFSET: i64 = 100;
-
-fn mcmot(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_mcmot"))
-        .args(args)
-        .current_dir(common::repo())
-        .output()
-        .unwrap()
-}
-
-fn near(sheet: &RgbImage, x: u32, y: u32, colour: Rgb<u8>) -> bool {
-    (x.saturating_sub(1)..=x + 1)
-        .any(|px| (y.saturating_sub(1)..=y + 1).any(|py| *sheet.get_pixel(px, py) == colour))
-}
 
 /// A two-camera synthetic dataset and a "tracker output" that is its ground truth under
 /// other ids.

@@ -81,21 +81,23 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         "--tracker",
         "sort-heatmap",
         "--candidates",
-        "0.2,0.5,0.8",
+        "0.05,0.5,0.95",
         "--out",
         &s(&tuned),
     ]));
     let rows = table_rows(&stdout);
     assert_eq!(
         rows.iter().map(|r| r.0).collect::<Vec<_>>(),
-        vec![0.2, 0.5, 0.8],
+        vec![0.05, 0.5, 0.95],
         "{stdout}"
     );
-    let best = rows
-        .iter()
-        .filter(|r| r.1.is_finite())
-        .max_by(|a, b| (a.1, a.2).partial_cmp(&(b.1, b.2)).unwrap())
-        .unwrap();
+    // The best IDF1, then MOTA; on a tie the earlier candidate stays.
+    let mut best = rows[0];
+    for row in &rows[1..] {
+        if (row.1, row.2) > (best.1, best.2) {
+            best = *row;
+        }
+    }
     let stored = read_tracker_config(&tuned).unwrap();
     assert_eq!(stored.det_thresh, best.0, "{stdout}");
     // Everything else is the input checkpoint's.

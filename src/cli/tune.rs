@@ -85,6 +85,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
             100.0 * idf1,
             100.0 * mota
         );
+        // Ties keep the earlier candidate.
         let better = best
             .as_ref()
             .is_none_or(|(i, m, _)| (idf1, mota) > (*i, *m));

@@ -23,3 +23,18 @@ pub fn wildtrack_cameras() -> Vec<mcmot::geometry::Camera> {
         .load_cameras(&scene.calibration_root().unwrap())
         .unwrap()
 }
+
+/// Runs the `mcmot` binary from the repo root and returns its output.
+pub fn mcmot(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .unwrap()
+}
+
+/// Whether `colour` is at (x, y) or one pixel beside it (lines are drawn at rounded positions).
+pub fn near(sheet: &image::RgbImage, x: u32, y: u32, colour: image::Rgb<u8>) -> bool {
+    (x.saturating_sub(1)..=x + 1)
+        .any(|px| (y.saturating_sub(1)..=y + 1).any(|py| *sheet.get_pixel(px, py) == colour))
+}
