@@ -2,7 +2,7 @@
 //! the cameras, and datasets without images get a grey canvas.
 mod common;
 
-use common::{mcmot, near};
+use common::{left_edge_drawn, mcmot, near};
 use image::{Rgb, RgbImage};
 use mcmot::dataset::Dataset;
 use mcmot::geometry::BBox;
@@ -105,13 +105,9 @@ fn draws_synth_output_with_boxes_on_the_people() {
         else {
             continue;
         };
-        let (x, y) = (
-            (bbox.x1 * 2.0) as u32 + left,
-            ((bbox.y1 + bbox.y2) as u32) + 4,
-        );
         assert!(
-            near(&sheet, x, y, id_colour(id)),
-            "camera {camera}: box of person {id} not drawn at ({x}, {y})"
+            left_edge_drawn(&sheet, &bbox, left, id_colour(id)),
+            "camera {camera}: box of person {id} not drawn"
         );
         checked += 1;
     }

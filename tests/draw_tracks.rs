@@ -2,7 +2,7 @@
 //! service's boxes are, in each track id's colour, and a whole split is drawn from above.
 mod common;
 
-use common::{mcmot, near};
+use common::{left_edge_drawn, mcmot};
 use mcmot::dataset::Dataset;
 use mcmot::eval::bev_tracks::{write_bev_tracks, BevTrackRow};
 use mcmot::viz::id_colour;
@@ -91,13 +91,9 @@ fn tracks_are_drawn_as_the_services_boxes_in_their_track_colour() {
         else {
             continue;
         };
-        let (x, y) = (
-            (bbox.x1 * 2.0) as u32 + left,
-            (bbox.y1 + bbox.y2) as u32 + 4,
-        );
         assert!(
-            near(&sheet, x, y, id_colour(id)),
-            "camera {camera_index}: box of track {id} not drawn at ({x}, {y})"
+            left_edge_drawn(&sheet, &bbox, left, id_colour(id)),
+            "camera {camera_index}: box of track {id} not drawn"
         );
         checked += 1;
     }

@@ -1,6 +1,6 @@
 //! `mcmot draw-bev`: a bird's-eye-view PNG of a whole split, the ground truth's paths above a
 //! tracker's, so identity switches and fragments show at a glance.
-use crate::dataset::{Dataset, Split};
+use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::bev_tracks::read_bev_tracks;
 use crate::eval::dataset_eval::BEV_TRACKS_FILE;
 use crate::viz::bev_plot::{plot_bev, Trajectory};
@@ -10,17 +10,11 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct DrawBevArgs {
-    /// Dataset root in the WILDTRACK layout (its ground truth is the upper panel).
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Scene config; defaults to the dataset's own scene.toml.
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
     /// Prediction directory with the `tracks_bev.csv` that `mcmot track` / `mcmot replay` write.
     #[arg(long)]
     pub pred: PathBuf,
-    #[arg(long, value_enum, default_value = "test")]
-    pub split: Split,
     /// PNG file to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -39,8 +33,8 @@ fn trajectories(points: impl Iterator<Item = (i64, f64, f64)>) -> Vec<Trajectory
 }
 
 pub fn run(args: DrawBevArgs) -> Result<()> {
-    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
-    let frames = dataset.split(args.split);
+    let dataset = args.dataset.open()?;
+    let frames = dataset.split(args.dataset.split);
     let in_split: HashSet<i64> = frames.iter().map(|f| i64::from(f.frame)).collect();
     let truth = trajectories(frames.iter().flat_map(|frame| {
         dataset
@@ -58,7 +52,7 @@ pub fn run(args: DrawBevArgs) -> Result<()> {
         format!(
             "{what}: {count} ids over {} frames ({:?} split)",
             frames.len(),
-            args.split
+            args.dataset.split
         )
     };
     let panels = [

@@ -4,7 +4,7 @@
 //! MOTP reads as the papers print it: (1 − d̄/threshold)·100 on the ground plane and
 //! (1 − d̄)·100, the mean IoU, per camera. In `--json` it is the same value as a fraction, and
 //! `motp_raw` is py-motmetrics' own (mean distance in metres, or mean 1 − IoU).
-use crate::dataset::{Dataset, Split};
+use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::dataset_eval::{read_predictions, score_dataset, DatasetScores, CAMERA_MIN_IOU};
 use crate::eval::report::{metrics_json, render_table, MotpColumn};
 use crate::eval::Metrics;
@@ -14,26 +14,20 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct EvalArgs {
-    /// Dataset root in the WILDTRACK layout.
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Scene config; defaults to the dataset's own scene.toml.
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
     /// Prediction directory: tracks_bev.csv and optionally mot/<camera>.txt.
     #[arg(long)]
     pub pred: PathBuf,
-    #[arg(long, value_enum, default_value = "test")]
-    pub split: Split,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
+    let dataset = args.dataset.open()?;
     let predictions = read_predictions(&args.pred, &dataset)?;
-    let scores = score_dataset(&dataset, args.split, &predictions)?;
+    let scores = score_dataset(&dataset, args.dataset.split, &predictions)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report_json(&scores))?);
     } else {

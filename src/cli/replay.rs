@@ -1,7 +1,7 @@
 //! `mcmot replay`: streams a dataset through a running `mcmot serve`, in a session opened with
 //! the dataset's own calibration, and writes the answered tracks in the files `mcmot track`
 //! writes, so `mcmot eval` scores the service end to end.
-use crate::dataset::{Dataset, Split};
+use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::dataset_eval::write_predictions;
 use crate::serve::api::CreateSession;
 use crate::serve::client::{read_timestep, ApiClient};
@@ -15,27 +15,21 @@ pub struct ReplayArgs {
     /// Base URL of the service, e.g. http://127.0.0.1:8080.
     #[arg(long)]
     pub server: String,
-    /// Dataset root in the WILDTRACK layout.
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Scene config; defaults to the dataset's own scene.toml.
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "test")]
-    pub split: Split,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
     /// Output directory.
     #[arg(long, default_value = "out/replay")]
     pub out: PathBuf,
 }
 
 pub fn run(args: ReplayArgs) -> Result<()> {
-    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
-    let frames = dataset.split(args.split);
+    let dataset = args.dataset.open()?;
+    let frames = dataset.split(args.dataset.split);
     if frames.is_empty() {
         bail!(
             "dataset {}: the {:?} split has no frames",
             dataset.root.display(),
-            args.split
+            args.dataset.split
         );
     }
     let client = ApiClient::new(&args.server)?;

@@ -1,6 +1,6 @@
 //! `mcmot track`: offline tracking of a dataset split with a checkpoint; writes the files
 //! `mcmot eval` scores (`tracks_bev.csv`, `mot/<camera>.txt`).
-use crate::dataset::{Dataset, Split};
+use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::dataset_eval::write_predictions;
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
@@ -14,14 +14,8 @@ pub struct TrackArgs {
     /// Checkpoint (safetensors) to track with.
     #[arg(long)]
     pub model: PathBuf,
-    /// Dataset root in the WILDTRACK layout.
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Scene config; defaults to the dataset's own scene.toml.
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "test")]
-    pub split: Split,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -54,14 +48,14 @@ impl ThresholdArgs {
 
 pub fn run(args: TrackArgs) -> Result<()> {
     tch::set_num_threads(num_threads());
-    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
+    let dataset = args.dataset.open()?;
     let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let config = args.thresholds.apply(read_tracker_config(&args.model)?)?;
     let run = OfflineRun {
         model: &model,
         dataset: &dataset,
-        split: args.split,
+        split: args.dataset.split,
         cameras: camera_indices(&dataset, args.cameras.as_deref())?,
         kind: args.tracker,
         config,
@@ -72,14 +66,14 @@ pub fn run(args: TrackArgs) -> Result<()> {
     let ids: std::collections::BTreeSet<i64> = rows.iter().map(|r| r.id).collect();
     println!(
         "tracked {} frames: {} track rows, {} identities -> {}",
-        dataset.split(args.split).len(),
+        dataset.split(args.dataset.split).len(),
         rows.len(),
         ids.len(),
         args.out.display()
     );
     println!(
         "score it: mcmot eval --data {} --pred {}",
-        args.data.display(),
+        args.dataset.data.display(),
         args.out.display()
     );
     Ok(())

@@ -1,8 +1,8 @@
 //! `mcmot tune`: choose a checkpoint's detection threshold for one association on validation
 //! frames (never the test sequence) and store it in the checkpoint, so `track` and `serve` use
 //! what was measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
+use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
-use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::score_bev;
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
@@ -19,15 +19,8 @@ pub struct TuneArgs {
     /// Checkpoint (safetensors) to tune.
     #[arg(long)]
     pub model: PathBuf,
-    /// Validation dataset root in the WILDTRACK layout.
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Scene config; defaults to the dataset's own scene.toml.
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
-    /// Frames to tune on: the training data's held-back split by default.
-    #[arg(long, value_enum, default_value = "test")]
-    pub split: Split,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
     /// The association the threshold is for.
     #[arg(long, value_enum, default_value = "queries")]
     pub tracker: TrackerKind,
@@ -51,7 +44,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     if args.candidates.is_empty() {
         bail!("field `--candidates`: give at least one threshold");
     }
-    let dataset = Dataset::open(&args.data, args.scene.as_deref())?;
+    let dataset = args.dataset.open()?;
     let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let stored = read_tracker_config(&args.model)?;
@@ -59,7 +52,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let mut best: Option<(f64, f64, TrackerConfig)> = None;
     println!(
         "det_thresh  IDF1    MOTA   (BEV at {MATCH_DISTANCE_M} m, {:?} split, {:?})",
-        args.split, args.tracker
+        args.dataset.split, args.tracker
     );
     for &det_thresh in &args.candidates {
         let config = TrackerConfig {
@@ -72,13 +65,14 @@ pub fn run(args: TuneArgs) -> Result<()> {
         let run = OfflineRun {
             model: &model,
             dataset: &dataset,
-            split: args.split,
+            split: args.dataset.split,
             cameras: cameras.clone(),
             kind: args.tracker,
             config,
             progress: false,
         };
-        let metrics = score_bev(&dataset, args.split, &run.run()?, MATCH_DISTANCE_M)?.metrics();
+        let metrics =
+            score_bev(&dataset, args.dataset.split, &run.run()?, MATCH_DISTANCE_M)?.metrics();
         let (idf1, mota) = (metrics.idf1, metrics.mota);
         println!(
             "{det_thresh:>10.2}  {:>5.1}%  {:>5.1}%",

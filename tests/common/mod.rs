@@ -38,3 +38,18 @@ pub fn near(sheet: &image::RgbImage, x: u32, y: u32, colour: image::Rgb<u8>) -> 
     (x.saturating_sub(1)..=x + 1)
         .any(|px| (y.saturating_sub(1)..=y + 1).any(|py| *sheet.get_pixel(px, py) == colour))
 }
+
+/// Whether a box drawn on a contact-sheet tile has its left edge, halfway down, in `colour`;
+/// the tile starts at `tile_left`, 4 px below the top, and shows its image at twice the size.
+pub fn left_edge_drawn(
+    sheet: &image::RgbImage,
+    bbox: &mcmot::geometry::BBox,
+    tile_left: u32,
+    colour: image::Rgb<u8>,
+) -> bool {
+    let (x, y) = (
+        (bbox.x1 * 2.0) as u32 + tile_left,
+        (bbox.y1 + bbox.y2) as u32 + 4,
+    );
+    near(sheet, x, y, colour)
+}
