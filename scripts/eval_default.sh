@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The evaluation table of models/README.md: renders the held-out sequences (seeds no training
 # used: 2 is the training issue's test sequence, 9001 the demo's, 9002 and 9003 two more), tracks
-# each with a checkpoint and both trackers, and scores them (BEV at 1 m and 0.5 m, per camera).
+# each with a checkpoint and every tracker, and scores them (BEV at 1 m and 0.5 m, per camera).
 #   scripts/eval_default.sh [BIN] [MODEL] [OUT] [CAMERAS]
 # CAMERAS (e.g. C1) evaluates a model trained on those cameras alone on the same sequences.
 set -euo pipefail
@@ -10,7 +10,7 @@ MODEL=${2:-models/default.safetensors}
 OUT=${3:-out/eval-default}
 CAMERAS=${4:-}
 SEEDS=${SEEDS:-2 9001 9002 9003}
-TRACKERS=${TRACKERS:-queries sort}
+TRACKERS=${TRACKERS:-sort-heatmap sort queries}
 mkdir -p "$OUT"
 for SEED in $SEEDS; do
     DATA="$OUT/data-$SEED"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
-# recipe, tracks the held-out test sequence (seed 2) with both trackers, scores them, and
-# copies the trained checkpoint to models/default.safetensors. About two hours on 2 CPU cores.
+# recipe, tunes the served tracker's detection threshold on the held-back frames into
+# models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
+# About 95 minutes on 2 CPU cores.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
@@ -24,12 +25,16 @@ RESUME=""
 [ -f "$OUT/run/state.json" ] && RESUME="--resume"
 "$BIN" train --config "$RECIPE" --data "$OUT/train" --out "$OUT/run" $RESUME
 
-for TRACKER in queries sort; do
-    echo "== 4. $TRACKER tracker on the held-out sequence"
-    "$BIN" track --model "$OUT/run/best.safetensors" --data "$OUT/test" --split all \
-        --tracker "$TRACKER" --out "$OUT/test-$TRACKER"
-    "$BIN" eval --data "$OUT/test" --pred "$OUT/test-$TRACKER" --split all
-done
+# The served association (configs/serve.toml) gets its detection threshold tuned on the
+# training data's held-back frames, never on the test sequence.
+SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
+echo "== 4. det_thresh for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
+"$BIN" tune --model "$OUT/run/best.safetensors" --data "$OUT/train" --split test \
+    --tracker "$SERVE_TRACKER" --candidates 0.3,0.4,0.5,0.6,0.7,0.8 --out "$MODEL_OUT"
 
-cp "$OUT/run/best.safetensors" "$MODEL_OUT"
-echo "== done: $MODEL_OUT (training curves: $OUT/run/curves.png)"
+echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
+"$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
+    --out "$OUT/test-$SERVE_TRACKER"
+"$BIN" eval --data "$OUT/test" --pred "$OUT/test-$SERVE_TRACKER" --split all
+echo "== done: $MODEL_OUT (training curves: $OUT/run/curves.png; every tracker on four seeds:"
+echo "   scripts/eval_default.sh $BIN $MODEL_OUT)"

@@ -136,6 +136,8 @@ impl Server {
                 "127.0.0.1:0",
             ])
             .env("MCMOT_THREADS", "1")
+            // The tests follow the track-query state; configs/serve.toml may name another kind.
+            .env("MCMOT_SERVE_TRACKER_KIND", "queries")
             .env("MCMOT_SERVE_SCENES_DIR", path(&fixture.scenes))
             .env("MCMOT_SERVE_DET_THRESH", THRESHOLD)
             .env("MCMOT_SERVE_TRACK_THRESH", THRESHOLD)
