@@ -12,7 +12,7 @@ MODEL=${DEMO_MODEL:-models/default.safetensors}
 mkdir -p "$OUT"
 
 if [ ! -f "$MODEL" ]; then
-    # No trained model is bundled until one meets its quality bar (models/README.md).
+    # Only where the bundled model (models/README.md) was removed: the API still runs end to end.
     MODEL="$OUT/untrained.safetensors"
     echo "== no model at models/default.safetensors: serving a RANDOMLY INITIALIZED small-240 model"
     echo "   ($MODEL); the API works end to end, the tracks and scores below are meaningless."
