@@ -3,16 +3,13 @@
 //! what was measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
-use crate::eval::dataset_eval::score_bev;
+use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
 use crate::track::stored_config::{read_tracker_config, store_tracker_config};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
-
-/// The WILDTRACK protocol's main threshold: a track within 1 m of a person matches.
-const MATCH_DISTANCE_M: f64 = 1.0;
 
 #[derive(clap::Args, Debug)]
 pub struct TuneArgs {
@@ -51,7 +48,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let cameras = camera_indices(&dataset, args.cameras.as_deref())?;
     let mut best: Option<(f64, f64, TrackerConfig)> = None;
     println!(
-        "det_thresh  IDF1    MOTA   (BEV at {MATCH_DISTANCE_M} m, {:?} split, {:?})",
+        "det_thresh  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
     for &det_thresh in &args.candidates {
@@ -71,8 +68,13 @@ pub fn run(args: TuneArgs) -> Result<()> {
             config,
             progress: false,
         };
-        let metrics =
-            score_bev(&dataset, args.dataset.split, &run.run()?, MATCH_DISTANCE_M)?.metrics();
+        let metrics = score_bev(
+            &dataset,
+            args.dataset.split,
+            &run.run()?,
+            MAIN_BEV_THRESHOLD,
+        )?
+        .metrics();
         let (idf1, mota) = (metrics.idf1, metrics.mota);
         println!(
             "{det_thresh:>10.2}  {:>5.1}%  {:>5.1}%",

@@ -16,8 +16,11 @@ use anyhow::{bail, Context, Result};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
+/// The protocol's main ground-plane threshold, metres: a track within 1 m of a person matches.
+/// Validation and threshold tuning score at it.
+pub const MAIN_BEV_THRESHOLD: f64 = 1.0;
 /// The ground-plane match thresholds of the protocol, in metres.
-pub const BEV_THRESHOLDS: [f64; 2] = [1.0, 0.5];
+pub const BEV_THRESHOLDS: [f64; 2] = [MAIN_BEV_THRESHOLD, 0.5];
 /// The 2D match threshold per camera.
 pub const CAMERA_MIN_IOU: f64 = 0.5;
 pub const BEV_TRACKS_FILE: &str = "tracks_bev.csv";

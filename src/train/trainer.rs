@@ -8,7 +8,7 @@ use super::curves::{plot_curves, CURVES_FILE};
 use super::optimizer::AdamW;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use crate::dataset::{Dataset, FrameAnnotation, Split};
-use crate::eval::dataset_eval::score_bev;
+use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
 use crate::model::bev::BevGrid;
 use crate::model::checkpoint::{load_partial, read_tensors, write_tensors};
 use crate::model::config::Architecture;
@@ -228,7 +228,7 @@ impl Trainer {
             progress: false,
         };
         let rows = run.run()?;
-        let metrics = score_bev(&self.dataset, split, &rows, 1.0)?.metrics();
+        let metrics = score_bev(&self.dataset, split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         Ok((finite(metrics.idf1), finite(metrics.mota)))
     }
