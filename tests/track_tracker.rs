@@ -180,3 +180,58 @@ fn sort_reports_no_one_frame_flicker_and_suppresses_duplicate_detections() {
     }
     assert_eq!(ids_seen.into_iter().collect::<Vec<_>>(), vec![1]);
 }
+
+#[test]
+fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
+    let config = SortConfig {
+        det_thresh: 0.5,
+        low_thresh: 0.2,
+        ..SortConfig::default()
+    };
+    let mut sort = SortTracker::new(config);
+    let active_ids = |sort: &SortTracker| -> Vec<u64> {
+        sort.tracks()
+            .filter(|t| t.status == TrackStatus::Active)
+            .map(|t| t.id)
+            .collect()
+    };
+    for step in 0..8 {
+        let s = step as f64 * 0.65;
+        // The walker fades to a weak score from step 3 on; a weak ghost far away never
+        // becomes a track; a weak detection below `low_thresh` is ignored.
+        let score = if step < 3 { 0.9 } else { 0.3 };
+        let dets = vec![
+            out(score, s, 0.0),
+            out(0.3, 20.0, 5.0),
+            out(0.1, 10.0, 10.0),
+        ];
+        sort.update(&dets).unwrap();
+        let expected: Vec<u64> = if step == 0 { vec![] } else { vec![1] };
+        assert_eq!(active_ids(&sort), expected, "step {step}");
+    }
+    let walker = sort.tracks().next().unwrap();
+    assert!(
+        (walker.cylinder.x - 7.0 * 0.65).abs() < 0.3,
+        "the weak detections moved it"
+    );
+    assert!((walker.score - 0.3).abs() < 1e-9);
+
+    // A track that missed a step is coasting: a weak detection does not revive it, a
+    // strong one does.
+    let mut sort = SortTracker::new(config);
+    for step in 0..6 {
+        let s = step as f64 * 0.65;
+        let dets = match step {
+            0..=2 => vec![out(0.9, s, 0.0)],
+            3 => vec![],
+            4 => vec![out(0.3, s, 0.0)],
+            _ => vec![out(0.9, s, 0.0)],
+        };
+        sort.update(&dets).unwrap();
+        let expected: Vec<u64> = match step {
+            0 | 3 | 4 => vec![],
+            _ => vec![1],
+        };
+        assert_eq!(active_ids(&sort), expected, "coasting, step {step}");
+    }
+}

@@ -1,5 +1,6 @@
-//! `mcmot tune`: tries each detection threshold on validation frames, stores the best one in
-//! the checkpoint (tensors and model config untouched), and rejects bad candidates.
+//! `mcmot tune`: tries each (detection, track) threshold pair on validation frames, stores the
+//! best in the checkpoint (tensors and model config untouched), scores what `mcmot track`
+//! then does, and rejects bad candidates.
 mod common;
 
 use mcmot::model::checkpoint::read_tensors;
@@ -25,8 +26,8 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// (threshold, IDF1 %, MOTA %) of every row of the candidate table.
-fn table_rows(stdout: &str) -> Vec<(f64, f64, f64)> {
+/// (det_thresh, track_thresh, IDF1 %, MOTA %) of every row of the candidate table.
+fn table_rows(stdout: &str) -> Vec<(f64, f64, f64, f64)> {
     stdout
         .lines()
         .filter_map(|line| {
@@ -34,7 +35,7 @@ fn table_rows(stdout: &str) -> Vec<(f64, f64, f64)> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 3).then(|| (v[0], v[1], v[2]))
+            (v.len() == 4).then(|| (v[0], v[1], v[2], v[3]))
         })
         .collect()
 }
@@ -42,33 +43,25 @@ fn table_rows(stdout: &str) -> Vec<(f64, f64, f64)> {
 #[test]
 fn stores_the_best_candidate_and_keeps_the_weights() {
     let dir = tempfile::tempdir().unwrap();
-    let (data, model, tuned) = (
+    // The bundled model on a short sequence of its scene: real detections, weak and strong.
+    let model = common::repo().join("models/default.safetensors");
+    let (data, tuned) = (
         dir.path().join("data"),
-        dir.path().join("model.safetensors"),
         dir.path().join("tuned.safetensors"),
     );
     let s = |p: &Path| p.to_str().unwrap().to_owned();
     ok(mcmot(&[
         "synth",
+        "--scene",
+        "configs/scenes/wildtrack.toml",
         "--out",
         &s(&data),
         "--frames",
-        "4",
-        "--width",
-        "160",
-        "--height",
-        "90",
+        "6",
         "--people",
-        "4",
-        "--cameras",
-        "C1,C5",
-    ]));
-    ok(mcmot(&[
-        "init",
-        "--config",
-        "configs/model/tiny-bev.toml",
-        "--out",
-        &s(&model),
+        "8",
+        "--seed",
+        "5",
     ]));
     let stdout = ok(mcmot(&[
         "tune",
@@ -81,25 +74,74 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         "--tracker",
         "sort-heatmap",
         "--candidates",
-        "0.05,0.5,0.95",
+        "0.5,0.6,0.7",
+        "--track-candidates",
+        "0.1,0.3",
         "--out",
         &s(&tuned),
     ]));
     let rows = table_rows(&stdout);
     assert_eq!(
-        rows.iter().map(|r| r.0).collect::<Vec<_>>(),
-        vec![0.05, 0.5, 0.95],
+        rows.iter().map(|r| (r.0, r.1)).collect::<Vec<_>>(),
+        vec![
+            (0.5, 0.1),
+            (0.5, 0.3),
+            (0.6, 0.1),
+            (0.6, 0.3),
+            (0.7, 0.1),
+            (0.7, 0.3)
+        ],
         "{stdout}"
     );
     // The best IDF1, then MOTA; on a tie the earlier candidate stays.
     let mut best = rows[0];
     for row in &rows[1..] {
-        if (row.1, row.2) > (best.1, best.2) {
+        if (row.2, row.3) > (best.2, best.3) {
             best = *row;
         }
     }
     let stored = read_tracker_config(&tuned).unwrap();
-    assert_eq!(stored.det_thresh, best.0, "{stdout}");
+    assert_eq!(
+        (stored.det_thresh, stored.track_thresh),
+        (best.0, best.1),
+        "{stdout}"
+    );
+    assert!(best.2 > 50.0, "the bundled model tracks: {stdout}");
+    // The grid replays one recorded model pass; tracking live with the stored thresholds
+    // scores what the table said.
+    let pred = dir.path().join("pred");
+    ok(mcmot(&[
+        "track",
+        "--model",
+        &s(&tuned),
+        "--data",
+        &s(&data),
+        "--split",
+        "all",
+        "--tracker",
+        "sort-heatmap",
+        "--out",
+        &s(&pred),
+    ]));
+    let scores: serde_json::Value = serde_json::from_str(&ok(mcmot(&[
+        "eval",
+        "--data",
+        &s(&data),
+        "--pred",
+        &s(&pred),
+        "--split",
+        "all",
+        "--json",
+    ])))
+    .unwrap();
+    let live = &scores["bev"]["1.0"];
+    for (field, tuned) in [("idf1", best.2), ("mota", best.3)] {
+        let live = 100.0 * live[field].as_f64().unwrap();
+        assert!(
+            (live - tuned).abs() < 0.051,
+            "{field}: {live} live vs {tuned} in {stdout}"
+        );
+    }
     // Everything else is the input checkpoint's.
     let (before, before_meta) = read_tensors(&model).unwrap();
     let (after, after_meta) = read_tensors(&tuned).unwrap();

@@ -1,6 +1,7 @@
-//! `mcmot tune`: choose a checkpoint's detection threshold for one association on validation
-//! frames (never the test sequence) and store it in the checkpoint, so `track` and `serve` use
-//! what was measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
+//! `mcmot tune`: choose a checkpoint's detection threshold (and optionally its track
+//! threshold) for one association on validation frames (never the test sequence) and store
+//! them in the checkpoint, so `track` and `serve` use what was measured. DESIGN.md §7: an
+//! undertrained class head fires on every query at 0.5.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
 use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
@@ -31,6 +32,11 @@ pub struct TuneArgs {
         default_value = "0.3,0.4,0.5,0.6,0.7,0.8,0.9"
     )]
     pub candidates: Vec<f64>,
+    /// Track thresholds to try with each detection threshold (SORT kinds: the weak-detection
+    /// floor); the checkpoint's own by default. The SORT kinds run the model once for the whole
+    /// grid, the queries tracker once per pair.
+    #[arg(long, value_delimiter = ',')]
+    pub track_candidates: Vec<f64>,
     /// Where to write the tuned checkpoint; the input file itself by default.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -46,38 +52,57 @@ pub fn run(args: TuneArgs) -> Result<()> {
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let stored = read_tracker_config(&args.model)?;
     let cameras = camera_indices(&dataset, args.cameras.as_deref())?;
+    let track_candidates = if args.track_candidates.is_empty() {
+        vec![stored.track_thresh]
+    } else {
+        args.track_candidates.clone()
+    };
+    let mut configs = Vec::new();
+    for &det_thresh in &args.candidates {
+        for &track_thresh in &track_candidates {
+            let config = TrackerConfig {
+                det_thresh,
+                track_thresh,
+                ..stored
+            };
+            config.validate().with_context(|| {
+                format!("fields `--candidates`/`--track-candidates`: {det_thresh}/{track_thresh}")
+            })?;
+            configs.push(config);
+        }
+    }
+    let mut run = OfflineRun {
+        model: &model,
+        dataset: &dataset,
+        split: args.dataset.split,
+        cameras,
+        kind: args.tracker,
+        config: stored,
+        progress: false,
+    };
+    let recorded = match args.tracker {
+        TrackerKind::Queries => None,
+        TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
+    };
     let mut best: Option<(f64, f64, TrackerConfig)> = None;
     println!(
-        "det_thresh  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
+        "det_thresh  track_thresh  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
-    for &det_thresh in &args.candidates {
-        let config = TrackerConfig {
-            det_thresh,
-            ..stored
+    for config in configs {
+        let rows = match &recorded {
+            Some(recorded) => recorded.track(config)?,
+            None => {
+                run.config = config;
+                run.run()?
+            }
         };
-        config
-            .validate()
-            .with_context(|| format!("field `--candidates`: {det_thresh}"))?;
-        let run = OfflineRun {
-            model: &model,
-            dataset: &dataset,
-            split: args.dataset.split,
-            cameras: cameras.clone(),
-            kind: args.tracker,
-            config,
-            progress: false,
-        };
-        let metrics = score_bev(
-            &dataset,
-            args.dataset.split,
-            &run.run()?,
-            MAIN_BEV_THRESHOLD,
-        )?
-        .metrics();
+        let metrics = score_bev(&dataset, args.dataset.split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
         let (idf1, mota) = (metrics.idf1, metrics.mota);
         println!(
-            "{det_thresh:>10.2}  {:>5.1}%  {:>5.1}%",
+            "{:>10.2}  {:>12.2}  {:>5.1}%  {:>5.1}%",
+            config.det_thresh,
+            config.track_thresh,
             100.0 * idf1,
             100.0 * mota
         );
@@ -93,8 +118,9 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let out = args.out.as_ref().unwrap_or(&args.model);
     store_tracker_config(&args.model, &config, out)?;
     println!(
-        "det_thresh {} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
+        "det_thresh {}, track_thresh {} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
         config.det_thresh,
+        config.track_thresh,
         100.0 * idf1,
         100.0 * mota,
         out.display()

@@ -5,10 +5,12 @@ use super::records::bev_rows;
 use super::TrackerConfig;
 use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
-use crate::model::mcmot::Mcmot;
+use crate::model::cylinder_codec::CylinderCodec;
+use crate::model::mcmot::{Mcmot, ModelOutput};
 use crate::model::scene::{SceneCache, SceneGeometry};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use tch::Tensor;
 
 /// The cameras a run looks through: all, or a subset by id (the single-view ablation).
 pub fn camera_indices(dataset: &Dataset, ids: Option<&[String]>) -> Result<Vec<usize>> {
@@ -56,6 +58,50 @@ pub struct OfflineRun<'a> {
 impl OfflineRun<'_> {
     /// Tracks every frame of the split in order; returns the active tracks of every frame.
     pub fn run(&self) -> Result<Vec<BevTrackRow>> {
+        let mut online = OnlineTracker::new(self.kind, self.config, self.codec()?);
+        let mut rows = Vec::new();
+        self.for_each_frame(|frame, input, cache| {
+            online.step(self.model, input, cache)?;
+            rows.extend(bev_rows(frame, online.tracks()));
+            Ok(())
+        })?;
+        Ok(rows)
+    }
+
+    /// The model's output at every frame, for an association that feeds nothing back into
+    /// the model (the SORT kinds): one model pass then serves any number of tracker configs.
+    pub fn record(&self) -> Result<RecordedRun> {
+        let online = OnlineTracker::new(self.kind, self.config, self.codec()?);
+        if online.feeds_back() {
+            bail!(
+                "the {:?} association feeds its tracks back into the model, so its model outputs \
+                 cannot be recorded once and replayed",
+                self.kind
+            );
+        }
+        let mut frames = Vec::new();
+        self.for_each_frame(|frame, input, cache| {
+            frames.push((frame, online.forward(self.model, input, cache)?));
+            Ok(())
+        })?;
+        Ok(RecordedRun {
+            frames,
+            kind: self.kind,
+            codec: self.codec()?,
+        })
+    }
+
+    fn codec(&self) -> Result<CylinderCodec> {
+        Ok(self
+            .model
+            .codec(&scene_geometry(self.dataset, &self.cameras)?))
+    }
+
+    /// Calls `visit` with each frame of the split in order, as model input.
+    fn for_each_frame(
+        &self,
+        mut visit: impl FnMut(u32, &Tensor, &SceneCache) -> Result<()>,
+    ) -> Result<()> {
         let frames = self.dataset.split(self.split);
         if frames.is_empty() {
             bail!(
@@ -66,7 +112,6 @@ impl OfflineRun<'_> {
         }
         let scene = scene_geometry(self.dataset, &self.cameras)?;
         let cache: SceneCache = self.model.prepare(&scene)?;
-        let mut online = OnlineTracker::new(self.kind, self.config, self.model.codec(&scene));
         let [width, height] = self.model.config().image_size;
         let bar = if self.progress {
             ProgressBar::new(frames.len() as u64).with_style(
@@ -78,7 +123,6 @@ impl OfflineRun<'_> {
         } else {
             ProgressBar::hidden()
         };
-        let mut rows = Vec::new();
         for frame in frames {
             let images = self
                 .cameras
@@ -86,11 +130,30 @@ impl OfflineRun<'_> {
                 .map(|&c| self.dataset.load_image(frame.frame, c))
                 .collect::<Result<Vec<_>>>()?;
             let input = to_model_input(&images, width, height)?;
-            online.step(self.model, &input, &cache)?;
-            rows.extend(bev_rows(frame.frame, online.tracks()));
+            visit(frame.frame, &input, &cache)?;
             bar.inc(1);
         }
         bar.finish_and_clear();
+        Ok(())
+    }
+}
+
+/// A split's model outputs, recorded once by `OfflineRun::record`.
+pub struct RecordedRun {
+    frames: Vec<(u32, ModelOutput)>,
+    kind: TrackerKind,
+    codec: CylinderCodec,
+}
+
+impl RecordedRun {
+    /// What `OfflineRun::run` with this tracker config would return, without the model.
+    pub fn track(&self, config: TrackerConfig) -> Result<Vec<BevTrackRow>> {
+        let mut online = OnlineTracker::new(self.kind, config, self.codec.clone());
+        let mut rows = Vec::new();
+        for (frame, output) in &self.frames {
+            online.apply(output)?;
+            rows.extend(bev_rows(*frame, online.tracks()));
+        }
         Ok(rows)
     }
 }

@@ -104,9 +104,24 @@ impl OnlineTracker {
     /// One timestep: images [V, 3, H, W] at the model's size, in the cache's camera order.
     /// On error the tracker is left exactly as it was.
     pub fn step(&mut self, model: &Mcmot, images: &Tensor, cache: &SceneCache) -> Result<()> {
-        let queries = self.track_queries(model);
-        let output = tch::no_grad(|| model.forward(images, cache, &queries, false))?;
+        let output = self.forward(model, images, cache)?;
         self.apply(&output)
+    }
+
+    /// The model's output for this tracker's current track queries, without applying it.
+    pub fn forward(
+        &self,
+        model: &Mcmot,
+        images: &Tensor,
+        cache: &SceneCache,
+    ) -> Result<ModelOutput> {
+        let queries = self.track_queries(model);
+        tch::no_grad(|| model.forward(images, cache, &queries, false))
+    }
+
+    /// Whether the model's input depends on this tracker's state (its track queries).
+    pub fn feeds_back(&self) -> bool {
+        matches!(self.association, Association::Queries(_))
     }
 
     /// Hands a model output (for this tracker's current track queries) to the tracker.
@@ -121,10 +136,12 @@ impl OnlineTracker {
     }
 }
 
-/// SORT takes the thresholds the checkpoint stores for detections and duplicates.
+/// SORT takes the thresholds the checkpoint stores for detections and duplicates;
+/// `track_thresh`, what keeps a track going, is its weak-detection floor.
 fn sort_config(config: &TrackerConfig) -> SortConfig {
     SortConfig {
         det_thresh: config.det_thresh,
+        low_thresh: config.track_thresh,
         nms_dist: config.nms_dist,
         ..SortConfig::default()
     }

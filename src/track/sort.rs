@@ -2,7 +2,9 @@
 //! queries above `det_thresh`, non-maximum suppressed on the ground; each track is a
 //! constant-velocity Kalman filter; association is a Hungarian assignment on ground distance
 //! with a gate. As in SORT, a new track is tentative (not reported, ended by its first miss)
-//! until it has been detected `min_hits` times in a row.
+//! until it has been detected `min_hits` times in a row. As in ByteTrack, the tracks the
+//! confident detections leave unmatched get a second Hungarian pass over the weak ones (above
+//! `low_thresh`): a person the model half-sees keeps the track it has, but never starts one.
 use super::kalman::GroundKalman;
 use super::{QueryOutput, Track, TrackStatus};
 use anyhow::Result;
@@ -11,7 +13,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SortConfig {
+    /// A detection above this may start a track.
     pub det_thresh: f64,
+    /// A detection above this (and not above `det_thresh`) may only continue a track that
+    /// was detected the step before; at or above `det_thresh` there is no second pass.
+    pub low_thresh: f64,
     /// Of two detections closer than this on the ground (metres), the weaker is dropped.
     pub nms_dist: f64,
     /// Consecutive detections before a new track is reported.
@@ -30,6 +36,7 @@ impl Default for SortConfig {
     fn default() -> Self {
         Self {
             det_thresh: 0.5,
+            low_thresh: 1.0,
             nms_dist: 0.3,
             min_hits: 2,
             max_dist: 1.0,
@@ -78,12 +85,13 @@ impl SortTracker {
             .map(|t| &t.track)
     }
 
-    /// The detections of one step: above `det_thresh`, strongest first, none within
-    /// `nms_dist` of a stronger one.
+    /// The detections of one step: above `low_thresh` (or `det_thresh`, if lower), strongest
+    /// first, none within `nms_dist` of a stronger one.
     fn detections<'a>(&self, object_outputs: &'a [QueryOutput]) -> Vec<&'a QueryOutput> {
+        let floor = self.config.low_thresh.min(self.config.det_thresh);
         let mut candidates: Vec<&QueryOutput> = object_outputs
             .iter()
-            .filter(|o| o.score > self.config.det_thresh && o.cylinder.is_finite())
+            .filter(|o| o.score > floor && o.cylinder.is_finite())
             .collect();
         candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
         let mut kept: Vec<&QueryOutput> = Vec::with_capacity(candidates.len());
@@ -98,17 +106,20 @@ impl SortTracker {
         kept
     }
 
-    pub fn update(&mut self, object_outputs: &[QueryOutput]) -> Result<()> {
-        let step = self.steps;
-        self.steps += 1;
-        let detections = self.detections(object_outputs);
-        for t in &mut self.tracks {
-            t.filter.predict(self.config.dt);
+    /// Hungarian assignment of `tracks` to `detections` on predicted ground distance, gated
+    /// at `max_dist`: the matched (track, detection) index pairs.
+    fn associate(
+        &self,
+        tracks: &[usize],
+        detections: &[&QueryOutput],
+    ) -> Result<Vec<(usize, usize)>> {
+        let (rows, cols) = (tracks.len(), detections.len());
+        if rows == 0 || cols == 0 {
+            return Ok(Vec::new());
         }
-        let (rows, cols) = (self.tracks.len(), detections.len());
         let mut cost = vec![GATED_COST; rows * cols];
-        for (i, t) in self.tracks.iter().enumerate() {
-            let (px, py) = t.filter.position();
+        for (i, &t) in tracks.iter().enumerate() {
+            let (px, py) = self.tracks[t].filter.position();
             for (j, d) in detections.iter().enumerate() {
                 let dist = ((px - d.cylinder.x).powi(2) + (py - d.cylinder.y).powi(2)).sqrt();
                 if dist <= self.config.max_dist {
@@ -118,30 +129,46 @@ impl SortTracker {
         }
         let (row_ids, col_ids) = lsap::solve(rows, cols, &cost, false)
             .map_err(|e| anyhow::anyhow!("assignment failed: {e:?}"))?;
-        let mut matched_detection = vec![false; cols];
-        let mut matched_track = vec![false; rows];
-        for (&i, &j) in row_ids.iter().zip(&col_ids) {
-            if cost[i * cols + j] >= GATED_COST {
-                continue;
-            }
-            matched_track[i] = true;
-            matched_detection[j] = true;
-            let t = &mut self.tracks[i];
-            let d = detections[j];
-            t.filter.update(d.cylinder.x, d.cylinder.y);
-            let (x, y) = t.filter.position();
-            t.track.cylinder = crate::geometry::Cylinder { x, y, ..d.cylinder };
-            t.track.score = d.score;
-            t.track.status = TrackStatus::Active;
-            t.track.inactive_steps = 0;
-            t.track.last_active_step = step;
-            if t.hits < self.config.min_hits {
-                t.hits += 1;
-                if t.hits == self.config.min_hits {
-                    t.track.id = self.next_id;
-                    self.next_id += 1;
-                }
-            }
+        Ok(row_ids
+            .into_iter()
+            .zip(col_ids)
+            .filter(|&(i, j)| cost[i * cols + j] < GATED_COST)
+            .map(|(i, j)| (tracks[i], j))
+            .collect())
+    }
+
+    pub fn update(&mut self, object_outputs: &[QueryOutput]) -> Result<()> {
+        let step = self.steps;
+        self.steps += 1;
+        let (strong, weak): (Vec<&QueryOutput>, Vec<&QueryOutput>) = self
+            .detections(object_outputs)
+            .into_iter()
+            .partition(|d| d.score > self.config.det_thresh);
+        for t in &mut self.tracks {
+            t.filter.predict(self.config.dt);
+        }
+        let all_tracks: Vec<usize> = (0..self.tracks.len()).collect();
+        let first = self.associate(&all_tracks, &strong)?;
+        let mut matched_track = vec![false; self.tracks.len()];
+        let mut matched_strong = vec![false; strong.len()];
+        for &(t, d) in &first {
+            matched_track[t] = true;
+            matched_strong[d] = true;
+        }
+        // ByteTrack's second pass: only tracks seen the step before, so a weak detection
+        // cannot revive a coasting track somewhere it may never have been.
+        let followed: Vec<usize> = all_tracks
+            .into_iter()
+            .filter(|&t| !matched_track[t] && self.tracks[t].track.status == TrackStatus::Active)
+            .collect();
+        let second = self.associate(&followed, &weak)?;
+        for (t, d) in first
+            .iter()
+            .map(|&(t, d)| (t, strong[d]))
+            .chain(second.iter().map(|&(t, d)| (t, weak[d])))
+        {
+            matched_track[t] = true;
+            self.continue_track(t, d, step);
         }
         for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
             if !matched {
@@ -156,11 +183,7 @@ impl SortTracker {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
             t.track.inactive_steps <= max_age && !tentative_missed
         });
-        for (d, _) in detections
-            .iter()
-            .zip(&matched_detection)
-            .filter(|(_, m)| !**m)
-        {
+        for (d, _) in strong.iter().zip(&matched_strong).filter(|(_, m)| !**m) {
             let filter = GroundKalman::new(
                 d.cylinder.x,
                 d.cylinder.y,
@@ -187,5 +210,27 @@ impl SortTracker {
             }
         }
         Ok(())
+    }
+
+    /// Track `t` takes detection `d` at `step`: the filter's corrected position, the
+    /// detection's size and score; a tentative track counts a hit and gets its id on
+    /// confirmation.
+    fn continue_track(&mut self, t: usize, d: &QueryOutput, step: u64) {
+        let min_hits = self.config.min_hits;
+        let t = &mut self.tracks[t];
+        t.filter.update(d.cylinder.x, d.cylinder.y);
+        let (x, y) = t.filter.position();
+        t.track.cylinder = crate::geometry::Cylinder { x, y, ..d.cylinder };
+        t.track.score = d.score;
+        t.track.status = TrackStatus::Active;
+        t.track.inactive_steps = 0;
+        t.track.last_active_step = step;
+        if t.hits < min_hits {
+            t.hits += 1;
+            if t.hits == min_hits {
+                t.track.id = self.next_id;
+                self.next_id += 1;
+            }
+        }
     }
 }

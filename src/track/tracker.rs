@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackerConfig {
-    /// An active track stays active while its score is above this.
+    /// An active track stays active while its score is above this (SORT: a detection above
+    /// this may continue a track seen the step before).
     pub track_thresh: f64,
     /// An object query above this starts a new track.
     pub det_thresh: f64,
