@@ -63,23 +63,30 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         "--seed",
         "5",
     ]));
-    let stdout = ok(mcmot(&[
-        "tune",
-        "--model",
-        &s(&model),
+    let (model_path, data_path, tuned_path) = (s(&model), s(&data), s(&tuned));
+    let sequence = [
         "--data",
-        &s(&data),
+        &data_path,
         "--split",
         "all",
         "--tracker",
         "sort-heatmap",
-        "--candidates",
-        "0.5,0.6,0.7",
-        "--track-candidates",
-        "0.1,0.3",
-        "--out",
-        &s(&tuned),
-    ]));
+    ];
+    let stdout = ok(mcmot(
+        &[
+            &["tune", "--model", &model_path][..],
+            &sequence,
+            &[
+                "--candidates",
+                "0.5,0.6,0.7",
+                "--track-candidates",
+                "0.1,0.3",
+                "--out",
+                &tuned_path,
+            ],
+        ]
+        .concat(),
+    ));
     let rows = table_rows(&stdout);
     assert_eq!(
         rows.iter().map(|r| (r.0, r.1)).collect::<Vec<_>>(),
@@ -110,19 +117,15 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     // The grid replays one recorded model pass; tracking live with the stored thresholds
     // scores what the table said.
     let pred = dir.path().join("pred");
-    ok(mcmot(&[
-        "track",
-        "--model",
-        &s(&tuned),
-        "--data",
-        &s(&data),
-        "--split",
-        "all",
-        "--tracker",
-        "sort-heatmap",
-        "--out",
-        &s(&pred),
-    ]));
+    let pred_path = s(&pred);
+    ok(mcmot(
+        &[
+            &["track", "--model", &tuned_path][..],
+            &sequence,
+            &["--out", &pred_path],
+        ]
+        .concat(),
+    ));
     let scores: serde_json::Value = serde_json::from_str(&ok(mcmot(&[
         "eval",
         "--data",
@@ -157,9 +160,9 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     let bad = mcmot(&[
         "tune",
         "--model",
-        &s(&model),
+        &model_path,
         "--data",
-        &s(&data),
+        &data_path,
         "--candidates",
         "1.5",
     ]);
@@ -167,6 +170,21 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     let message = String::from_utf8_lossy(&bad.stderr);
     assert!(
         message.contains("`--candidates`") && message.contains("det_thresh"),
+        "{message}"
+    );
+    let bad = mcmot(&[
+        "tune",
+        "--model",
+        &model_path,
+        "--data",
+        &data_path,
+        "--track-candidates",
+        "1.5",
+    ]);
+    assert!(!bad.status.success());
+    let message = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        message.contains("`--track-candidates`") && message.contains("track_thresh"),
         "{message}"
     );
 }
