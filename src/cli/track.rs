@@ -19,7 +19,8 @@ pub struct TrackArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Association: the model's track queries, or the SORT baseline on its detections.
+    /// Association: the model's track queries, SORT on its object queries, or SORT on its
+    /// BEV heatmap's peaks.
     #[arg(long, value_enum, default_value = "queries")]
     pub tracker: TrackerKind,
     /// Only these cameras (comma-separated ids), e.g. `--cameras C1` for single-view.

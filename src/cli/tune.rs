@@ -8,6 +8,7 @@ use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
 use crate::track::stored_config::{read_tracker_config, store_tracker_config};
+use crate::track::threshold_search::{best_config, ScoredConfig};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
@@ -84,12 +85,11 @@ pub fn run(args: TuneArgs) -> Result<()> {
         TrackerKind::Queries => None,
         TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
     };
-    let mut best: Option<(f64, f64, TrackerConfig)> = None;
     println!(
         "det_thresh  track_thresh  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
-    for config in configs {
+    let best = best_config(configs, |config| {
         let rows = match &recorded {
             Some(recorded) => recorded.track(config)?,
             None => {
@@ -98,23 +98,17 @@ pub fn run(args: TuneArgs) -> Result<()> {
             }
         };
         let metrics = score_bev(&dataset, args.dataset.split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
-        let (idf1, mota) = (metrics.idf1, metrics.mota);
         println!(
             "{:>10.2}  {:>12.2}  {:>5.1}%  {:>5.1}%",
             config.det_thresh,
             config.track_thresh,
-            100.0 * idf1,
-            100.0 * mota
+            100.0 * metrics.idf1,
+            100.0 * metrics.mota
         );
-        // Ties keep the earlier candidate.
-        let better = best
-            .as_ref()
-            .is_none_or(|(i, m, _)| (idf1, mota) > (*i, *m));
-        if better && idf1.is_finite() {
-            best = Some((idf1, mota, config));
-        }
-    }
-    let (idf1, mota, config) = best.context("no candidate threshold gave a finite IDF1")?;
+        Ok((metrics.idf1, metrics.mota))
+    })?;
+    let ScoredConfig { config, idf1, mota } =
+        best.context("no candidate threshold gave a finite IDF1")?;
     let out = args.out.as_ref().unwrap_or(&args.model);
     store_tracker_config(&args.model, &config, out)?;
     println!(

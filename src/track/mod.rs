@@ -7,6 +7,7 @@ pub mod online;
 pub mod records;
 pub mod sort;
 pub mod stored_config;
+pub mod threshold_search;
 pub mod tracker;
 
 pub use online::{OnlineTracker, TrackerKind};

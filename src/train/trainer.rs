@@ -19,6 +19,7 @@ use crate::model::scene::SceneCache;
 use crate::track::frames::to_model_bytes;
 use crate::track::offline::{scene_geometry, OfflineRun};
 use crate::track::stored_config::save_with_tracker;
+use crate::track::threshold_search::best_config;
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -379,19 +380,20 @@ impl Trainer {
             bail!("{} does not fit the model: {report}", path.display());
         }
         let split = self.validation_split();
-        let mut best = (f64::NEG_INFINITY, self.config.tracker);
-        for &det_thresh in &self.config.det_thresh_candidates {
-            let tracker = TrackerConfig {
-                det_thresh,
-                ..self.config.tracker
-            };
+        let candidates =
+            self.config
+                .det_thresh_candidates
+                .iter()
+                .map(|&det_thresh| TrackerConfig {
+                    det_thresh,
+                    ..self.config.tracker
+                });
+        let chosen = best_config(candidates, |tracker| {
             tracker.validate()?;
-            let (idf1, _) = self.validate(tracker, split)?;
-            if idf1 > best.0 {
-                best = (idf1, tracker);
-            }
-        }
-        save_with_tracker(&self.model, &best.1, path)?;
-        Ok(best.1)
+            self.validate(tracker, split)
+        })?
+        .map_or(self.config.tracker, |best| best.config);
+        save_with_tracker(&self.model, &chosen, path)?;
+        Ok(chosen)
     }
 }
