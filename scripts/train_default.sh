@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
-# recipe, tunes the served tracker's detection threshold on the held-back frames into
+# recipe, tunes the served tracker's thresholds on the held-back frames into
 # models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
 # About two hours on 2 CPU cores.
 set -euo pipefail
@@ -25,12 +25,13 @@ RESUME=""
 [ -f "$OUT/run/state.json" ] && RESUME="--resume"
 "$BIN" train --config "$RECIPE" --data "$OUT/train" --out "$OUT/run" $RESUME
 
-# The served association (configs/serve.toml) gets its detection threshold tuned on the
-# training data's held-back frames, never on the test sequence.
+# The served association (configs/serve.toml) gets its detection and track thresholds tuned on
+# the training data's held-back frames, never on the test sequence.
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
-echo "== 4. det_thresh for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
+echo "== 4. det_thresh and track_thresh for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
 "$BIN" tune --model "$OUT/run/best.safetensors" --data "$OUT/train" --split test \
-    --tracker "$SERVE_TRACKER" --candidates 0.3,0.4,0.5,0.6,0.7,0.8 --out "$MODEL_OUT"
+    --tracker "$SERVE_TRACKER" --candidates 0.3,0.4,0.5,0.6,0.7,0.8 \
+    --track-candidates 0.1,0.2,0.3,0.4,1.0 --out "$MODEL_OUT"
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
