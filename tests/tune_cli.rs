@@ -157,34 +157,24 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     }
     assert_eq!(before_meta["mcmot_config"], after_meta["mcmot_config"]);
 
-    let bad = mcmot(&[
-        "tune",
-        "--model",
-        &model_path,
-        "--data",
-        &data_path,
-        "--candidates",
-        "1.5",
-    ]);
-    assert!(!bad.status.success());
-    let message = String::from_utf8_lossy(&bad.stderr);
-    assert!(
-        message.contains("`--candidates`") && message.contains("det_thresh"),
-        "{message}"
-    );
-    let bad = mcmot(&[
-        "tune",
-        "--model",
-        &model_path,
-        "--data",
-        &data_path,
-        "--track-candidates",
-        "1.5",
-    ]);
-    assert!(!bad.status.success());
-    let message = String::from_utf8_lossy(&bad.stderr);
-    assert!(
-        message.contains("`--track-candidates`") && message.contains("track_thresh"),
-        "{message}"
-    );
+    for (flag, field) in [
+        ("--candidates", "det_thresh"),
+        ("--track-candidates", "track_thresh"),
+    ] {
+        let bad = mcmot(&[
+            "tune",
+            "--model",
+            &model_path,
+            "--data",
+            &data_path,
+            flag,
+            "1.5",
+        ]);
+        assert!(!bad.status.success());
+        let message = String::from_utf8_lossy(&bad.stderr);
+        assert!(
+            message.contains(&format!("`{flag}`")) && message.contains(field),
+            "{message}"
+        );
+    }
 }
