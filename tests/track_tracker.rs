@@ -124,6 +124,15 @@ fn bad_tracker_config_is_rejected() {
         .unwrap_err()
         .to_string()
         .contains("det_thresh"));
+    let never_reported = TrackerConfig {
+        min_hits: 0,
+        ..TrackerConfig::default()
+    };
+    assert!(never_reported
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("min_hits"));
 }
 
 #[test]
@@ -234,4 +243,23 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
         };
         assert_eq!(active_ids(&sort), expected, "coasting, step {step}");
     }
+}
+
+#[test]
+fn sort_with_min_hits_one_reports_a_track_at_its_first_detection() {
+    let config = SortConfig {
+        min_hits: 1,
+        ..SortConfig::default()
+    };
+    let mut sort = SortTracker::new(config);
+    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
+    let first: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
+    assert_eq!(first, [(1, TrackStatus::Active)]);
+    // Confirmed at once, so a miss lets it coast under its id instead of ending it.
+    sort.update(&[]).unwrap();
+    let coasting: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
+    assert_eq!(coasting, [(1, TrackStatus::Inactive)]);
+    sort.update(&[out(0.9, 0.1, 0.0)]).unwrap();
+    let back: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
+    assert_eq!(back, [(1, TrackStatus::Active)]);
 }

@@ -1,5 +1,5 @@
-//! `mcmot tune`: tries each (detection, track) threshold pair on validation frames, stores the
-//! best in the checkpoint (tensors and model config untouched), scores what `mcmot track`
+//! `mcmot tune`: tries each (detection threshold, track threshold, min_hits) candidate on
+//! validation frames, stores the best in the checkpoint (tensors and model config untouched), scores what `mcmot track`
 //! then does, and rejects bad candidates.
 mod common;
 
@@ -26,8 +26,8 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// (det_thresh, track_thresh, IDF1 %, MOTA %) of every row of the candidate table.
-fn table_rows(stdout: &str) -> Vec<(f64, f64, f64, f64)> {
+/// (det_thresh, track_thresh, min_hits, IDF1 %, MOTA %) of every row of the candidate table.
+fn table_rows(stdout: &str) -> Vec<(f64, f64, f64, f64, f64)> {
     stdout
         .lines()
         .filter_map(|line| {
@@ -35,7 +35,7 @@ fn table_rows(stdout: &str) -> Vec<(f64, f64, f64, f64)> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 4).then(|| (v[0], v[1], v[2], v[3]))
+            (v.len() == 5).then(|| (v[0], v[1], v[2], v[3], v[4]))
         })
         .collect()
 }
@@ -81,6 +81,8 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                 "0.5,0.6,0.7",
                 "--track-candidates",
                 "0.1,0.3",
+                "--min-hits-candidates",
+                "1,2",
                 "--out",
                 &tuned_path,
             ],
@@ -88,32 +90,37 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         .concat(),
     ));
     let rows = table_rows(&stdout);
+    let mut grid = Vec::new();
+    for det in [0.5, 0.6, 0.7] {
+        for track in [0.1, 0.3] {
+            for min_hits in [1.0, 2.0] {
+                grid.push((det, track, min_hits));
+            }
+        }
+    }
     assert_eq!(
-        rows.iter().map(|r| (r.0, r.1)).collect::<Vec<_>>(),
-        vec![
-            (0.5, 0.1),
-            (0.5, 0.3),
-            (0.6, 0.1),
-            (0.6, 0.3),
-            (0.7, 0.1),
-            (0.7, 0.3)
-        ],
+        rows.iter().map(|r| (r.0, r.1, r.2)).collect::<Vec<_>>(),
+        grid,
         "{stdout}"
     );
     // The best IDF1, then MOTA; on a tie the earlier candidate stays.
     let mut best = rows[0];
     for row in &rows[1..] {
-        if (row.2, row.3) > (best.2, best.3) {
+        if (row.3, row.4) > (best.3, best.4) {
             best = *row;
         }
     }
     let stored = read_tracker_config(&tuned).unwrap();
     assert_eq!(
-        (stored.det_thresh, stored.track_thresh),
-        (best.0, best.1),
+        (
+            stored.det_thresh,
+            stored.track_thresh,
+            f64::from(stored.min_hits)
+        ),
+        (best.0, best.1, best.2),
         "{stdout}"
     );
-    assert!(best.2 > 50.0, "the bundled model tracks: {stdout}");
+    assert!(best.3 > 50.0, "the bundled model tracks: {stdout}");
     // The grid replays one recorded model pass; tracking live with the stored thresholds
     // scores what the table said.
     let pred = dir.path().join("pred");
@@ -138,7 +145,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     ])))
     .unwrap();
     let live = &scores["bev"]["1.0"];
-    for (field, tuned) in [("idf1", best.2), ("mota", best.3)] {
+    for (field, tuned) in [("idf1", best.3), ("mota", best.4)] {
         let live = 100.0 * live[field].as_f64().unwrap();
         assert!(
             (live - tuned).abs() < 0.051,
@@ -157,9 +164,10 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     }
     assert_eq!(before_meta["mcmot_config"], after_meta["mcmot_config"]);
 
-    for (flag, field) in [
-        ("--candidates", "det_thresh"),
-        ("--track-candidates", "track_thresh"),
+    for (flag, value, field) in [
+        ("--candidates", "1.5", "det_thresh"),
+        ("--track-candidates", "1.5", "track_thresh"),
+        ("--min-hits-candidates", "0", "min_hits"),
     ] {
         let bad = mcmot(&[
             "tune",
@@ -168,7 +176,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             "--data",
             &data_path,
             flag,
-            "1.5",
+            value,
         ]);
         assert!(!bad.status.success());
         let message = String::from_utf8_lossy(&bad.stderr);

@@ -1,6 +1,6 @@
 //! `mcmot tune`: choose a checkpoint's detection threshold (and optionally its track
-//! threshold) for one association on validation frames (never the test sequence) and store
-//! them in the checkpoint, so `track` and `serve` use what was measured. DESIGN.md §7: an
+//! threshold and SORT's confirmation count) for one association on validation frames (never
+//! the test sequence) and store them in the checkpoint, so `track` and `serve` use what was measured. DESIGN.md §7: an
 //! undertrained class head fires on every query at 0.5.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
@@ -38,6 +38,10 @@ pub struct TuneArgs {
     /// grid, the queries tracker once per pair.
     #[arg(long, value_delimiter = ',')]
     pub track_candidates: Vec<f64>,
+    /// SORT kinds: detections in a row before a new track is reported, to try with each pair;
+    /// the checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub min_hits_candidates: Vec<u32>,
     /// Where to write the tuned checkpoint; the input file itself by default.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -58,18 +62,29 @@ pub fn run(args: TuneArgs) -> Result<()> {
     } else {
         args.track_candidates.clone()
     };
+    let min_hits_candidates = if args.min_hits_candidates.is_empty() {
+        vec![stored.min_hits]
+    } else {
+        args.min_hits_candidates.clone()
+    };
     let mut configs = Vec::new();
     for &det_thresh in &args.candidates {
         for &track_thresh in &track_candidates {
-            let config = TrackerConfig {
-                det_thresh,
-                track_thresh,
-                ..stored
-            };
-            config.validate().with_context(|| {
-                format!("fields `--candidates`/`--track-candidates`: {det_thresh}/{track_thresh}")
-            })?;
-            configs.push(config);
+            for &min_hits in &min_hits_candidates {
+                let config = TrackerConfig {
+                    det_thresh,
+                    track_thresh,
+                    min_hits,
+                    ..stored
+                };
+                config.validate().with_context(|| {
+                    format!(
+                        "fields `--candidates`/`--track-candidates`/`--min-hits-candidates`: \
+                         {det_thresh}/{track_thresh}/{min_hits}"
+                    )
+                })?;
+                configs.push(config);
+            }
         }
     }
     let mut run = OfflineRun {
@@ -86,7 +101,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
         TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
     };
     println!(
-        "det_thresh  track_thresh  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
+        "det_thresh  track_thresh  min_hits  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
     let best = best_config(configs, |config| {
@@ -99,9 +114,10 @@ pub fn run(args: TuneArgs) -> Result<()> {
         };
         let metrics = score_bev(&dataset, args.dataset.split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
         println!(
-            "{:>10.2}  {:>12.2}  {:>5.1}%  {:>5.1}%",
+            "{:>10.2}  {:>12.2}  {:>8}  {:>5.1}%  {:>5.1}%",
             config.det_thresh,
             config.track_thresh,
+            config.min_hits,
             100.0 * metrics.idf1,
             100.0 * metrics.mota
         );
@@ -112,9 +128,10 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let out = args.out.as_ref().unwrap_or(&args.model);
     store_tracker_config(&args.model, &config, out)?;
     println!(
-        "det_thresh {}, track_thresh {} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
+        "det_thresh {}, track_thresh {}, min_hits {} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
         config.det_thresh,
         config.track_thresh,
+        config.min_hits,
         100.0 * idf1,
         100.0 * mota,
         out.display()

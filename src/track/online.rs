@@ -136,13 +136,14 @@ impl OnlineTracker {
     }
 }
 
-/// SORT takes the thresholds the checkpoint stores for detections and duplicates;
-/// `track_thresh`, what keeps a track going, is its weak-detection floor.
+/// SORT takes the thresholds the checkpoint stores for detections, duplicates and
+/// confirmation; `track_thresh`, what keeps a track going, is its weak-detection floor.
 fn sort_config(config: &TrackerConfig) -> SortConfig {
     SortConfig {
         det_thresh: config.det_thresh,
         low_thresh: config.track_thresh,
         nms_dist: config.nms_dist,
+        min_hits: config.min_hits,
         ..SortConfig::default()
     }
 }

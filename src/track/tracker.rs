@@ -19,6 +19,8 @@ pub struct TrackerConfig {
     pub inactive_patience: u32,
     /// A new detection closer than this (metres) to a kept track is a duplicate.
     pub nms_dist: f64,
+    /// SORT kinds: consecutive detections before a new track is reported (1: at once).
+    pub min_hits: u32,
 }
 
 impl Default for TrackerConfig {
@@ -29,6 +31,7 @@ impl Default for TrackerConfig {
             reid_thresh: 0.4,
             inactive_patience: 5,
             nms_dist: 0.3,
+            min_hits: 2,
         }
     }
 }
@@ -61,6 +64,9 @@ impl TrackerConfig {
         }
         if !(self.nms_dist.is_finite() && self.nms_dist >= 0.0) {
             bail!("tracker field `nms_dist`: must be a non-negative distance in metres");
+        }
+        if self.min_hits == 0 {
+            bail!("tracker field `min_hits`: must be at least 1");
         }
         Ok(())
     }
