@@ -115,24 +115,26 @@ fn a_mismatched_output_count_is_an_error_and_changes_nothing() {
 
 #[test]
 fn bad_tracker_config_is_rejected() {
-    let bad = TrackerConfig {
-        det_thresh: 1.5,
-        ..TrackerConfig::default()
-    };
-    assert!(bad
-        .validate()
-        .unwrap_err()
-        .to_string()
-        .contains("det_thresh"));
-    let never_reported = TrackerConfig {
-        min_hits: 0,
-        ..TrackerConfig::default()
-    };
-    assert!(never_reported
-        .validate()
-        .unwrap_err()
-        .to_string()
-        .contains("min_hits"));
+    let defaults = TrackerConfig::default();
+    for (bad, field) in [
+        (
+            TrackerConfig {
+                det_thresh: 1.5,
+                ..defaults
+            },
+            "det_thresh",
+        ),
+        (
+            TrackerConfig {
+                min_hits: 0,
+                ..defaults
+            },
+            "min_hits",
+        ),
+    ] {
+        let message = bad.validate().unwrap_err().to_string();
+        assert!(message.contains(field), "{message}");
+    }
 }
 
 #[test]
