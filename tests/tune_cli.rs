@@ -1,6 +1,6 @@
 //! `mcmot tune`: tries each (detection threshold, track threshold, min_hits) candidate on
-//! validation frames, stores the best in the checkpoint (tensors and model config untouched), scores what `mcmot track`
-//! then does, and rejects bad candidates.
+//! validation frames, stores the best in the checkpoint (tensors and model config untouched),
+//! scores what `mcmot track` then does, and rejects bad candidates.
 mod common;
 
 use mcmot::model::checkpoint::read_tensors;

@@ -1,7 +1,7 @@
 //! `mcmot tune`: choose a checkpoint's detection threshold (and optionally its track
 //! threshold and SORT's confirmation count) for one association on validation frames (never
-//! the test sequence) and store them in the checkpoint, so `track` and `serve` use what was measured. DESIGN.md §7: an
-//! undertrained class head fires on every query at 0.5.
+//! the test sequence) and store them in the checkpoint, so `track` and `serve` use what was
+//! measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
 use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
@@ -57,16 +57,8 @@ pub fn run(args: TuneArgs) -> Result<()> {
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let stored = read_tracker_config(&args.model)?;
     let cameras = camera_indices(&dataset, args.cameras.as_deref())?;
-    let track_candidates = if args.track_candidates.is_empty() {
-        vec![stored.track_thresh]
-    } else {
-        args.track_candidates.clone()
-    };
-    let min_hits_candidates = if args.min_hits_candidates.is_empty() {
-        vec![stored.min_hits]
-    } else {
-        args.min_hits_candidates.clone()
-    };
+    let track_candidates = or_stored(&args.track_candidates, stored.track_thresh);
+    let min_hits_candidates = or_stored(&args.min_hits_candidates, stored.min_hits);
     let mut configs = Vec::new();
     for &det_thresh in &args.candidates {
         for &track_thresh in &track_candidates {
@@ -101,7 +93,8 @@ pub fn run(args: TuneArgs) -> Result<()> {
         TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
     };
     println!(
-        "det_thresh  track_thresh  min_hits  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
+        "det_thresh  track_thresh  min_hits  IDF1    MOTA   \
+         (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
     let best = best_config(configs, |config| {
@@ -137,4 +130,13 @@ pub fn run(args: TuneArgs) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// The candidates given on the command line, or else the checkpoint's own value alone.
+fn or_stored<T: Copy>(given: &[T], stored: T) -> Vec<T> {
+    if given.is_empty() {
+        vec![stored]
+    } else {
+        given.to_vec()
+    }
 }
