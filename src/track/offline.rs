@@ -71,7 +71,8 @@ impl OfflineRun<'_> {
     /// The model's output at every frame, for an association that feeds nothing back into
     /// the model (the SORT kinds): one model pass then serves any number of tracker configs.
     pub fn record(&self) -> Result<RecordedRun> {
-        let online = OnlineTracker::new(self.kind, self.config, self.codec()?);
+        let codec = self.codec()?;
+        let online = OnlineTracker::new(self.kind, self.config, codec.clone());
         if online.feeds_back() {
             bail!(
                 "the {:?} association feeds its tracks back into the model, so its model outputs \
@@ -87,7 +88,7 @@ impl OfflineRun<'_> {
         Ok(RecordedRun {
             frames,
             kind: self.kind,
-            codec: self.codec()?,
+            codec,
         })
     }
 
