@@ -265,3 +265,24 @@ fn sort_with_min_hits_one_reports_a_track_at_its_first_detection() {
     let back: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
     assert_eq!(back, [(1, TrackStatus::Active)]);
 }
+
+#[test]
+fn sort_coasts_for_the_configs_patience_and_gates_at_its_match_distance() {
+    let config = TrackerConfig {
+        min_hits: 1,
+        inactive_patience: 1,
+        match_dist: 2.0,
+        ..TrackerConfig::default()
+    };
+    let mut sort = SortTracker::new(SortConfig::from(&config));
+    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
+    sort.update(&[]).unwrap();
+    // 1.5 m from where it stood: inside the 2 m gate, so the coasting track takes it.
+    sort.update(&[out(0.9, 1.5, 0.0)]).unwrap();
+    let ids: Vec<u64> = sort.tracks().map(|t| t.id).collect();
+    assert_eq!(ids, [1]);
+    // Two misses are more than a patience of one.
+    sort.update(&[]).unwrap();
+    sort.update(&[]).unwrap();
+    assert_eq!(sort.tracks().count(), 0);
+}

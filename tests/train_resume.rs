@@ -192,6 +192,27 @@ fn bad_training_input_is_a_clear_error() {
     // A checkpoint of another config cannot be resumed into this one.
     let data = dir.path().join("data");
     synth(&data, 4);
+    let global = dir.path().join("global.toml");
+    let tiny_global = repo().join("configs/model/tiny-global.toml");
+    std::fs::write(
+        &global,
+        format!(
+            "model = {:?}\nsteps = 2\nvalidation_tracker = \"sort-heatmap\"\n",
+            tiny_global.display().to_string()
+        ),
+    )
+    .unwrap();
+    let err = Trainer::new(
+        TrainConfig::read(&global).unwrap(),
+        &options(&data, &dir.path().join("o"), false, None),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        format!("{err:#}").contains("field `validation_tracker`"),
+        "{err:#}"
+    );
+
     let out = dir.path().join("run");
     std::fs::create_dir_all(&out).unwrap();
     let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
@@ -219,4 +240,57 @@ fn bad_training_input_is_a_clear_error() {
         format!("{err:#}").contains("does not fit this config"),
         "{err:#}"
     );
+
+    // Nor can a recipe start from it.
+    let fine_tune = dir.path().join("fine-tune.toml");
+    let text = std::fs::read_to_string(&recipe).unwrap();
+    let init = out.join("latest.safetensors");
+    std::fs::write(
+        &fine_tune,
+        format!("init = {:?}\n{text}", init.display().to_string()),
+    )
+    .unwrap();
+    let err = Trainer::new(
+        TrainConfig::read(&fine_tune).unwrap(),
+        &options(&data, &dir.path().join("fine"), false, None),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        format!("{err:#}").contains("field `init`") && format!("{err:#}").contains("does not fit"),
+        "{err:#}"
+    );
+}
+
+#[test]
+fn a_recipe_with_init_starts_from_that_checkpoints_weights() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    synth(&data, 4);
+    let recipe = short_recipe(dir.path(), 2);
+    let first = dir.path().join("first");
+    let mut trainer = Trainer::new(
+        TrainConfig::read(&recipe).unwrap(),
+        &options(&data, &first, false, None),
+    )
+    .unwrap();
+    trainer.train(&options(&data, &first, false, None)).unwrap();
+    let trained = parameters(&trainer);
+
+    let fine_tune = dir.path().join("fine-tune.toml");
+    let text = std::fs::read_to_string(&recipe).unwrap();
+    let init = first.join("latest.safetensors");
+    std::fs::write(
+        &fine_tune,
+        format!("init = {:?}\n{text}", init.display().to_string()),
+    )
+    .unwrap();
+    let started = Trainer::new(
+        TrainConfig::read(&fine_tune).unwrap(),
+        &options(&data, &dir.path().join("second"), false, None),
+    )
+    .unwrap();
+    assert_eq!(parameters(&started), trained);
 }

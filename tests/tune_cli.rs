@@ -1,4 +1,5 @@
-//! `mcmot tune`: tries each (detection threshold, track threshold, min_hits) candidate on
+//! `mcmot tune`: tries each (detection threshold, track threshold, min_hits, patience, match
+//! distance) candidate on
 //! validation frames, stores the best in the checkpoint (tensors and model config untouched),
 //! scores what `mcmot track` then does, and rejects bad candidates.
 mod common;
@@ -26,8 +27,14 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// (det_thresh, track_thresh, min_hits, IDF1 %, MOTA %) of every row of the candidate table.
-fn table_rows(stdout: &str) -> Vec<(f64, f64, f64, f64, f64)> {
+/// A row of the candidate table: the config's five values, then IDF1 % and MOTA %.
+struct Row {
+    config: [f64; 5],
+    idf1: f64,
+    mota: f64,
+}
+
+fn table_rows(stdout: &str) -> Vec<Row> {
     stdout
         .lines()
         .filter_map(|line| {
@@ -35,7 +42,11 @@ fn table_rows(stdout: &str) -> Vec<(f64, f64, f64, f64, f64)> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 5).then(|| (v[0], v[1], v[2], v[3], v[4]))
+            (v.len() == 7).then(|| Row {
+                config: [v[0], v[1], v[2], v[3], v[4]],
+                idf1: v[5],
+                mota: v[6],
+            })
         })
         .collect()
 }
@@ -83,6 +94,10 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                 "0.1,0.3",
                 "--min-hits-candidates",
                 "1,2",
+                "--patience-candidates",
+                "1,3",
+                "--match-dist-candidates",
+                "1,1.5",
                 "--out",
                 &tuned_path,
             ],
@@ -94,33 +109,39 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     for det in [0.5, 0.6, 0.7] {
         for track in [0.1, 0.3] {
             for min_hits in [1.0, 2.0] {
-                grid.push((det, track, min_hits));
+                for patience in [1.0, 3.0] {
+                    for match_dist in [1.0, 1.5] {
+                        grid.push([det, track, min_hits, patience, match_dist]);
+                    }
+                }
             }
         }
     }
     assert_eq!(
-        rows.iter().map(|r| (r.0, r.1, r.2)).collect::<Vec<_>>(),
+        rows.iter().map(|r| r.config).collect::<Vec<_>>(),
         grid,
         "{stdout}"
     );
     // The best IDF1, then MOTA; on a tie the earlier candidate stays.
-    let mut best = rows[0];
+    let mut best = &rows[0];
     for row in &rows[1..] {
-        if (row.3, row.4) > (best.3, best.4) {
-            best = *row;
+        if (row.idf1, row.mota) > (best.idf1, best.mota) {
+            best = row;
         }
     }
     let stored = read_tracker_config(&tuned).unwrap();
     assert_eq!(
-        (
+        [
             stored.det_thresh,
             stored.track_thresh,
-            f64::from(stored.min_hits)
-        ),
-        (best.0, best.1, best.2),
+            f64::from(stored.min_hits),
+            f64::from(stored.inactive_patience),
+            stored.match_dist
+        ],
+        best.config,
         "{stdout}"
     );
-    assert!(best.3 > 50.0, "the bundled model tracks: {stdout}");
+    assert!(best.idf1 > 50.0, "the bundled model tracks: {stdout}");
     // The grid replays one recorded model pass; tracking live with the stored thresholds
     // scores what the table said.
     let pred = dir.path().join("pred");
@@ -145,7 +166,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
     ])))
     .unwrap();
     let live = &scores["bev"]["1.0"];
-    for (field, tuned) in [("idf1", best.3), ("mota", best.4)] {
+    for (field, tuned) in [("idf1", best.idf1), ("mota", best.mota)] {
         let live = 100.0 * live[field].as_f64().unwrap();
         assert!(
             (live - tuned).abs() < 0.051,
@@ -168,6 +189,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         ("--candidates", "1.5", "det_thresh"),
         ("--track-candidates", "1.5", "track_thresh"),
         ("--min-hits-candidates", "0", "min_hits"),
+        ("--match-dist-candidates", "0", "match_dist"),
     ] {
         let bad = mcmot(&[
             "tune",

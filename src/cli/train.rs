@@ -22,6 +22,9 @@ pub struct TrainArgs {
     /// Continue the run in --out from where it stopped.
     #[arg(long)]
     pub resume: bool,
+    /// Start from this checkpoint's weights (fine-tuning), in place of the recipe's `init`.
+    #[arg(long, conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
     /// Stop after this many steps (resume later with --resume).
     #[arg(long)]
     pub stop_at: Option<u64>,
@@ -32,7 +35,10 @@ pub struct TrainArgs {
 
 pub fn run(args: TrainArgs) -> Result<()> {
     tch::set_num_threads(num_threads());
-    let config = TrainConfig::read(&args.config)?;
+    let mut config = TrainConfig::read(&args.config)?;
+    if let Some(init) = &args.init {
+        config.init = Some(std::path::absolute(init)?);
+    }
     let steps = config.steps;
     let options = TrainOptions {
         data: args.data,

@@ -42,6 +42,14 @@ pub struct TuneArgs {
     /// the checkpoint's own by default.
     #[arg(long, value_delimiter = ',')]
     pub min_hits_candidates: Vec<u32>,
+    /// Steps an unseen track is kept (SORT kinds: coasts on its prediction), to try with each
+    /// of the above; the checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub patience_candidates: Vec<u32>,
+    /// SORT kinds: association gates (metres from the predicted position) to try with each of
+    /// the above; the checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub match_dist_candidates: Vec<f64>,
     /// Where to write the tuned checkpoint; the input file itself by default.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -57,27 +65,24 @@ pub fn run(args: TuneArgs) -> Result<()> {
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let stored = read_tracker_config(&args.model)?;
     let cameras = camera_indices(&dataset, args.cameras.as_deref())?;
-    let track_candidates = or_stored(&args.track_candidates, stored.track_thresh);
-    let min_hits_candidates = or_stored(&args.min_hits_candidates, stored.min_hits);
-    let mut configs = Vec::new();
-    for &det_thresh in &args.candidates {
-        for &track_thresh in &track_candidates {
-            for &min_hits in &min_hits_candidates {
-                let config = TrackerConfig {
-                    det_thresh,
-                    track_thresh,
-                    min_hits,
-                    ..stored
-                };
-                config.validate().with_context(|| {
-                    format!(
-                        "fields `--candidates`/`--track-candidates`/`--min-hits-candidates`: \
-                         {det_thresh}/{track_thresh}/{min_hits}"
-                    )
-                })?;
-                configs.push(config);
-            }
-        }
+    let mut configs = vec![stored];
+    configs = expand(&configs, &args.candidates, |c, v| c.det_thresh = v);
+    let track = or_stored(&args.track_candidates, stored.track_thresh);
+    configs = expand(&configs, &track, |c, v| c.track_thresh = v);
+    let min_hits = or_stored(&args.min_hits_candidates, stored.min_hits);
+    configs = expand(&configs, &min_hits, |c, v| c.min_hits = v);
+    let patience = or_stored(&args.patience_candidates, stored.inactive_patience);
+    configs = expand(&configs, &patience, |c, v| c.inactive_patience = v);
+    let match_dist = or_stored(&args.match_dist_candidates, stored.match_dist);
+    configs = expand(&configs, &match_dist, |c, v| c.match_dist = v);
+    for config in &configs {
+        config.validate().with_context(|| {
+            format!(
+                "fields `--candidates`/`--track-candidates`/`--min-hits-candidates`/\
+                 `--patience-candidates`/`--match-dist-candidates`: {}",
+                describe(config)
+            )
+        })?;
     }
     let mut run = OfflineRun {
         model: &model,
@@ -93,7 +98,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
         TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
     };
     println!(
-        "det_thresh  track_thresh  min_hits  IDF1    MOTA   \
+        "det_thresh  track_thresh  min_hits  patience  match_dist  IDF1    MOTA   \
          (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
@@ -107,10 +112,12 @@ pub fn run(args: TuneArgs) -> Result<()> {
         };
         let metrics = score_bev(&dataset, args.dataset.split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
         println!(
-            "{:>10.2}  {:>12.2}  {:>8}  {:>5.1}%  {:>5.1}%",
+            "{:>10.2}  {:>12.2}  {:>8}  {:>8}  {:>10.2}  {:>5.1}%  {:>5.1}%",
             config.det_thresh,
             config.track_thresh,
             config.min_hits,
+            config.inactive_patience,
+            config.match_dist,
             100.0 * metrics.idf1,
             100.0 * metrics.mota
         );
@@ -121,15 +128,42 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let out = args.out.as_ref().unwrap_or(&args.model);
     store_tracker_config(&args.model, &config, out)?;
     println!(
-        "det_thresh {}, track_thresh {}, min_hits {} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
-        config.det_thresh,
-        config.track_thresh,
-        config.min_hits,
+        "{} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
+        describe(&config),
         100.0 * idf1,
         100.0 * mota,
         out.display()
     );
     Ok(())
+}
+
+/// Every config of `configs` with each of `values` set by `set`: one more axis of the grid.
+fn expand<T: Copy>(
+    configs: &[TrackerConfig],
+    values: &[T],
+    set: impl Fn(&mut TrackerConfig, T),
+) -> Vec<TrackerConfig> {
+    configs
+        .iter()
+        .flat_map(|config| {
+            values.iter().map(|&value| {
+                let mut config = *config;
+                set(&mut config, value);
+                config
+            })
+        })
+        .collect()
+}
+
+fn describe(config: &TrackerConfig) -> String {
+    format!(
+        "det_thresh {}, track_thresh {}, min_hits {}, inactive_patience {}, match_dist {}",
+        config.det_thresh,
+        config.track_thresh,
+        config.min_hits,
+        config.inactive_patience,
+        config.match_dist
+    )
 }
 
 /// The candidates given on the command line, or else the checkpoint's own value alone.

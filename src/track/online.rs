@@ -42,12 +42,11 @@ pub struct OnlineTracker {
 
 impl OnlineTracker {
     pub fn new(kind: TrackerKind, config: TrackerConfig, codec: CylinderCodec) -> Self {
+        let sort = || SortTracker::new(SortConfig::from(&config));
         let association = match kind {
             TrackerKind::Queries => Association::Queries(Tracker::new(config)),
-            TrackerKind::Sort => Association::Sort(SortTracker::new(sort_config(&config))),
-            TrackerKind::SortHeatmap => {
-                Association::SortHeatmap(SortTracker::new(sort_config(&config)))
-            }
+            TrackerKind::Sort => Association::Sort(sort()),
+            TrackerKind::SortHeatmap => Association::SortHeatmap(sort()),
         };
         Self { association, codec }
     }
@@ -136,15 +135,20 @@ impl OnlineTracker {
     }
 }
 
-/// SORT takes the thresholds the checkpoint stores for detections, duplicates and
-/// confirmation; `track_thresh`, what keeps a track going, is its weak-detection floor.
-fn sort_config(config: &TrackerConfig) -> SortConfig {
-    SortConfig {
-        det_thresh: config.det_thresh,
-        low_thresh: config.track_thresh,
-        nms_dist: config.nms_dist,
-        min_hits: config.min_hits,
-        ..SortConfig::default()
+/// SORT takes what the checkpoint stores for detections, duplicates, confirmation, the gate
+/// and how long a track coasts; `track_thresh`, what keeps a track going, is its
+/// weak-detection floor.
+impl From<&TrackerConfig> for SortConfig {
+    fn from(config: &TrackerConfig) -> Self {
+        Self {
+            det_thresh: config.det_thresh,
+            low_thresh: config.track_thresh,
+            nms_dist: config.nms_dist,
+            min_hits: config.min_hits,
+            max_dist: config.match_dist,
+            max_age: config.inactive_patience,
+            ..SortConfig::default()
+        }
     }
 }
 

@@ -15,12 +15,16 @@ pub struct TrackerConfig {
     pub det_thresh: f64,
     /// An inactive track whose score passes this is revived under its old id.
     pub reid_thresh: f64,
-    /// Steps an inactive track is kept before it is dropped.
+    /// Steps an inactive track is kept before it is dropped (SORT kinds: how long a track
+    /// coasts on its prediction).
     pub inactive_patience: u32,
     /// A new detection closer than this (metres) to a kept track is a duplicate.
     pub nms_dist: f64,
     /// SORT kinds: consecutive detections before a new track is reported (1: at once).
     pub min_hits: u32,
+    /// SORT kinds: the farthest (metres) a detection may be from a track's predicted position
+    /// and still continue it.
+    pub match_dist: f64,
 }
 
 impl Default for TrackerConfig {
@@ -32,6 +36,7 @@ impl Default for TrackerConfig {
             inactive_patience: 5,
             nms_dist: 0.3,
             min_hits: 2,
+            match_dist: 1.0,
         }
     }
 }
@@ -64,6 +69,9 @@ impl TrackerConfig {
         }
         if !(self.nms_dist.is_finite() && self.nms_dist >= 0.0) {
             bail!("tracker field `nms_dist`: must be a non-negative distance in metres");
+        }
+        if !(self.match_dist.is_finite() && self.match_dist > 0.0) {
+            bail!("tracker field `match_dist`: must be a positive distance in metres");
         }
         if self.min_hits == 0 {
             bail!("tracker field `min_hits`: must be at least 1");

@@ -5,7 +5,7 @@ use super::matcher::MatcherWeights;
 use super::optimizer::OptimizerConfig;
 use crate::dataset::Split;
 use crate::model::config::ModelConfig;
-use crate::track::TrackerConfig;
+use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -66,6 +66,14 @@ pub struct TrainConfig {
     pub track_queries: TrackQueryConfig,
     #[serde(default)]
     pub tracker: TrackerConfig,
+    /// The association validation tracks with: pick the best checkpoint by the tracker that
+    /// will serve it.
+    #[serde(default)]
+    pub validation_tracker: TrackerKind,
+    /// Checkpoint whose weights the run starts from (fine-tuning), relative to this file; the
+    /// optimizer starts fresh.
+    #[serde(default)]
+    pub init: Option<PathBuf>,
     #[serde(skip)]
     pub source: Option<PathBuf>,
 }
@@ -106,13 +114,23 @@ impl TrainConfig {
         Ok(config)
     }
 
-    pub fn model_config(&self) -> Result<ModelConfig> {
+    /// A path the recipe names, relative to the recipe file.
+    fn resolve(&self, path: &Path) -> PathBuf {
         let base = self
             .source
             .as_ref()
             .and_then(|s| s.parent())
             .unwrap_or(Path::new("."));
-        let path = base.join(&self.model);
+        base.join(path)
+    }
+
+    /// The checkpoint to start from, if the recipe names one.
+    pub fn init_checkpoint(&self) -> Option<PathBuf> {
+        self.init.as_deref().map(|p| self.resolve(p))
+    }
+
+    pub fn model_config(&self) -> Result<ModelConfig> {
+        let path = self.resolve(&self.model);
         ModelConfig::from_file(&path).with_context(|| {
             format!(
                 "training config field `model`: cannot use {}",

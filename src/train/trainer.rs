@@ -94,8 +94,28 @@ impl Trainer {
             );
         }
         let model_config = config.model_config()?;
+        if config.validation_tracker == TrackerKind::SortHeatmap
+            && model_config.architecture != Architecture::Bev
+        {
+            bail!(
+                "training config field `validation_tracker`: `sort-heatmap` needs a `bev` model \
+                 (heatmap proposals), and {} is `{:?}`",
+                model_config.name,
+                model_config.architecture
+            );
+        }
         tch::manual_seed(config.seed as i64);
         let model = Mcmot::new(model_config, Device::Cpu)?;
+        if let Some(init) = config.init_checkpoint() {
+            let report = load_partial(&model, &init)
+                .with_context(|| format!("training config field `init`: {}", init.display()))?;
+            if !report.is_exact() {
+                bail!(
+                    "training config field `init`: {} does not fit the recipe's model: {report}",
+                    init.display()
+                );
+            }
+        }
         let cameras = crate::track::offline::camera_indices(&dataset, options.cameras.as_deref())?;
         let scene = scene_geometry(&dataset, &cameras)?;
         let cache = model.prepare(&scene)?;
@@ -217,14 +237,15 @@ impl Trainer {
         })
     }
 
-    /// Tracks the validation frames and scores them in BEV at 1 m.
+    /// Tracks the validation frames with the recipe's validation tracker and scores them in
+    /// BEV at 1 m.
     pub fn validate(&self, tracker: TrackerConfig, split: Split) -> Result<(f64, f64)> {
         let run = OfflineRun {
             model: &self.model,
             dataset: &self.dataset,
             split,
             cameras: self.cameras.clone(),
-            kind: TrackerKind::Queries,
+            kind: self.config.validation_tracker,
             config: tracker,
             progress: false,
         };
