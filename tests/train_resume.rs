@@ -59,6 +59,18 @@ fn short_recipe(dir: &Path, steps: u64) -> PathBuf {
     path
 }
 
+/// A copy of `recipe` (beside it) that starts from `init`'s weights.
+fn recipe_with_init(recipe: &Path, init: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(recipe).unwrap();
+    let path = recipe.with_file_name("fine-tune.toml");
+    std::fs::write(
+        &path,
+        format!("init = {:?}\n{text}", init.display().to_string()),
+    )
+    .unwrap();
+    path
+}
+
 fn options(data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> TrainOptions {
     TrainOptions {
         data: data.into(),
@@ -242,14 +254,7 @@ fn bad_training_input_is_a_clear_error() {
     );
 
     // Nor can a recipe start from it.
-    let fine_tune = dir.path().join("fine-tune.toml");
-    let text = std::fs::read_to_string(&recipe).unwrap();
-    let init = out.join("latest.safetensors");
-    std::fs::write(
-        &fine_tune,
-        format!("init = {:?}\n{text}", init.display().to_string()),
-    )
-    .unwrap();
+    let fine_tune = recipe_with_init(&recipe, &out.join("latest.safetensors"));
     let err = Trainer::new(
         TrainConfig::read(&fine_tune).unwrap(),
         &options(&data, &dir.path().join("fine"), false, None),
@@ -279,14 +284,7 @@ fn a_recipe_with_init_starts_from_that_checkpoints_weights() {
     trainer.train(&options(&data, &first, false, None)).unwrap();
     let trained = parameters(&trainer);
 
-    let fine_tune = dir.path().join("fine-tune.toml");
-    let text = std::fs::read_to_string(&recipe).unwrap();
-    let init = first.join("latest.safetensors");
-    std::fs::write(
-        &fine_tune,
-        format!("init = {:?}\n{text}", init.display().to_string()),
-    )
-    .unwrap();
+    let fine_tune = recipe_with_init(&recipe, &first.join("latest.safetensors"));
     let started = Trainer::new(
         TrainConfig::read(&fine_tune).unwrap(),
         &options(&data, &dir.path().join("second"), false, None),
