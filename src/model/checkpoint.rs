@@ -203,6 +203,15 @@ pub fn load_for_inference(path: &Path, device: Device) -> anyhow::Result<Mcmot> 
     Ok(model)
 }
 
+/// Loads a checkpoint into an existing model whose every name and shape it must match.
+pub fn load_exact(model: &Mcmot, path: &Path) -> anyhow::Result<()> {
+    let report = load_partial(model, path)?;
+    if !report.is_exact() {
+        bail!("{} does not fit this config: {report}", path.display());
+    }
+    Ok(())
+}
+
 /// Loads whatever matches by name and shape (e.g. a DETR checkpoint) into an existing model.
 pub fn load_partial(model: &Mcmot, path: &Path) -> anyhow::Result<LoadReport> {
     let (tensors, _) = read_tensors(path)?;

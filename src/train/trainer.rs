@@ -10,7 +10,7 @@ use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use crate::dataset::{Dataset, FrameAnnotation, Split};
 use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
 use crate::model::bev::BevGrid;
-use crate::model::checkpoint::{load_partial, read_tensors, write_tensors};
+use crate::model::checkpoint::{load_exact, read_tensors, write_tensors};
 use crate::model::config::Architecture;
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::Mcmot;
@@ -107,14 +107,7 @@ impl Trainer {
         tch::manual_seed(config.seed as i64);
         let model = Mcmot::new(model_config, Device::Cpu)?;
         if let Some(init) = config.init_checkpoint() {
-            let report = load_partial(&model, &init)
-                .with_context(|| format!("training config field `init`: {}", init.display()))?;
-            if !report.is_exact() {
-                bail!(
-                    "training config field `init`: {} does not fit the recipe's model: {report}",
-                    init.display()
-                );
-            }
+            load_exact(&model, &init).context("training config field `init`")?;
         }
         let cameras = crate::track::offline::camera_indices(&dataset, options.cameras.as_deref())?;
         let scene = scene_geometry(&dataset, &cameras)?;
@@ -283,13 +276,7 @@ impl Trainer {
         })?;
         let state: RunState = serde_json::from_str(&text)
             .with_context(|| format!("{}: malformed", state_file.display()))?;
-        let report = load_partial(&self.model, &self.out.join(LATEST))?;
-        if !report.is_exact() {
-            bail!(
-                "--resume: {} does not fit this config: {report}",
-                self.out.join(LATEST).display()
-            );
-        }
+        load_exact(&self.model, &self.out.join(LATEST)).context("--resume")?;
         let (tensors, _) = read_tensors(&self.out.join(OPTIMIZER_STATE))?;
         optimizer.load_state(&tensors, state.step)?;
         Ok(state)
@@ -396,10 +383,7 @@ impl Trainer {
     /// validation frames (DESIGN.md §7: early in training every query may fire at 0.5) and
     /// stores that in the checkpoint.
     pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
-        let report = load_partial(&self.model, path)?;
-        if !report.is_exact() {
-            bail!("{} does not fit the model: {report}", path.display());
-        }
+        load_exact(&self.model, path)?;
         let split = self.validation_split();
         let candidates =
             self.config
