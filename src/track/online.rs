@@ -2,11 +2,12 @@
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
 use super::{QueryOutput, SortConfig, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
+use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::{Mcmot, ModelOutput};
 use crate::model::queries::TrackQueries;
 use crate::model::scene::SceneCache;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
@@ -25,6 +26,21 @@ pub enum TrackerKind {
     #[value(name = "sort-heatmap")]
     #[serde(rename = "sort-heatmap")]
     SortHeatmap,
+}
+
+impl TrackerKind {
+    /// Whether this association can track with a model of `config`, checked before any
+    /// frame is run.
+    pub fn check_model(self, config: &ModelConfig) -> Result<()> {
+        if self == TrackerKind::SortHeatmap && config.architecture != Architecture::Bev {
+            bail!(
+                "the sort-heatmap tracker needs a `bev` model (heatmap proposals), and {} is `{:?}`",
+                config.name,
+                config.architecture
+            );
+        }
+        Ok(())
+    }
 }
 
 #[derive(Debug, Clone)]

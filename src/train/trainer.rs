@@ -20,7 +20,7 @@ use crate::track::frames::to_model_bytes;
 use crate::track::offline::{scene_geometry, OfflineRun};
 use crate::track::stored_config::save_with_tracker;
 use crate::track::threshold_search::best_config;
-use crate::track::{TrackerConfig, TrackerKind};
+use crate::track::TrackerConfig;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
@@ -94,16 +94,10 @@ impl Trainer {
             );
         }
         let model_config = config.model_config()?;
-        if config.validation_tracker == TrackerKind::SortHeatmap
-            && model_config.architecture != Architecture::Bev
-        {
-            bail!(
-                "training config field `validation_tracker`: `sort-heatmap` needs a `bev` model \
-                 (heatmap proposals), and {} is `{:?}`",
-                model_config.name,
-                model_config.architecture
-            );
-        }
+        config
+            .validation_tracker
+            .check_model(&model_config)
+            .context("training config field `validation_tracker`")?;
         tch::manual_seed(config.seed as i64);
         let model = Mcmot::new(model_config, Device::Cpu)?;
         if let Some(init) = config.init_checkpoint() {
