@@ -362,7 +362,8 @@ def global_fixture():
 # ---------------------------------------------------------------- BEV lifting and decoder layer
 def bev_lift(features, cameras, area, cell, heights, stride):
     """Projects every cell centre at every height with cv2.projectPoints, samples with
-    grid_sample, and averages over the cameras where the point is in front and in the image."""
+    grid_sample, and pools over the cameras where the point is in front and in the image: the
+    mean (`view_pooling = "mean"`), and the mean, max and camera count (`"mean-max"`)."""
     v, c, fh, fw = features.shape
     columns = math.ceil((area[1] - area[0]) / cell - 1e-9)
     rows = math.ceil((area[3] - area[2]) / cell - 1e-9)
@@ -389,10 +390,17 @@ def bev_lift(features, cameras, area, cell, heights, stride):
     grid = torch.tensor(np.stack(grids), dtype=torch.float32)  # [V, Z·rows, columns, 2]
     mask = torch.tensor(np.stack(masks), dtype=torch.float32)[:, None]
     sampled = F.grid_sample(features, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
-    lifted = (sampled * mask).sum(0) / mask.sum(0).clamp(min=1)  # [C, Z·rows, columns]
+    count = mask.sum(0)  # [1, Z·rows, columns]
+    mean = (sampled * mask).sum(0) / count.clamp(min=1)  # [C, Z·rows, columns]
+    best = sampled.masked_fill(mask == 0, float("-inf")).amax(0)
+    best = torch.where(count > 0, best, torch.zeros_like(best))
     z = len(heights)
-    lifted = lifted.view(c, z, rows, columns).transpose(0, 1).reshape(1, z * c, rows, columns)
-    return lifted, mask
+
+    def by_height(pooled):
+        p = pooled.shape[0]
+        return pooled.view(p, z, rows, columns).transpose(0, 1).reshape(1, z * p, rows, columns)
+
+    return by_height(mean), by_height(torch.cat([mean, best, count], 0)), mask
 
 
 class BevDecoderLayer(nn.Module):
@@ -426,7 +434,7 @@ def bev_fixture():
         look_at_camera("C3", [2.0, 1.0, 1.2], [9.0, 1.0, 0.6], 96, 64, 40.0, [0.0] * 5),
     ]
     features = torch.randn(3, 5, 8, 12)
-    lifted, mask = bev_lift(features, cameras, area, cell, heights, stride)
+    lifted, lifted_mean_max, mask = bev_lift(features, cameras, area, cell, heights, stride)
 
     d, queries = 32, 7
     layer = BevDecoderLayer(d, 4, 64, 0.1).eval()
@@ -445,6 +453,7 @@ def bev_fixture():
         {
             "features": features,
             "lifted": lifted.contiguous(),
+            "lifted_mean_max": lifted_mean_max.contiguous(),
             "mask": mask.contiguous(),
             "memory": memory,
             "points": points,

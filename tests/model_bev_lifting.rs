@@ -3,7 +3,7 @@
 mod model_support;
 
 use mcmot::model::bev::{BevGrid, BevSamplingGrid};
-use mcmot::model::{Mcmot, SceneGeometry};
+use mcmot::model::{Mcmot, SceneGeometry, ViewPooling};
 use model_support::*;
 use nalgebra::Point3;
 use tch::{Device, Kind, Tensor};
@@ -38,7 +38,7 @@ fn a_cylinders_projections_lift_to_its_cell_only() {
     }
     let features = Tensor::from_slice(&features).view([cameras.len() as i64, 1, fh, fw]);
     let sampling = BevSamplingGrid::new(&cameras, grid, &HEIGHTS, [fh, fw], STRIDE, Device::Cpu);
-    let lifted = sampling.lift(&features);
+    let lifted = sampling.lift(&features, ViewPooling::Mean);
     assert_eq!(lifted.size(), [1, 3, grid.rows, grid.columns]);
     let cells_away = (2.0 / CELL) as i64;
     for z in 0..3 {
@@ -91,7 +91,7 @@ fn samples_behind_the_camera_or_outside_the_image_are_masked() {
     assert_eq!(mask_at(cell(3.0, 0.1), 1), 1.0, "straight ahead is seen");
     // Constant features lift to 1 where seen and 0 where masked, never to mirrored samples.
     let ones = Tensor::ones([1, 4, 45, 80], (Kind::Float, Device::Cpu));
-    let lifted = sampling.lift(&ones);
+    let lifted = sampling.lift(&ones, ViewPooling::Mean);
     let (r, c) = cell(-3.0, 0.1);
     assert_eq!(lifted.double_value(&[0, 4, r, c]), 0.0);
     let (r, c) = cell(3.0, 0.1);
@@ -131,4 +131,38 @@ fn the_cached_sampling_grid_equals_a_fresh_one() {
     })
     .expect("forward");
     assert!(a.last().cylinders.equal(&b.last().cylinders));
+}
+
+#[test]
+fn mean_max_keeps_what_one_camera_sees_and_counts_the_cameras() {
+    let cameras = corner_cameras(160, 90);
+    let grid = BevGrid::new(AREA, CELL);
+    let sampling = BevSamplingGrid::new(&cameras, grid, &HEIGHTS, [45, 80], STRIDE, Device::Cpu);
+    // Only the first camera sees something (everywhere); the others see nothing.
+    let features = Tensor::zeros(
+        [cameras.len() as i64, 2, 45, 80],
+        (Kind::Float, Device::Cpu),
+    );
+    let _ = features.get(0).fill_(1.0);
+    let lifted = sampling.lift(&features, ViewPooling::MeanMax);
+    assert_eq!(lifted.size(), [1, 3 * 5, grid.rows, grid.columns]);
+    let (row, column) = (grid.rows / 2, grid.columns / 2);
+    for z in 0..3i64 {
+        let seen_by = sampling
+            .mask
+            .select(2, z * grid.rows + row)
+            .select(2, column)
+            .sum(Kind::Float)
+            .double_value(&[]);
+        assert_eq!(seen_by, cameras.len() as f64, "the centre is in every view");
+        let at = |channel: i64| lifted.double_value(&[0, z * 5 + channel, row, column]);
+        let n = cameras.len() as f64;
+        assert!((at(0) - 1.0 / n).abs() < 1e-6, "mean dilutes: {}", at(0));
+        assert!(
+            (at(2) - 1.0).abs() < 1e-6,
+            "max keeps the one view: {}",
+            at(2)
+        );
+        assert_eq!(at(4), n, "the camera count");
+    }
 }

@@ -5,7 +5,7 @@ use mcmot::model::bev::{BevGrid, BevSamplingGrid};
 use mcmot::model::bev_decoder::{sample_memory, BevDecoderLayer};
 use mcmot::model::checkpoint::load_into;
 use mcmot::model::transformer::Transformer;
-use mcmot::model::{Mcmot, SceneGeometry, TrackQueries};
+use mcmot::model::{Mcmot, SceneGeometry, TrackQueries, ViewPooling};
 use model_support::*;
 use tch::{nn, Device};
 
@@ -122,8 +122,13 @@ fn bev_lifting_matches_opencv_and_grid_sample() {
         masked > 0.2 * total && masked < 0.9 * total,
         "the fixture masks some samples, keeps others"
     );
-    let diff = max_abs_diff(&sampling.lift(features), &io["lifted"]);
-    assert!(diff < TOLERANCE, "lifted BEV differs by {diff}");
+    for (pooling, expected) in [
+        (ViewPooling::Mean, "lifted"),
+        (ViewPooling::MeanMax, "lifted_mean_max"),
+    ] {
+        let diff = max_abs_diff(&sampling.lift(features, pooling), &io[expected]);
+        assert!(diff < TOLERANCE, "{pooling:?} lifted BEV differs by {diff}");
+    }
 }
 
 #[test]

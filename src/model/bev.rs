@@ -1,6 +1,7 @@
 //! Lifting camera features onto the ground (DESIGN.md §7, `bev` step 1): every BEV cell's points
 //! at several heights are projected into every camera and sampled bilinearly there. The sampling
 //! grid depends only on the calibration, so it is built once per session and cached.
+use super::config::ViewPooling;
 use crate::geometry::Camera;
 use nalgebra::Point3;
 use tch::{Device, Kind, Tensor};
@@ -110,19 +111,34 @@ impl BevSamplingGrid {
         }
     }
 
-    /// features [V, C, h, w] → [1, Z·C, rows, columns]: per height, the mean over the cameras
-    /// with a valid sample (zero where none has one), heights concatenated along channels.
-    pub fn lift(&self, features: &Tensor) -> Tensor {
-        let c = features.size()[1];
+    /// features [V, C, h, w] → [1, Z·P, rows, columns], P = `pooling.channels(C)`: per height,
+    /// the cameras with a valid sample pooled (zero where none has one), heights concatenated
+    /// along channels. `mean-max` stacks the mean, the max and the camera count per height.
+    pub fn lift(&self, features: &Tensor, pooling: ViewPooling) -> Tensor {
+        let kind = features.kind();
         let (rows, columns) = (self.bev.rows, self.bev.columns);
-        let sampled = features.grid_sampler_2d(&self.grid.to_kind(features.kind()), 0, 0, false);
-        let mask = self.mask.to_kind(features.kind());
-        let total = (sampled * &mask).sum_dim_intlist(0, false, Kind::Float);
-        let count = mask.sum_dim_intlist(0, false, Kind::Float).clamp_min(1.0);
-        (total / count)
-            .view([c, self.heights, rows, columns])
+        let sampled = features.grid_sampler_2d(&self.grid.to_kind(kind), 0, 0, false);
+        let mask = self.mask.to_kind(kind);
+        let total = (&sampled * &mask).sum_dim_intlist(0, false, Kind::Float);
+        let count = mask.sum_dim_intlist(0, false, Kind::Float);
+        let mean = total / count.clamp_min(1.0);
+        let pooled = match pooling {
+            ViewPooling::Mean => mean,
+            ViewPooling::MeanMax => {
+                let max = sampled
+                    .masked_fill(&mask.eq(0.0), f64::NEG_INFINITY)
+                    .amax(0, false)
+                    .to_kind(Kind::Float);
+                let seen = count.gt(0.0);
+                let max = max.where_self(&seen, &max.zeros_like());
+                Tensor::cat(&[mean, max, count], 0)
+            }
+        };
+        let channels = pooled.size()[0];
+        pooled
+            .view([channels, self.heights, rows, columns])
             .transpose(0, 1)
-            .reshape([1, self.heights * c, rows, columns])
-            .to_kind(features.kind())
+            .reshape([1, self.heights * channels, rows, columns])
+            .to_kind(kind)
     }
 }

@@ -128,6 +128,31 @@ pub struct BevConfig {
     pub encoder_dilations: Vec<i64>,
     /// Initial heatmap probability; the heatmap bias starts at its logit (0.1 → −2.19).
     pub heatmap_prior: f64,
+    /// How each lifted point combines the cameras that see it.
+    #[serde(default)]
+    pub view_pooling: ViewPooling,
+}
+
+/// How the BEV lifting combines the cameras with a valid sample of a point.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ViewPooling {
+    /// Their mean: a cell seen by one camera looks like one seen by seven that agree.
+    #[default]
+    Mean,
+    /// Their mean, their max and their number: the max keeps a person whom only one of the
+    /// cameras sees unoccluded, the number says how much the mean can be trusted.
+    MeanMax,
+}
+
+impl ViewPooling {
+    /// Lifted channels per height from `channels` feature channels.
+    pub fn channels(self, channels: i64) -> i64 {
+        match self {
+            Self::Mean => channels,
+            Self::MeanMax => 2 * channels + 1,
+        }
+    }
 }
 
 /// Min-max bounds of the normalized height and radius (DESIGN.md §4).

@@ -126,7 +126,8 @@ impl Mcmot {
             }
             Architecture::Bev => {
                 let bev = config.bev();
-                let lifted = bev.heights.len() as i64 * backbone.out_channels();
+                let lifted =
+                    bev.heights.len() as i64 * bev.view_pooling.channels(backbone.out_channels());
                 let decoder = (0..config.decoder_layers)
                     .map(|i| {
                         BevDecoderLayer::new(
@@ -400,7 +401,9 @@ impl Mcmot {
             .bev
             .as_ref()
             .context("scene cache was prepared by a `global` model")?;
-        let memory = bev.encoder.forward_t(&grid.lift(features), train);
+        let memory = bev
+            .encoder
+            .forward_t(&grid.lift(features, self.config.bev().view_pooling), train);
         let dense = bev.head.forward(&memory);
         let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
         let proposal_content =

@@ -21,7 +21,7 @@ pub mod scene;
 pub mod transformer;
 
 pub use checkpoint::{LoadReport, ShapeMismatch};
-pub use config::{Architecture, ModelConfig};
+pub use config::{Architecture, ModelConfig, ViewPooling};
 pub use cylinder_codec::CylinderCodec;
 pub use dense_head::DenseMaps;
 pub use heads::LayerOutput;
