@@ -154,6 +154,7 @@ fn load(
     let path = &settings.checkpoint;
     let model = checkpoint::load_for_inference(path, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", path.display()))?;
+    settings.tracker_kind.check_model(model.config())?;
     let tracker_config = (settings.tracker)(read_tracker_config(path)?)?;
     tracing::info!(model = %model.config().name, checkpoint = %path.display(), "model loaded");
     Ok(Worker {

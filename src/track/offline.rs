@@ -103,6 +103,7 @@ impl OfflineRun<'_> {
         &self,
         mut visit: impl FnMut(u32, &Tensor, &SceneCache) -> Result<()>,
     ) -> Result<()> {
+        self.kind.check_model(self.model.config())?;
         let frames = self.dataset.split(self.split);
         if frames.is_empty() {
             bail!(
