@@ -83,6 +83,14 @@ fn options(data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> Train
     }
 }
 
+/// A trainer built from `recipe` and run to the end (or to `stop_at`) with the same options.
+fn trained(recipe: &Path, data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> Trainer {
+    let options = options(data, out, resume, stop_at);
+    let mut trainer = Trainer::new(TrainConfig::read(recipe).unwrap(), &options).unwrap();
+    trainer.train(&options).unwrap();
+    trainer
+}
+
 fn parameters(trainer: &Trainer) -> Vec<(String, Vec<f32>)> {
     let mut vars: Vec<_> = trainer
         .model()
@@ -106,31 +114,11 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     let recipe = short_recipe(dir.path(), 4);
 
     let whole = dir.path().join("whole");
-    let mut uninterrupted = Trainer::new(
-        TrainConfig::read(&recipe).unwrap(),
-        &options(&data, &whole, false, None),
-    )
-    .unwrap();
-    uninterrupted
-        .train(&options(&data, &whole, false, None))
-        .unwrap();
+    let uninterrupted = trained(&recipe, &data, &whole, false, None);
 
     let parts = dir.path().join("parts");
-    let mut first = Trainer::new(
-        TrainConfig::read(&recipe).unwrap(),
-        &options(&data, &parts, false, Some(3)),
-    )
-    .unwrap();
-    first
-        .train(&options(&data, &parts, false, Some(3)))
-        .unwrap();
-    drop(first);
-    let mut resumed = Trainer::new(
-        TrainConfig::read(&recipe).unwrap(),
-        &options(&data, &parts, true, None),
-    )
-    .unwrap();
-    resumed.train(&options(&data, &parts, true, None)).unwrap();
+    drop(trained(&recipe, &data, &parts, false, Some(3)));
+    let resumed = trained(&recipe, &data, &parts, true, None);
 
     let (a, b) = (parameters(&uninterrupted), parameters(&resumed));
     assert_eq!(a.len(), b.len());
@@ -276,13 +264,7 @@ fn a_recipe_with_init_starts_from_that_checkpoints_weights() {
     synth(&data, 4);
     let recipe = short_recipe(dir.path(), 2);
     let first = dir.path().join("first");
-    let mut trainer = Trainer::new(
-        TrainConfig::read(&recipe).unwrap(),
-        &options(&data, &first, false, None),
-    )
-    .unwrap();
-    trainer.train(&options(&data, &first, false, None)).unwrap();
-    let trained = parameters(&trainer);
+    let first_weights = parameters(&trained(&recipe, &data, &first, false, None));
 
     let fine_tune = recipe_with_init(&recipe, &first.join("latest.safetensors"));
     let started = Trainer::new(
@@ -290,5 +272,5 @@ fn a_recipe_with_init_starts_from_that_checkpoints_weights() {
         &options(&data, &dir.path().join("second"), false, None),
     )
     .unwrap();
-    assert_eq!(parameters(&started), trained);
+    assert_eq!(parameters(&started), first_weights);
 }
