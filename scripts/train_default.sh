@@ -2,11 +2,14 @@
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
 # recipe, tunes the served tracker's thresholds on the held-back frames into
 # models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
-# About two hours on 2 CPU cores.
+# Two stages: the 240x135 recipe from scratch (about 1.5 hours on 2 CPU cores), then that
+# checkpoint fine-tuned at the frames' full 480x270 (about 1.3 hours).
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
 RECIPE=${RECIPE:-configs/train/synth-small.toml}
+# An empty FINETUNE serves stage 1's checkpoint (as for the ablations of models/README.md).
+FINETUNE=${FINETUNE-configs/train/synth-small-480-finetune.toml}
 MODEL_OUT=${MODEL_OUT:-models/default.safetensors}
 mkdir -p "$OUT"
 
@@ -24,6 +27,17 @@ echo "== 3. training with $RECIPE -> $OUT/run (resumes a stopped run)"
 RESUME=""
 [ -f "$OUT/run/state.json" ] && RESUME="--resume"
 "$BIN" train --config "$RECIPE" --data "$OUT/train" --out "$OUT/run" $RESUME
+CHECKPOINT="$OUT/run/best.safetensors"
+if [ -n "$FINETUNE" ]; then
+    echo "== 3b. fine-tuning $CHECKPOINT with $FINETUNE -> $OUT/finetune (resumes a stopped run)"
+    if [ -f "$OUT/finetune/state.json" ]; then
+        "$BIN" train --config "$FINETUNE" --data "$OUT/train" --out "$OUT/finetune" --resume
+    else
+        "$BIN" train --config "$FINETUNE" --data "$OUT/train" --out "$OUT/finetune" \
+            --init "$CHECKPOINT"
+    fi
+    CHECKPOINT="$OUT/finetune/best.safetensors"
+fi
 
 # The served association (configs/serve.toml) gets its thresholds and min_hits tuned on the
 # training data's held-back frames, never on the test sequence. SORT's patience and gate stay
@@ -31,7 +45,7 @@ RESUME=""
 # these 120 frames did not carry over to the held-out seeds).
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
 echo "== 4. det_thresh, track_thresh and min_hits for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
-"$BIN" tune --model "$OUT/run/best.safetensors" --data "$OUT/train" --split test \
+"$BIN" tune --model "$CHECKPOINT" --data "$OUT/train" --split test \
     --tracker "$SERVE_TRACKER" --candidates 0.3,0.4,0.5,0.6,0.7,0.8 \
     --track-candidates 0.1,0.2,0.3,0.4,1.0 --min-hits-candidates 1,2 \
     --patience-candidates 3 --match-dist-candidates 1.0 --out "$MODEL_OUT"
@@ -40,5 +54,5 @@ echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
     --out "$OUT/test-$SERVE_TRACKER"
 "$BIN" eval --data "$OUT/test" --pred "$OUT/test-$SERVE_TRACKER" --split all
-echo "== done: $MODEL_OUT (training curves: $OUT/run/curves.png; every tracker on four seeds:"
+echo "== done: $MODEL_OUT (training curves: $(dirname "$CHECKPOINT")/curves.png; every tracker on four seeds:"
 echo "   scripts/eval_default.sh $BIN $MODEL_OUT)"

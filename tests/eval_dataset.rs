@@ -4,6 +4,7 @@
 use mcmot::dataset::{Dataset, Split};
 use mcmot::eval::bev_tracks::{write_bev_tracks, BevTrackRow};
 use mcmot::eval::dataset_eval::{mot_frame_number, score_bev, xywh, BEV_THRESHOLDS};
+use mcmot::eval::misses_by_views::{recall_by_views, ViewsRecall};
 use mcmot::eval::motchallenge::{write_motchallenge, MotRow};
 use mcmot::eval::Point;
 use serde_json::Value;
@@ -234,4 +235,61 @@ fn written_prediction_directories_read_back_and_score() {
         message.contains("frame 3 is not a frame of the dataset"),
         "{message}"
     );
+}
+
+#[test]
+fn recall_by_views_counts_the_misses_where_they_are() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let dataset = synth_dataset(&data);
+    let views_of = |frame: i64, id: i64| {
+        let annotation = dataset.frames.iter().find(|f| i64::from(f.frame) == frame);
+        let person = annotation.unwrap().persons.iter().find(|p| p.person_id == id);
+        person.unwrap().views.iter().flatten().count()
+    };
+    // Track only the people both cameras see: every one-camera person is a miss.
+    let truth = ground_truth_tracks(&dataset);
+    let tracked: Vec<BevTrackRow> = truth
+        .iter()
+        .filter(|r| views_of(r.frame, r.id) == 2)
+        .copied()
+        .collect();
+    let seen_once = truth.len() - tracked.len();
+    assert!(seen_once > 0 && !tracked.is_empty(), "the crowd has both kinds");
+
+    let rows = recall_by_views(&dataset, Split::All, &tracked, 1.0).unwrap();
+    let expected = [
+        ViewsRecall {
+            views: 1,
+            objects: seen_once,
+            missed: seen_once,
+        },
+        ViewsRecall {
+            views: 2,
+            objects: tracked.len(),
+            missed: 0,
+        },
+    ];
+    assert_eq!(rows, expected);
+    let totals = score_bev(&dataset, Split::All, &tracked, 1.0).unwrap().metrics();
+    assert_eq!(totals.fn_, seen_once, "the same misses as the score");
+
+    let pred = dir.path().join("pred");
+    std::fs::create_dir_all(&pred).unwrap();
+    write_bev_tracks(&pred.join("tracks_bev.csv"), &tracked).unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["eval", "--split", "all", "--json", "--by-views", "--data"])
+        .arg(&data)
+        .arg("--pred")
+        .arg(&pred)
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    let report: Value = serde_json::from_slice(&output.stdout).unwrap();
+    let json = &report["bev_recall_by_views"];
+    assert_eq!(json[0]["cameras"], 1);
+    assert_eq!(json[0]["fn"].as_u64(), Some(seen_once as u64));
+    assert_eq!(json[0]["recall"].as_f64(), Some(0.0));
+    assert_eq!(json[1]["cameras"], 2);
+    assert_eq!(json[1]["recall"].as_f64(), Some(1.0));
 }

@@ -3,9 +3,13 @@
 //!
 //! MOTP reads as the papers print it: (1 − d̄/threshold)·100 on the ground plane and
 //! (1 − d̄)·100, the mean IoU, per camera. In `--json` it is the same value as a fraction, and
-//! `motp_raw` is py-motmetrics' own (mean distance in metres, or mean 1 − IoU).
+//! `motp_raw` is py-motmetrics' own (mean distance in metres, or mean 1 − IoU). `--by-views`
+//! adds the BEV recall at 1 m per number of cameras that see the person.
 use crate::cli::dataset_args::DatasetArgs;
-use crate::eval::dataset_eval::{read_predictions, score_dataset, DatasetScores, CAMERA_MIN_IOU};
+use crate::eval::dataset_eval::{
+    read_predictions, score_dataset, DatasetScores, CAMERA_MIN_IOU, MAIN_BEV_THRESHOLD,
+};
+use crate::eval::misses_by_views::{recall_by_views, ViewsRecall};
 use crate::eval::report::{metrics_json, render_table, MotpColumn};
 use crate::eval::Metrics;
 use anyhow::Result;
@@ -22,22 +26,73 @@ pub struct EvalArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also split the BEV recall at 1 m by how many cameras see each person.
+    #[arg(long)]
+    pub by_views: bool,
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
     let dataset = args.dataset.open()?;
     let predictions = read_predictions(&args.pred, &dataset)?;
     let scores = score_dataset(&dataset, args.dataset.split, &predictions)?;
+    let by_views = if args.by_views {
+        recall_by_views(
+            &dataset,
+            args.dataset.split,
+            &predictions.bev,
+            MAIN_BEV_THRESHOLD,
+        )?
+    } else {
+        Vec::new()
+    };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report_json(&scores))?);
+        let mut report = report_json(&scores);
+        if args.by_views {
+            report["bev_recall_by_views"] = by_views_json(&by_views);
+        }
+        println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print!("{}", render_table(&table_rows(&scores)));
         println!(
             "BEV: py-motmetrics, Euclidean; MOTP = (1 - mean distance / threshold). \
              Cameras: IoU {CAMERA_MIN_IOU}; MOTP = mean IoU."
         );
+        if args.by_views {
+            print!("{}", by_views_table(&by_views));
+        }
     }
     Ok(())
+}
+
+fn by_views_table(rows: &[ViewsRecall]) -> String {
+    let mut table = format!(
+        "BEV {MAIN_BEV_THRESHOLD:.1} m recall by the cameras that see each person:\n\
+         {:>8} {:>8} {:>8} {:>8}\n",
+        "cameras", "GT", "missed", "Rcll"
+    );
+    for row in rows {
+        table += &format!(
+            "{:>8} {:>8} {:>8} {:>7.1}%\n",
+            row.views,
+            row.objects,
+            row.missed,
+            100.0 * row.recall()
+        );
+    }
+    table
+}
+
+fn by_views_json(rows: &[ViewsRecall]) -> Value {
+    rows.iter()
+        .map(|row| {
+            serde_json::json!({
+                "cameras": row.views,
+                "num_objects": row.objects,
+                "fn": row.missed,
+                "recall": row.recall(),
+            })
+        })
+        .collect()
 }
 
 fn table_rows(scores: &DatasetScores) -> Vec<(String, Metrics, MotpColumn)> {

@@ -160,6 +160,20 @@ pub fn score_bev(
     tracks: &[BevTrackRow],
     threshold: f64,
 ) -> Result<Scores> {
+    Ok(evaluate(
+        &bev_sequence(dataset, split, tracks)?,
+        &Euclidean { threshold },
+        Mode::Motmetrics,
+    )?)
+}
+
+/// The ground-plane sequence [`score_bev`] scores: one frame per annotation of the split, in
+/// order, with every person's target point and the tracks' points.
+pub fn bev_sequence(
+    dataset: &Dataset,
+    split: Split,
+    tracks: &[BevTrackRow],
+) -> Result<Sequence<Point>> {
     check_frames(dataset, tracks.iter().map(|t| t.frame), "tracks_bev.csv")?;
     let mut predicted = points_by_frame(tracks);
     let frames = dataset
@@ -181,11 +195,7 @@ pub fn score_bev(
             }
         })
         .collect();
-    Ok(evaluate(
-        &Sequence { frames },
-        &Euclidean { threshold },
-        Mode::Motmetrics,
-    )?)
+    Ok(Sequence { frames })
 }
 
 /// One camera's predicted boxes against its annotated boxes on each frame of the split, in

@@ -9,6 +9,7 @@ pub mod error;
 pub mod evaluate;
 pub mod frame_data;
 pub mod matrix;
+pub mod misses_by_views;
 pub mod motchallenge;
 pub mod motmetrics;
 pub mod pairwise;
