@@ -244,7 +244,11 @@ fn recall_by_views_counts_the_misses_where_they_are() {
     let dataset = synth_dataset(&data);
     let views_of = |frame: i64, id: i64| {
         let annotation = dataset.frames.iter().find(|f| i64::from(f.frame) == frame);
-        let person = annotation.unwrap().persons.iter().find(|p| p.person_id == id);
+        let person = annotation
+            .unwrap()
+            .persons
+            .iter()
+            .find(|p| p.person_id == id);
         person.unwrap().views.iter().flatten().count()
     };
     // Track only the people both cameras see: every one-camera person is a miss.
@@ -255,7 +259,10 @@ fn recall_by_views_counts_the_misses_where_they_are() {
         .copied()
         .collect();
     let seen_once = truth.len() - tracked.len();
-    assert!(seen_once > 0 && !tracked.is_empty(), "the crowd has both kinds");
+    assert!(
+        seen_once > 0 && !tracked.is_empty(),
+        "the crowd has both kinds"
+    );
 
     let rows = recall_by_views(&dataset, Split::All, &tracked, 1.0).unwrap();
     let expected = [
@@ -271,7 +278,9 @@ fn recall_by_views_counts_the_misses_where_they_are() {
         },
     ];
     assert_eq!(rows, expected);
-    let totals = score_bev(&dataset, Split::All, &tracked, 1.0).unwrap().metrics();
+    let totals = score_bev(&dataset, Split::All, &tracked, 1.0)
+        .unwrap()
+        .metrics();
     assert_eq!(totals.fn_, seen_once, "the same misses as the score");
 
     let pred = dir.path().join("pred");
