@@ -30,12 +30,9 @@ RESUME=""
 CHECKPOINT="$OUT/run/best.safetensors"
 if [ -n "$FINETUNE" ]; then
     echo "== 3b. fine-tuning $CHECKPOINT with $FINETUNE -> $OUT/finetune (resumes a stopped run)"
-    if [ -f "$OUT/finetune/state.json" ]; then
-        "$BIN" train --config "$FINETUNE" --data "$OUT/train" --out "$OUT/finetune" --resume
-    else
-        "$BIN" train --config "$FINETUNE" --data "$OUT/train" --out "$OUT/finetune" \
-            --init "$CHECKPOINT"
-    fi
+    START=(--init "$CHECKPOINT")
+    [ -f "$OUT/finetune/state.json" ] && START=(--resume)
+    "$BIN" train --config "$FINETUNE" --data "$OUT/train" --out "$OUT/finetune" "${START[@]}"
     CHECKPOINT="$OUT/finetune/best.safetensors"
 fi
 

@@ -35,20 +35,21 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let dataset = args.dataset.open()?;
     let predictions = read_predictions(&args.pred, &dataset)?;
     let scores = score_dataset(&dataset, args.dataset.split, &predictions)?;
-    let by_views = if args.by_views {
-        recall_by_views(
-            &dataset,
-            args.dataset.split,
-            &predictions.bev,
-            MAIN_BEV_THRESHOLD,
-        )?
-    } else {
-        Vec::new()
-    };
+    let by_views = args
+        .by_views
+        .then(|| {
+            recall_by_views(
+                &dataset,
+                args.dataset.split,
+                &predictions.bev,
+                MAIN_BEV_THRESHOLD,
+            )
+        })
+        .transpose()?;
     if args.json {
         let mut report = report_json(&scores);
-        if args.by_views {
-            report["bev_recall_by_views"] = by_views_json(&by_views);
+        if let Some(rows) = &by_views {
+            report["bev_recall_by_views"] = by_views_json(rows);
         }
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -57,8 +58,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
             "BEV: py-motmetrics, Euclidean; MOTP = (1 - mean distance / threshold). \
              Cameras: IoU {CAMERA_MIN_IOU}; MOTP = mean IoU."
         );
-        if args.by_views {
-            print!("{}", by_views_table(&by_views));
+        if let Some(rows) = &by_views {
+            print!("{}", by_views_table(rows));
         }
     }
     Ok(())
