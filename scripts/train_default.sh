@@ -36,16 +36,16 @@ if [ -n "$FINETUNE" ]; then
     CHECKPOINT="$OUT/finetune/best.safetensors"
 fi
 
-# The served association (configs/serve.toml) gets its thresholds and min_hits tuned on the
-# training data's held-back frames, never on the test sequence. SORT's patience and gate stay
-# at 3 steps and 1 m, as the bundled model was tuned (models/README.md: a wider grid's pick on
-# these 120 frames did not carry over to the held-out seeds).
+# The served association (configs/serve.toml) gets its thresholds, min_hits and the cap on
+# SORT's Mahalanobis gate tuned on the training data's held-back frames, never on the test
+# sequence (about 20 minutes). SORT's patience stays at 3 steps (models/README.md: a longer one
+# never helped).
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
-echo "== 4. det_thresh, track_thresh and min_hits for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
+echo "== 4. det_thresh, track_thresh, min_hits and match_dist for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
 "$BIN" tune --model "$CHECKPOINT" --data "$OUT/train" --split test \
     --tracker "$SERVE_TRACKER" --candidates 0.3,0.4,0.5,0.6,0.7,0.8 \
     --track-candidates 0.1,0.2,0.3,0.4,1.0 --min-hits-candidates 1,2 \
-    --patience-candidates 3 --match-dist-candidates 1.0 --out "$MODEL_OUT"
+    --patience-candidates 3 --match-dist-candidates 1.0,1.5,2.0 --out "$MODEL_OUT"
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \

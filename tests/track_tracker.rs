@@ -286,3 +286,55 @@ fn sort_coasts_for_the_configs_patience_and_gates_at_its_match_distance() {
     sort.update(&[]).unwrap();
     assert_eq!(sort.tracks().count(), 0);
 }
+
+#[test]
+fn kalman_mahalanobis_distance_is_the_innovation_in_standard_deviations() {
+    use mcmot::track::kalman::GroundKalman;
+    // Fresh: position variance 0.15², plus detection noise 0.15², so S = 2·0.0225·I.
+    let filter = GroundKalman::new(0.0, 0.0, 1.0, 0.15);
+    let d2 = filter.mahalanobis_squared(0.3, 0.0);
+    assert!((d2 - 0.09 / 0.045).abs() < 1e-12, "{d2}");
+    assert!((filter.mahalanobis_squared(0.0, -0.3) - d2).abs() < 1e-12);
+    // A prediction adds the velocity's uncertainty: the same offset is fewer deviations.
+    let mut predicted = filter.clone();
+    predicted.predict(0.5);
+    assert!(predicted.mahalanobis_squared(0.3, 0.0) < d2 / 5.0);
+}
+
+#[test]
+fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
+    let config = SortConfig {
+        min_hits: 1,
+        ..SortConfig::default()
+    };
+    // Seen once, its velocity unknown: a detection 1.5 m on still continues it ...
+    let mut sort = SortTracker::new(config);
+    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
+    sort.update(&[out(0.9, 1.5, 0.0)]).unwrap();
+    let ids: Vec<u64> = sort.tracks().map(|t| t.id).collect();
+    assert_eq!(ids, [1]);
+    // ... but never one past the cap in metres.
+    let mut sort = SortTracker::new(config);
+    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
+    sort.update(&[out(0.9, 2.1, 0.0)]).unwrap();
+    let ids: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
+    assert_eq!(ids, [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]);
+
+    // Walking steadily at 1.3 m/s, the filter is sure of it: 1.4 m to the side of where it
+    // must be is another person, who gets a new id while the walker coasts.
+    let mut sort = SortTracker::new(config);
+    for step in 0..8 {
+        sort.update(&[out(0.9, step as f64 * 0.65, 0.0)]).unwrap();
+    }
+    sort.update(&[out(0.9, 8.0 * 0.65, 1.4)]).unwrap();
+    let ids: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
+    assert_eq!(ids, [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]);
+    // 0.4 m to the side is still the walker.
+    let mut sort = SortTracker::new(config);
+    for step in 0..8 {
+        sort.update(&[out(0.9, step as f64 * 0.65, 0.0)]).unwrap();
+    }
+    sort.update(&[out(0.9, 8.0 * 0.65, 0.4)]).unwrap();
+    let ids: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
+    assert_eq!(ids, [(1, TrackStatus::Active)]);
+}

@@ -1,6 +1,9 @@
 //! A constant-velocity Kalman filter on the ground plane: state (x, y, vx, vy), metres.
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector4};
 
+/// H: a detection observes the position, not the velocity.
+const OBSERVE: Matrix2x4<f64> = Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundKalman {
     state: Vector4<f64>,
@@ -50,14 +53,25 @@ impl GroundKalman {
         self.covariance = f * self.covariance * f.transpose() + q;
     }
 
+    /// The squared Mahalanobis distance of a detection at (x, y) from the predicted position:
+    /// how many standard deviations of the innovation it is off, squared (χ², 2 degrees of
+    /// freedom), so one gate suits a track the filter is sure of and one it is not.
+    pub fn mahalanobis_squared(&self, x: f64, y: f64) -> f64 {
+        let innovation = Vector2::new(x, y) - OBSERVE * self.state;
+        (innovation.transpose() * self.innovation_covariance_inverse() * innovation).x
+    }
+
     pub fn update(&mut self, x: f64, y: f64) {
-        let h = Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
-        let r = Matrix2::identity() * self.measure_std.powi(2);
-        let innovation = Vector2::new(x, y) - h * self.state;
-        let s = h * self.covariance * h.transpose() + r;
-        let s_inv = s.try_inverse().expect("S = HPHᵀ + R is positive definite");
-        let gain = self.covariance * h.transpose() * s_inv;
+        let innovation = Vector2::new(x, y) - OBSERVE * self.state;
+        let gain = self.covariance * OBSERVE.transpose() * self.innovation_covariance_inverse();
         self.state += gain * innovation;
-        self.covariance = (Matrix4::identity() - gain * h) * self.covariance;
+        self.covariance = (Matrix4::identity() - gain * OBSERVE) * self.covariance;
+    }
+
+    /// S⁻¹, with S = HPHᵀ + R.
+    fn innovation_covariance_inverse(&self) -> Matrix2<f64> {
+        let r = Matrix2::identity() * self.measure_std.powi(2);
+        let s = OBSERVE * self.covariance * OBSERVE.transpose() + r;
+        s.try_inverse().expect("S = HPHᵀ + R is positive definite")
     }
 }

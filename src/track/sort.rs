@@ -1,10 +1,11 @@
 //! The classical baseline a user would otherwise pick: SORT in BEV. Detections are the object
 //! queries above `det_thresh`, non-maximum suppressed on the ground; each track is a
-//! constant-velocity Kalman filter; association is a Hungarian assignment on ground distance
-//! with a gate. As in SORT, a new track is tentative (not reported, ended by its first miss)
-//! until it has been detected `min_hits` times in a row. As in ByteTrack, the tracks the
-//! confident detections leave unmatched get a second Hungarian pass over the weak ones (above
-//! `low_thresh`): a person the model half-sees keeps the track it has, but never starts one.
+//! constant-velocity Kalman filter; association is a Hungarian assignment on ground distance,
+//! gated by the filter's own uncertainty (Mahalanobis) under a cap in metres. As in SORT, a
+//! new track is tentative (not reported, ended by its first miss) until it has been detected
+//! `min_hits` times in a row. As in ByteTrack, the tracks the confident detections leave
+//! unmatched get a second Hungarian pass over the weak ones (above `low_thresh`): a person
+//! the model half-sees keeps the track it has, but never starts one.
 use super::kalman::GroundKalman;
 use super::{QueryOutput, Track, TrackStatus};
 use anyhow::Result;
@@ -22,8 +23,14 @@ pub struct SortConfig {
     pub nms_dist: f64,
     /// Consecutive detections before a new track is reported.
     pub min_hits: u32,
-    /// Largest detection-to-prediction distance that may be associated, metres.
+    /// Largest detection-to-prediction distance that may be associated, metres: the cap on
+    /// the Mahalanobis gate, which alone would reach far for a track seen once.
     pub max_dist: f64,
+    /// Largest squared Mahalanobis distance from the predicted position that may be
+    /// associated (χ², 2 degrees of freedom: 9.21 is its 99 % quantile). A track whose
+    /// filter is sure of it gates near 1 m; a new or coasting one, whose velocity is
+    /// uncertain, up to `max_dist`.
+    pub gate_chi2: f64,
     /// Steps a track coasts on its prediction without a detection before it is dropped.
     pub max_age: u32,
     /// Time between timesteps, seconds (WILDTRACK: 0.5).
@@ -39,7 +46,8 @@ impl Default for SortConfig {
             low_thresh: 1.0,
             nms_dist: 0.3,
             min_hits: 2,
-            max_dist: 1.0,
+            max_dist: 2.0,
+            gate_chi2: 9.21,
             max_age: 3,
             dt: 0.5,
             accel_std: 1.0,
@@ -107,7 +115,7 @@ impl SortTracker {
     }
 
     /// Hungarian assignment of `tracks` to `detections` on predicted ground distance, gated
-    /// at `max_dist`: the matched (track, detection) index pairs.
+    /// by `gate_chi2` and `max_dist`: the matched (track, detection) index pairs.
     fn associate(
         &self,
         tracks: &[usize],
@@ -119,10 +127,14 @@ impl SortTracker {
         }
         let mut cost = vec![GATED_COST; rows * cols];
         for (i, &t) in tracks.iter().enumerate() {
-            let (px, py) = self.tracks[t].filter.position();
+            let filter = &self.tracks[t].filter;
+            let (px, py) = filter.position();
             for (j, d) in detections.iter().enumerate() {
-                let dist = ((px - d.cylinder.x).powi(2) + (py - d.cylinder.y).powi(2)).sqrt();
-                if dist <= self.config.max_dist {
+                let (x, y) = (d.cylinder.x, d.cylinder.y);
+                let dist = (px - x).hypot(py - y);
+                if dist <= self.config.max_dist
+                    && filter.mahalanobis_squared(x, y) <= self.config.gate_chi2
+                {
                     cost[i * cols + j] = dist;
                 }
             }

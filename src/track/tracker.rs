@@ -23,7 +23,7 @@ pub struct TrackerConfig {
     /// SORT kinds: consecutive detections before a new track is reported (1: at once).
     pub min_hits: u32,
     /// SORT kinds: the farthest (metres) a detection may be from a track's predicted position
-    /// and still continue it.
+    /// and still continue it; the cap on the filter's own (Mahalanobis) gate.
     pub match_dist: f64,
 }
 
@@ -36,7 +36,7 @@ impl Default for TrackerConfig {
             inactive_patience: 5,
             nms_dist: 0.3,
             min_hits: 2,
-            match_dist: 1.0,
+            match_dist: 2.0,
         }
     }
 }
