@@ -23,6 +23,18 @@ fn ids(t: &Tracker, status: TrackStatus) -> Vec<u64> {
         .collect()
 }
 
+/// SORT with min_hits 1: every track is reported (and keeps its id) from its first detection.
+fn sort_reporting_at_once() -> SortTracker {
+    SortTracker::new(SortConfig {
+        min_hits: 1,
+        ..SortConfig::default()
+    })
+}
+
+fn ids_and_statuses(sort: &SortTracker) -> Vec<(u64, TrackStatus)> {
+    sort.tracks().map(|t| (t.id, t.status)).collect()
+}
+
 #[test]
 fn detections_start_tracks_and_duplicates_are_suppressed() {
     let mut t = Tracker::new(TrackerConfig::default());
@@ -249,21 +261,14 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
 
 #[test]
 fn sort_with_min_hits_one_reports_a_track_at_its_first_detection() {
-    let config = SortConfig {
-        min_hits: 1,
-        ..SortConfig::default()
-    };
-    let mut sort = SortTracker::new(config);
+    let mut sort = sort_reporting_at_once();
     sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
-    let first: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
-    assert_eq!(first, [(1, TrackStatus::Active)]);
+    assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Active)]);
     // Confirmed at once, so a miss lets it coast under its id instead of ending it.
     sort.update(&[]).unwrap();
-    let coasting: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
-    assert_eq!(coasting, [(1, TrackStatus::Inactive)]);
+    assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Inactive)]);
     sort.update(&[out(0.9, 0.1, 0.0)]).unwrap();
-    let back: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
-    assert_eq!(back, [(1, TrackStatus::Active)]);
+    assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Active)]);
 }
 
 #[test]
@@ -303,38 +308,34 @@ fn kalman_mahalanobis_distance_is_the_innovation_in_standard_deviations() {
 
 #[test]
 fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
-    let config = SortConfig {
-        min_hits: 1,
-        ..SortConfig::default()
-    };
     // Seen once, its velocity unknown: a detection 1.5 m on still continues it ...
-    let mut sort = SortTracker::new(config);
+    let mut sort = sort_reporting_at_once();
     sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
     sort.update(&[out(0.9, 1.5, 0.0)]).unwrap();
-    let ids: Vec<u64> = sort.tracks().map(|t| t.id).collect();
-    assert_eq!(ids, [1]);
+    assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Active)]);
     // ... but never one past the cap in metres.
-    let mut sort = SortTracker::new(config);
+    let mut sort = sort_reporting_at_once();
     sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
     sort.update(&[out(0.9, 2.1, 0.0)]).unwrap();
-    let ids: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
-    assert_eq!(ids, [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]);
+    assert_eq!(
+        ids_and_statuses(&sort),
+        [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]
+    );
 
     // Walking steadily at 1.3 m/s, the filter is sure of it: 1.4 m to the side of where it
-    // must be is another person, who gets a new id while the walker coasts.
-    let mut sort = SortTracker::new(config);
-    for step in 0..8 {
-        sort.update(&[out(0.9, step as f64 * 0.65, 0.0)]).unwrap();
-    }
-    sort.update(&[out(0.9, 8.0 * 0.65, 1.4)]).unwrap();
-    let ids: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
-    assert_eq!(ids, [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]);
-    // 0.4 m to the side is still the walker.
-    let mut sort = SortTracker::new(config);
-    for step in 0..8 {
-        sort.update(&[out(0.9, step as f64 * 0.65, 0.0)]).unwrap();
-    }
-    sort.update(&[out(0.9, 8.0 * 0.65, 0.4)]).unwrap();
-    let ids: Vec<(u64, TrackStatus)> = sort.tracks().map(|t| (t.id, t.status)).collect();
-    assert_eq!(ids, [(1, TrackStatus::Active)]);
+    // must be is another person, who gets a new id while the walker coasts; 0.4 m to the
+    // side is still the walker.
+    let steady_walker_then_aside = |aside: f64| -> Vec<(u64, TrackStatus)> {
+        let mut sort = sort_reporting_at_once();
+        for step in 0..8 {
+            sort.update(&[out(0.9, step as f64 * 0.65, 0.0)]).unwrap();
+        }
+        sort.update(&[out(0.9, 8.0 * 0.65, aside)]).unwrap();
+        ids_and_statuses(&sort)
+    };
+    assert_eq!(
+        steady_walker_then_aside(1.4),
+        [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]
+    );
+    assert_eq!(steady_walker_then_aside(0.4), [(1, TrackStatus::Active)]);
 }
