@@ -38,8 +38,7 @@ fi
 
 # The served association (configs/serve.toml) gets its thresholds, min_hits and the cap on
 # SORT's Mahalanobis gate tuned on the training data's held-back frames, never on the test
-# sequence (about 20 minutes). SORT's patience stays at 3 steps (models/README.md: a longer one
-# never helped).
+# sequence. SORT's patience stays at 3 steps (models/README.md: a longer one never helped).
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
 echo "== 4. det_thresh, track_thresh, min_hits and match_dist for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
 "$BIN" tune --model "$CHECKPOINT" --data "$OUT/train" --split test \

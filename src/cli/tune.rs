@@ -4,7 +4,7 @@
 //! measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
-use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
+use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
 use crate::track::stored_config::{read_tracker_config, store_tracker_config};
@@ -102,6 +102,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
          (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
+    let truth = BevTruth::new(&dataset, args.dataset.split);
     let best = best_config(configs, |config| {
         let rows = match &recorded {
             Some(recorded) => recorded.track(config)?,
@@ -110,7 +111,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
                 run.run()?
             }
         };
-        let metrics = score_bev(&dataset, args.dataset.split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
+        let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
         println!(
             "{:>10.2}  {:>12.2}  {:>8}  {:>8}  {:>10.2}  {:>5.1}%  {:>5.1}%",
             config.det_thresh,

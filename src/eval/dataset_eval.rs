@@ -126,9 +126,10 @@ pub fn score_dataset(
     split: Split,
     predictions: &Predictions,
 ) -> Result<DatasetScores> {
+    let truth = BevTruth::new(dataset, split);
     let bev = BEV_THRESHOLDS
         .iter()
-        .map(|&t| Ok((t, score_bev(dataset, split, &predictions.bev, t)?)))
+        .map(|&t| Ok((t, truth.score(&predictions.bev, t)?)))
         .collect::<Result<Vec<_>>>()?;
     let cameras = dataset
         .cameras
@@ -153,49 +154,75 @@ pub fn score_dataset(
 
 /// BEV tracks against every person's 3D target (x, y) on each frame of the split, empty frames
 /// included, in py-motmetrics' semantics with a Euclidean threshold in metres. This is the
-/// score training validation and `mcmot track` report (IDF1, MOTA at 1 m).
+/// score training validation and `mcmot track` report (IDF1, MOTA at 1 m). To score many
+/// track sets on one split, build its [`BevTruth`] once.
 pub fn score_bev(
     dataset: &Dataset,
     split: Split,
     tracks: &[BevTrackRow],
     threshold: f64,
 ) -> Result<Scores> {
-    Ok(evaluate(
-        &bev_sequence(dataset, split, tracks)?,
-        &Euclidean { threshold },
-        Mode::Motmetrics,
-    )?)
+    BevTruth::new(dataset, split).score(tracks, threshold)
 }
 
-/// The ground-plane sequence [`score_bev`] scores: one frame per annotation of the split, in
-/// order, with every person's target point and the tracks' points.
-pub fn bev_sequence(
-    dataset: &Dataset,
-    split: Split,
-    tracks: &[BevTrackRow],
-) -> Result<Sequence<Point>> {
-    check_frames(dataset, tracks.iter().map(|t| t.frame), "tracks_bev.csv")?;
-    let mut predicted = points_by_frame(tracks);
-    let frames = dataset
-        .split(split)
-        .iter()
-        .map(|annotation| {
-            let number = i64::from(annotation.frame);
-            Frame {
-                number,
-                gt: dataset
+/// Every person's target point on each frame of a split. Fitting a cylinder to each person's
+/// boxes is most of what scoring costs, so tuning and validation, which score many track sets
+/// on one split, fit them once.
+pub struct BevTruth<'a> {
+    dataset: &'a Dataset,
+    /// (frame number, the people's target points), in the split's order.
+    frames: Vec<(i64, Vec<Detection<Point>>)>,
+}
+
+impl<'a> BevTruth<'a> {
+    pub fn new(dataset: &'a Dataset, split: Split) -> Self {
+        let frames = dataset
+            .split(split)
+            .iter()
+            .map(|annotation| {
+                let targets = dataset
                     .targets(annotation)
                     .into_iter()
                     .map(|(id, c)| Detection {
                         id,
                         geometry: Point { x: c.x, y: c.y },
                     })
-                    .collect(),
-                pred: predicted.remove(&number).unwrap_or_default(),
-            }
-        })
-        .collect();
-    Ok(Sequence { frames })
+                    .collect();
+                (i64::from(annotation.frame), targets)
+            })
+            .collect();
+        Self { dataset, frames }
+    }
+
+    /// [`score_bev`] of `tracks`.
+    pub fn score(&self, tracks: &[BevTrackRow], threshold: f64) -> Result<Scores> {
+        Ok(evaluate(
+            &self.sequence(tracks)?,
+            &Euclidean { threshold },
+            Mode::Motmetrics,
+        )?)
+    }
+
+    /// The ground-plane sequence [`Self::score`] scores: one frame per annotation of the
+    /// split, in order, with every person's target point and the tracks' points.
+    pub fn sequence(&self, tracks: &[BevTrackRow]) -> Result<Sequence<Point>> {
+        check_frames(
+            self.dataset,
+            tracks.iter().map(|t| t.frame),
+            "tracks_bev.csv",
+        )?;
+        let mut predicted = points_by_frame(tracks);
+        let frames = self
+            .frames
+            .iter()
+            .map(|(number, targets)| Frame {
+                number: *number,
+                gt: targets.clone(),
+                pred: predicted.remove(number).unwrap_or_default(),
+            })
+            .collect();
+        Ok(Sequence { frames })
+    }
 }
 
 /// One camera's predicted boxes against its annotated boxes on each frame of the split, in

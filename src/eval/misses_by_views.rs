@@ -1,6 +1,6 @@
 //! Where the ground-plane misses are: recall split by how many cameras see each person. A
 //! multi-view model misses mostly the people few cameras see, which the totals hide.
-use super::dataset_eval::bev_sequence;
+use super::dataset_eval::BevTruth;
 use super::motmetrics::accumulator::{accumulate, EventKind};
 use super::pairwise::pairwise_frames;
 use super::Euclidean;
@@ -33,7 +33,7 @@ pub fn recall_by_views(
     tracks: &[BevTrackRow],
     threshold: f64,
 ) -> Result<Vec<ViewsRecall>> {
-    let sequence = bev_sequence(dataset, split, tracks)?;
+    let sequence = BevTruth::new(dataset, split).sequence(tracks)?;
     let events = accumulate(&pairwise_frames(&sequence, &Euclidean { threshold }));
     let mut by_views: BTreeMap<usize, ViewsRecall> = BTreeMap::new();
     for (annotation, frame_events) in dataset.split(split).iter().zip(&events) {

@@ -8,7 +8,7 @@ use super::curves::{plot_curves, CURVES_FILE};
 use super::optimizer::AdamW;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use crate::dataset::{Dataset, FrameAnnotation, Split};
-use crate::eval::dataset_eval::{score_bev, MAIN_BEV_THRESHOLD};
+use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::bev::BevGrid;
 use crate::model::checkpoint::{load_exact, read_tensors, write_tensors};
 use crate::model::config::Architecture;
@@ -225,19 +225,19 @@ impl Trainer {
     }
 
     /// Tracks the validation frames with the recipe's validation tracker and scores them in
-    /// BEV at 1 m.
-    pub fn validate(&self, tracker: TrackerConfig, split: Split) -> Result<(f64, f64)> {
+    /// BEV at 1 m against `truth`, the targets of the validation split.
+    pub fn validate(&self, tracker: TrackerConfig, truth: &BevTruth) -> Result<(f64, f64)> {
         let run = OfflineRun {
             model: &self.model,
             dataset: &self.dataset,
-            split,
+            split: self.validation_split(),
             cameras: self.cameras.clone(),
             kind: self.config.validation_tracker,
             config: tracker,
             progress: false,
         };
         let rows = run.run()?;
-        let metrics = score_bev(&self.dataset, split, &rows, MAIN_BEV_THRESHOLD)?.metrics();
+        let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         Ok((finite(metrics.idf1), finite(metrics.mota)))
     }
@@ -343,7 +343,8 @@ impl Trainer {
             if state.step.is_multiple_of(self.config.validate_every)
                 || state.step == self.config.steps
             {
-                let (idf1, mota) = self.validate(state.tracker, self.validation_split())?;
+                let truth = BevTruth::new(&self.dataset, self.validation_split());
+                let (idf1, mota) = self.validate(state.tracker, &truth)?;
                 let validation = Validation {
                     step: state.step,
                     idf1,
@@ -378,7 +379,7 @@ impl Trainer {
     /// stores that in the checkpoint.
     pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
         load_exact(&self.model, path)?;
-        let split = self.validation_split();
+        let truth = BevTruth::new(&self.dataset, self.validation_split());
         let candidates =
             self.config
                 .det_thresh_candidates
@@ -389,7 +390,7 @@ impl Trainer {
                 });
         let chosen = best_config(candidates, |tracker| {
             tracker.validate()?;
-            self.validate(tracker, split)
+            self.validate(tracker, &truth)
         })?
         .map_or(self.config.tracker, |best| best.config);
         save_with_tracker(&self.model, &chosen, path)?;
