@@ -3,7 +3,7 @@
 //! counts that the edit implies.
 use mcmot::dataset::{Dataset, Split};
 use mcmot::eval::bev_tracks::{write_bev_tracks, BevTrackRow};
-use mcmot::eval::dataset_eval::{mot_frame_number, score_bev, xywh, BEV_THRESHOLDS};
+use mcmot::eval::dataset_eval::{mot_frame_number, score_bev, xywh, BevTruth, BEV_THRESHOLDS};
 use mcmot::eval::misses_by_views::{recall_by_views, ViewsRecall};
 use mcmot::eval::motchallenge::{write_motchallenge, MotRow};
 use mcmot::eval::Point;
@@ -218,7 +218,7 @@ fn written_prediction_directories_read_back_and_score() {
     assert_eq!(read.bev, tracks);
     assert_eq!(read.cameras, project_tracks(&dataset, &tracks).unwrap());
     assert!(read.cameras.iter().all(|rows| !rows.is_empty()));
-    let scores = score_dataset(&dataset, Split::Test, &read).unwrap();
+    let scores = score_dataset(&BevTruth::new(&dataset, Split::Test), &read).unwrap();
     for (_, s) in &scores.bev {
         assert_eq!(s.metrics().mota, 1.0);
     }
@@ -264,7 +264,7 @@ fn recall_by_views_counts_the_misses_where_they_are() {
         "the crowd has both kinds"
     );
 
-    let rows = recall_by_views(&dataset, Split::All, &tracked, 1.0).unwrap();
+    let rows = recall_by_views(&BevTruth::new(&dataset, Split::All), &tracked, 1.0).unwrap();
     let expected = [
         ViewsRecall {
             views: 1,

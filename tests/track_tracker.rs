@@ -297,13 +297,13 @@ fn kalman_mahalanobis_distance_is_the_innovation_in_standard_deviations() {
     use mcmot::track::kalman::GroundKalman;
     // Fresh: position variance 0.15², plus detection noise 0.15², so S = 2·0.0225·I.
     let filter = GroundKalman::new(0.0, 0.0, 1.0, 0.15);
-    let d2 = filter.mahalanobis_squared(0.3, 0.0);
+    let d2 = filter.mahalanobis_squared()(0.3, 0.0);
     assert!((d2 - 0.09 / 0.045).abs() < 1e-12, "{d2}");
-    assert!((filter.mahalanobis_squared(0.0, -0.3) - d2).abs() < 1e-12);
+    assert!((filter.mahalanobis_squared()(0.0, -0.3) - d2).abs() < 1e-12);
     // A prediction adds the velocity's uncertainty: the same offset is fewer deviations.
     let mut predicted = filter.clone();
     predicted.predict(0.5);
-    assert!(predicted.mahalanobis_squared(0.3, 0.0) < d2 / 5.0);
+    assert!(predicted.mahalanobis_squared()(0.3, 0.0) < d2 / 5.0);
 }
 
 #[test]

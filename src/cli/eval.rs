@@ -7,7 +7,7 @@
 //! adds the BEV recall at 1 m per number of cameras that see the person.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::dataset_eval::{
-    read_predictions, score_dataset, DatasetScores, CAMERA_MIN_IOU, MAIN_BEV_THRESHOLD,
+    read_predictions, score_dataset, BevTruth, DatasetScores, CAMERA_MIN_IOU, MAIN_BEV_THRESHOLD,
 };
 use crate::eval::misses_by_views::{recall_by_views, ViewsRecall};
 use crate::eval::report::{metrics_json, render_table, MotpColumn};
@@ -34,17 +34,12 @@ pub struct EvalArgs {
 pub fn run(args: EvalArgs) -> Result<()> {
     let dataset = args.dataset.open()?;
     let predictions = read_predictions(&args.pred, &dataset)?;
-    let scores = score_dataset(&dataset, args.dataset.split, &predictions)?;
+    // Fitting the people's targets is most of the work: once, for the scores and the split.
+    let truth = BevTruth::new(&dataset, args.dataset.split);
+    let scores = score_dataset(&truth, &predictions)?;
     let by_views = args
         .by_views
-        .then(|| {
-            recall_by_views(
-                &dataset,
-                args.dataset.split,
-                &predictions.bev,
-                MAIN_BEV_THRESHOLD,
-            )
-        })
+        .then(|| recall_by_views(&truth, &predictions.bev, MAIN_BEV_THRESHOLD))
         .transpose()?;
     if args.json {
         let mut report = report_json(&scores);

@@ -120,13 +120,10 @@ pub fn read_predictions(dir: &Path, dataset: &Dataset) -> Result<Predictions> {
     Ok(Predictions { bev, cameras })
 }
 
-/// Scores predictions on one split: BEV at each protocol threshold, then every camera.
-pub fn score_dataset(
-    dataset: &Dataset,
-    split: Split,
-    predictions: &Predictions,
-) -> Result<DatasetScores> {
-    let truth = BevTruth::new(dataset, split);
+/// Scores predictions on the split of `truth`: BEV at each protocol threshold, then every
+/// camera.
+pub fn score_dataset(truth: &BevTruth, predictions: &Predictions) -> Result<DatasetScores> {
+    let (dataset, split) = (truth.dataset(), truth.split());
     let bev = BEV_THRESHOLDS
         .iter()
         .map(|&t| Ok((t, truth.score(&predictions.bev, t)?)))
@@ -170,6 +167,7 @@ pub fn score_bev(
 /// on one split, fit them once.
 pub struct BevTruth<'a> {
     dataset: &'a Dataset,
+    split: Split,
     /// (frame number, the people's target points), in the split's order.
     frames: Vec<(i64, Vec<Detection<Point>>)>,
 }
@@ -191,7 +189,19 @@ impl<'a> BevTruth<'a> {
                 (i64::from(annotation.frame), targets)
             })
             .collect();
-        Self { dataset, frames }
+        Self {
+            dataset,
+            split,
+            frames,
+        }
+    }
+
+    pub fn dataset(&self) -> &'a Dataset {
+        self.dataset
+    }
+
+    pub fn split(&self) -> Split {
+        self.split
     }
 
     /// [`score_bev`] of `tracks`.

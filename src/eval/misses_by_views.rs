@@ -4,7 +4,6 @@ use super::dataset_eval::BevTruth;
 use super::motmetrics::accumulator::{accumulate, EventKind};
 use super::pairwise::pairwise_frames;
 use super::Euclidean;
-use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use anyhow::Result;
 use std::collections::{BTreeMap, HashMap};
@@ -28,15 +27,15 @@ impl ViewsRecall {
 /// Recall in BEV at `threshold` metres per number of cameras with a box of the person, in
 /// ascending order of that number; the misses are exactly those of [`super::dataset_eval::score_bev`].
 pub fn recall_by_views(
-    dataset: &Dataset,
-    split: Split,
+    truth: &BevTruth,
     tracks: &[BevTrackRow],
     threshold: f64,
 ) -> Result<Vec<ViewsRecall>> {
-    let sequence = BevTruth::new(dataset, split).sequence(tracks)?;
+    let sequence = truth.sequence(tracks)?;
     let events = accumulate(&pairwise_frames(&sequence, &Euclidean { threshold }));
     let mut by_views: BTreeMap<usize, ViewsRecall> = BTreeMap::new();
-    for (annotation, frame_events) in dataset.split(split).iter().zip(&events) {
+    let annotations = truth.dataset().split(truth.split());
+    for (annotation, frame_events) in annotations.iter().zip(&events) {
         let views: HashMap<i64, usize> = annotation
             .persons
             .iter()

@@ -55,10 +55,14 @@ impl GroundKalman {
 
     /// The squared Mahalanobis distance of a detection at (x, y) from the predicted position:
     /// how many standard deviations of the innovation it is off, squared (χ², 2 degrees of
-    /// freedom), so one gate suits a track the filter is sure of and one it is not.
-    pub fn mahalanobis_squared(&self, x: f64, y: f64) -> f64 {
-        let innovation = Vector2::new(x, y) - OBSERVE * self.state;
-        (innovation.transpose() * self.innovation_covariance_inverse() * innovation).x
+    /// freedom), so one gate suits a track the filter is sure of and one it is not. S⁻¹ is
+    /// computed once, for every detection the returned function is asked about.
+    pub fn mahalanobis_squared(&self) -> impl Fn(f64, f64) -> f64 + '_ {
+        let s_inv = self.innovation_covariance_inverse();
+        move |x, y| {
+            let innovation = Vector2::new(x, y) - OBSERVE * self.state;
+            (innovation.transpose() * s_inv * innovation).x
+        }
     }
 
     pub fn update(&mut self, x: f64, y: f64) {

@@ -129,11 +129,12 @@ impl SortTracker {
         for (i, &t) in tracks.iter().enumerate() {
             let filter = &self.tracks[t].filter;
             let (px, py) = filter.position();
+            let mahalanobis_squared = filter.mahalanobis_squared();
             for (j, d) in detections.iter().enumerate() {
                 let (x, y) = (d.cylinder.x, d.cylinder.y);
                 let dist = (px - x).hypot(py - y);
                 if dist <= self.config.max_dist
-                    && filter.mahalanobis_squared(x, y) <= self.config.gate_chi2
+                    && mahalanobis_squared(x, y) <= self.config.gate_chi2
                 {
                     cost[i * cols + j] = dist;
                 }

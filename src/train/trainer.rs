@@ -230,7 +230,7 @@ impl Trainer {
         let run = OfflineRun {
             model: &self.model,
             dataset: &self.dataset,
-            split: self.validation_split(),
+            split: truth.split(),
             cameras: self.cameras.clone(),
             kind: self.config.validation_tracker,
             config: tracker,
