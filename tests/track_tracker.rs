@@ -12,6 +12,7 @@ fn out(score: f64, x: f64, y: f64) -> QueryOutput {
             radius: 0.3,
         },
         embedding: vec![x as f32, y as f32],
+        look: None,
     }
 }
 
@@ -338,4 +339,68 @@ fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
         [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]
     );
     assert_eq!(steady_walker_then_aside(0.4), [(1, TrackStatus::Active)]);
+}
+
+fn seen_in(score: f64, x: f64, y: f64, shirt: [f32; 3]) -> QueryOutput {
+    QueryOutput {
+        look: Some(mcmot::track::look::Look {
+            torso: shirt,
+            legs: [0.1; 3],
+        }),
+        ..out(score, x, y)
+    }
+}
+
+const RED: [f32; 3] = [0.8, 0.1, 0.1];
+const BLUE: [f32; 3] = [0.1, 0.1, 0.8];
+
+/// Where the track that started at x = 0 is after two people 3 m apart (red at 0, blue at 3)
+/// are next seen 1.2 m and 1.8 m along, blue first: each nearer to the other's start.
+fn red_track_x_after_crossing(look_weight: f64) -> f64 {
+    let mut sort = SortTracker::new(SortConfig {
+        min_hits: 1,
+        look_weight,
+        ..SortConfig::default()
+    });
+    sort.update(&[seen_in(0.9, 0.0, 0.0, RED), seen_in(0.9, 3.0, 0.0, BLUE)])
+        .unwrap();
+    sort.update(&[seen_in(0.9, 1.2, 0.0, BLUE), seen_in(0.9, 1.8, 0.0, RED)])
+        .unwrap();
+    let red = sort.tracks().find(|t| t.id == 1).unwrap();
+    assert_eq!(sort.tracks().count(), 2);
+    red.cylinder.x
+}
+
+#[test]
+fn sort_with_looks_keeps_ids_on_the_colours_where_distance_alone_swaps_them() {
+    // The filter's corrected position lies between its prediction and the detection.
+    assert!(
+        red_track_x_after_crossing(0.0) < 1.5,
+        "by distance alone the red track takes the nearer, blue detection"
+    );
+    assert!(
+        red_track_x_after_crossing(4.0) > 1.5,
+        "with looks it takes the red one"
+    );
+}
+
+#[test]
+fn sort_look_gate_starts_a_new_id_for_other_colours_and_ignores_a_missing_look() {
+    let mut sort = SortTracker::new(SortConfig {
+        min_hits: 1,
+        look_gate: 0.35,
+        ..SortConfig::default()
+    });
+    sort.update(&[seen_in(0.9, 0.0, 0.0, RED)]).unwrap();
+    sort.update(&[out(0.9, 0.2, 0.0)]).unwrap();
+    assert_eq!(
+        ids_and_statuses(&sort),
+        [(1, TrackStatus::Active)],
+        "a detection no camera shows is gated by position alone"
+    );
+    sort.update(&[seen_in(0.9, 0.4, 0.0, BLUE)]).unwrap();
+    assert_eq!(
+        ids_and_statuses(&sort),
+        [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]
+    );
 }

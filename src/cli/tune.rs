@@ -50,6 +50,14 @@ pub struct TuneArgs {
     /// the above; the checkpoint's own by default.
     #[arg(long, value_delimiter = ',')]
     pub match_dist_candidates: Vec<f64>,
+    /// `sort-heatmap`: metres of association cost per unit of colour distance to try with
+    /// each of the above; the checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub look_weight_candidates: Vec<f64>,
+    /// `sort-heatmap`: colour-distance gates to try with each of the above (2.5 never binds);
+    /// the checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub look_gate_candidates: Vec<f64>,
     /// Where to write the tuned checkpoint; the input file itself by default.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -75,11 +83,16 @@ pub fn run(args: TuneArgs) -> Result<()> {
     configs = expand(&configs, &patience, |c, v| c.inactive_patience = v);
     let match_dist = or_stored(&args.match_dist_candidates, stored.match_dist);
     configs = expand(&configs, &match_dist, |c, v| c.match_dist = v);
+    let look_weight = or_stored(&args.look_weight_candidates, stored.look_weight);
+    configs = expand(&configs, &look_weight, |c, v| c.look_weight = v);
+    let look_gate = or_stored(&args.look_gate_candidates, stored.look_gate);
+    configs = expand(&configs, &look_gate, |c, v| c.look_gate = v);
     for config in &configs {
         config.validate().with_context(|| {
             format!(
                 "fields `--candidates`/`--track-candidates`/`--min-hits-candidates`/\
-                 `--patience-candidates`/`--match-dist-candidates`: {}",
+                 `--patience-candidates`/`--match-dist-candidates`/`--look-weight-candidates`/\
+                 `--look-gate-candidates`: {}",
                 describe(config)
             )
         })?;
@@ -98,8 +111,8 @@ pub fn run(args: TuneArgs) -> Result<()> {
         TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
     };
     println!(
-        "det_thresh  track_thresh  min_hits  patience  match_dist  IDF1    MOTA   \
-         (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
+        "det_thresh  track_thresh  min_hits  patience  match_dist  look_weight  look_gate  \
+         IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
         args.dataset.split, args.tracker
     );
     let truth = BevTruth::new(&dataset, args.dataset.split);
@@ -113,12 +126,14 @@ pub fn run(args: TuneArgs) -> Result<()> {
         };
         let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
         println!(
-            "{:>10.2}  {:>12.2}  {:>8}  {:>8}  {:>10.2}  {:>5.1}%  {:>5.1}%",
+            "{:>10.2}  {:>12.2}  {:>8}  {:>8}  {:>10.2}  {:>11.2}  {:>9.2}  {:>5.1}%  {:>5.1}%",
             config.det_thresh,
             config.track_thresh,
             config.min_hits,
             config.inactive_patience,
             config.match_dist,
+            config.look_weight,
+            config.look_gate,
             100.0 * metrics.idf1,
             100.0 * metrics.mota
         );
@@ -158,12 +173,15 @@ fn expand<T: Copy>(
 
 fn describe(config: &TrackerConfig) -> String {
     format!(
-        "det_thresh {}, track_thresh {}, min_hits {}, inactive_patience {}, match_dist {}",
+        "det_thresh {}, track_thresh {}, min_hits {}, inactive_patience {}, match_dist {}, \
+         look_weight {}, look_gate {}",
         config.det_thresh,
         config.track_thresh,
         config.min_hits,
         config.inactive_patience,
-        config.match_dist
+        config.match_dist,
+        config.look_weight,
+        config.look_gate
     )
 }
 

@@ -215,6 +215,7 @@ impl Mcmot {
             sine2d: None,
             ground: None,
             bev: None,
+            cameras: Vec::new(),
         };
         match &self.modules {
             Modules::Global(global) => {
@@ -251,6 +252,7 @@ impl Mcmot {
                 ));
             }
         }
+        cache.cameras = cameras;
         Ok(cache)
     }
 

@@ -89,4 +89,6 @@ pub struct SceneCache {
     pub sine2d: Option<Tensor>,
     pub ground: Option<GroundRays>,
     pub bev: Option<BevSamplingGrid>,
+    /// The cameras calibrated at the images' size, in order (for reading the images).
+    pub cameras: Vec<Camera>,
 }

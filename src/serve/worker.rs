@@ -282,12 +282,13 @@ impl Worker {
             }
         }
         let start = Instant::now();
-        let queries = session.tracker.track_queries(&self.model);
-        let output = tch::no_grad(|| self.model.forward(images, &session.cache, &queries, false))
+        let observation = session
+            .tracker
+            .observe(&self.model, images, &session.cache)
             .map_err(|e| ApiError::internal(format!("model step failed: {e:#}")))?;
         session
             .tracker
-            .apply(&output)
+            .apply(&observation)
             .map_err(|e| ApiError::internal(format!("tracker update failed: {e:#}")))?;
         let model_elapsed = start.elapsed();
         self.metrics

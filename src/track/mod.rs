@@ -2,6 +2,7 @@
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
 pub mod frames;
 pub mod kalman;
+pub mod look;
 pub mod offline;
 pub mod online;
 pub mod records;

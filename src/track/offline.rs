@@ -1,12 +1,12 @@
 //! Offline tracking over a dataset split: images from disk, one `OnlineTracker` step per frame.
 use super::frames::to_model_input;
-use super::online::{OnlineTracker, TrackerKind};
+use super::online::{Observation, OnlineTracker, TrackerKind};
 use super::records::bev_rows;
 use super::TrackerConfig;
 use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use crate::model::cylinder_codec::CylinderCodec;
-use crate::model::mcmot::{Mcmot, ModelOutput};
+use crate::model::mcmot::Mcmot;
 use crate::model::scene::{SceneCache, SceneGeometry};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -82,7 +82,7 @@ impl OfflineRun<'_> {
         }
         let mut frames = Vec::new();
         self.for_each_frame(|frame, input, cache| {
-            frames.push((frame, online.forward(self.model, input, cache)?));
+            frames.push((frame, online.observe(self.model, input, cache)?));
             Ok(())
         })?;
         Ok(RecordedRun {
@@ -140,9 +140,9 @@ impl OfflineRun<'_> {
     }
 }
 
-/// A split's model outputs, recorded once by `OfflineRun::record`.
+/// A split's observations, recorded once by `OfflineRun::record`.
 pub struct RecordedRun {
-    frames: Vec<(u32, ModelOutput)>,
+    frames: Vec<(u32, Observation)>,
     kind: TrackerKind,
     codec: CylinderCodec,
 }

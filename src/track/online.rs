@@ -1,6 +1,7 @@
 //! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
+use super::look::{looks, Frames};
 use super::{QueryOutput, SortConfig, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
@@ -119,19 +120,38 @@ impl OnlineTracker {
     /// One timestep: images [V, 3, H, W] at the model's size, in the cache's camera order.
     /// On error the tracker is left exactly as it was.
     pub fn step(&mut self, model: &Mcmot, images: &Tensor, cache: &SceneCache) -> Result<()> {
-        let output = self.forward(model, images, cache)?;
-        self.apply(&output)
+        let observation = self.observe(model, images, cache)?;
+        self.apply(&observation)
     }
 
-    /// The model's output for this tracker's current track queries, without applying it.
-    pub fn forward(
+    /// What this tracker sees of one timestep (the model's output for its current track
+    /// queries, and the looks of the heatmap's peaks), without applying it.
+    pub fn observe(
         &self,
         model: &Mcmot,
         images: &Tensor,
         cache: &SceneCache,
-    ) -> Result<ModelOutput> {
+    ) -> Result<Observation> {
         let queries = self.track_queries(model);
-        tch::no_grad(|| model.forward(images, cache, &queries, false))
+        let output = tch::no_grad(|| model.forward(images, cache, &queries, false))?;
+        let peaks = match self.association {
+            Association::SortHeatmap(_) => {
+                let mut peaks = proposal_outputs(&output, &self.codec)?;
+                let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
+                let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
+                let frames = Frames::from_tensor(images)?;
+                for (peak, look) in
+                    peaks
+                        .iter_mut()
+                        .zip(looks(&cylinders, &scores, &frames, &cache.cameras)?)
+                {
+                    peak.look = look;
+                }
+                peaks
+            }
+            Association::Queries(_) | Association::Sort(_) => Vec::new(),
+        };
+        Ok(Observation { output, peaks })
     }
 
     /// Whether the model's input depends on this tracker's state (its track queries).
@@ -139,16 +159,25 @@ impl OnlineTracker {
         matches!(self.association, Association::Queries(_))
     }
 
-    /// Hands a model output (for this tracker's current track queries) to the tracker.
-    pub fn apply(&mut self, output: &ModelOutput) -> Result<()> {
+    /// Hands an observation (made for this tracker's current track queries) to the tracker.
+    pub fn apply(&mut self, observation: &Observation) -> Result<()> {
+        let output = &observation.output;
         let outputs = query_outputs(output, &self.codec);
         let (track_outputs, object_outputs) = outputs.split_at(output.num_track_queries as usize);
         match &mut self.association {
             Association::Queries(t) => t.update(track_outputs, object_outputs),
             Association::Sort(t) => t.update(object_outputs),
-            Association::SortHeatmap(t) => t.update(&proposal_outputs(output, &self.codec)?),
+            Association::SortHeatmap(t) => t.update(&observation.peaks),
         }
     }
+}
+
+/// What the association sees of one timestep.
+#[derive(Debug)]
+pub struct Observation {
+    pub output: ModelOutput,
+    /// `sort-heatmap`: the heatmap's peaks as detections, with their looks; empty otherwise.
+    pub peaks: Vec<QueryOutput>,
 }
 
 /// SORT takes what the checkpoint stores for detections, duplicates, confirmation, the gate
@@ -163,6 +192,8 @@ impl From<&TrackerConfig> for SortConfig {
             min_hits: config.min_hits,
             max_dist: config.match_dist,
             max_age: config.inactive_patience,
+            look_weight: config.look_weight,
+            look_gate: config.look_gate,
             ..SortConfig::default()
         }
     }
@@ -184,6 +215,7 @@ pub fn proposal_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Result<V
             score,
             cylinder,
             embedding: Vec::new(),
+            look: None,
         })
         .collect())
 }
@@ -206,6 +238,7 @@ pub fn query_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Vec<QueryOu
             score,
             cylinder,
             embedding: embedding.to_vec(),
+            look: None,
         })
         .collect()
 }

@@ -5,8 +5,11 @@
 //! new track is tentative (not reported, ended by its first miss) until it has been detected
 //! `min_hits` times in a row. As in ByteTrack, the tracks the confident detections leave
 //! unmatched get a second Hungarian pass over the weak ones (above `low_thresh`): a person
-//! the model half-sees keeps the track it has, but never starts one.
+//! the model half-sees keeps the track it has, but never starts one. As in DeepSORT, a
+//! detection that carries a look (its colours, `sort-heatmap`) is also compared with the
+//! track's: the colour distance adds to the cost and may gate the pair out.
 use super::kalman::GroundKalman;
+use super::look::Look;
 use super::{QueryOutput, Track, TrackStatus};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -37,6 +40,10 @@ pub struct SortConfig {
     pub dt: f64,
     pub accel_std: f64,
     pub measure_std: f64,
+    /// Metres of cost per unit of colour distance between a track's look and a detection's.
+    pub look_weight: f64,
+    /// Largest colour distance that may be associated (2.5 or more never binds).
+    pub look_gate: f64,
 }
 
 impl Default for SortConfig {
@@ -52,6 +59,8 @@ impl Default for SortConfig {
             dt: 0.5,
             accel_std: 1.0,
             measure_std: 0.15,
+            look_weight: 0.0,
+            look_gate: 2.5,
         }
     }
 }
@@ -62,6 +71,8 @@ struct SortTrack {
     filter: GroundKalman,
     /// Detections so far, while tentative; confirmed from `min_hits` on.
     hits: u32,
+    /// The colours of the detections it took, most recent weighted most.
+    look: Option<Look>,
 }
 
 #[derive(Debug, Clone)]
@@ -114,8 +125,9 @@ impl SortTracker {
         kept
     }
 
-    /// Hungarian assignment of `tracks` to `detections` on predicted ground distance, gated
-    /// by `gate_chi2` and `max_dist`: the matched (track, detection) index pairs.
+    /// Hungarian assignment of `tracks` to `detections` on predicted ground distance plus
+    /// `look_weight` times the colour distance, gated by `gate_chi2`, `max_dist` and
+    /// `look_gate`: the matched (track, detection) index pairs.
     fn associate(
         &self,
         tracks: &[usize],
@@ -127,16 +139,21 @@ impl SortTracker {
         }
         let mut cost = vec![GATED_COST; rows * cols];
         for (i, &t) in tracks.iter().enumerate() {
-            let filter = &self.tracks[t].filter;
-            let (px, py) = filter.position();
-            let mahalanobis_squared = filter.mahalanobis_squared();
+            let track = &self.tracks[t];
+            let (px, py) = track.filter.position();
+            let mahalanobis_squared = track.filter.mahalanobis_squared();
             for (j, d) in detections.iter().enumerate() {
                 let (x, y) = (d.cylinder.x, d.cylinder.y);
                 let dist = (px - x).hypot(py - y);
+                let colour = match (&track.look, &d.look) {
+                    (Some(mine), Some(seen)) => mine.distance(seen),
+                    _ => 0.0,
+                };
                 if dist <= self.config.max_dist
                     && mahalanobis_squared(x, y) <= self.config.gate_chi2
+                    && colour <= self.config.look_gate
                 {
-                    cost[i * cols + j] = dist;
+                    cost[i * cols + j] = dist + self.config.look_weight * colour;
                 }
             }
         }
@@ -217,6 +234,7 @@ impl SortTracker {
                 },
                 filter,
                 hits: 1,
+                look: d.look,
             });
             if confirmed {
                 self.next_id += 1;
@@ -238,6 +256,11 @@ impl SortTracker {
         t.track.status = TrackStatus::Active;
         t.track.inactive_steps = 0;
         t.track.last_active_step = step;
+        match (&mut t.look, &d.look) {
+            (Some(mine), Some(seen)) => mine.follow(seen),
+            (mine @ None, seen) => *mine = *seen,
+            (Some(_), None) => {}
+        }
         if t.hits < min_hits {
             t.hits += 1;
             if t.hits == min_hits {

@@ -1,6 +1,7 @@
 //! Trackformer's state machine on the ground plane (DESIGN.md §9). Per timestep the model
 //! scores every track query (active and inactive tracks) and every object query; this file
 //! decides which tracks stay, which sleep, which wake up, and which detections start new ids.
+use super::look::Look;
 use crate::geometry::Cylinder;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -25,6 +26,12 @@ pub struct TrackerConfig {
     /// SORT kinds: the farthest (metres) a detection may be from a track's predicted position
     /// and still continue it; the cap on the filter's own (Mahalanobis) gate.
     pub match_dist: f64,
+    /// `sort-heatmap`: metres of association cost per unit of colour distance between a
+    /// track's look and a detection's (0: position alone decides).
+    pub look_weight: f64,
+    /// `sort-heatmap`: the largest colour distance at which a detection may continue a track
+    /// (colour distances never exceed √6 ≈ 2.45, so 2.5 never binds).
+    pub look_gate: f64,
 }
 
 impl Default for TrackerConfig {
@@ -37,6 +44,8 @@ impl Default for TrackerConfig {
             nms_dist: 0.3,
             min_hits: 2,
             match_dist: 2.0,
+            look_weight: 0.0,
+            look_gate: 2.5,
         }
     }
 }
@@ -73,6 +82,12 @@ impl TrackerConfig {
         if !(self.match_dist.is_finite() && self.match_dist > 0.0) {
             bail!("tracker field `match_dist`: must be a positive distance in metres");
         }
+        if !(self.look_weight.is_finite() && self.look_weight >= 0.0) {
+            bail!("tracker field `look_weight`: must be a non-negative cost in metres");
+        }
+        if !(self.look_gate.is_finite() && self.look_gate > 0.0) {
+            bail!("tracker field `look_gate`: must be a positive colour distance");
+        }
         if self.min_hits == 0 {
             bail!("tracker field `min_hits`: must be at least 1");
         }
@@ -95,6 +110,8 @@ pub struct QueryOutput {
     pub cylinder: Cylinder,
     /// The query's final decoder embedding: the track query of the next step.
     pub embedding: Vec<f32>,
+    /// `sort-heatmap`: the person's colours in the images, when a camera shows them.
+    pub look: Option<Look>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
