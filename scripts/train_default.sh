@@ -36,15 +36,16 @@ if [ -n "$FINETUNE" ]; then
     CHECKPOINT="$OUT/finetune/best.safetensors"
 fi
 
-# The served association (configs/serve.toml) gets its thresholds, min_hits and the cap on
-# SORT's Mahalanobis gate tuned on the training data's held-back frames, never on the test
-# sequence. SORT's patience stays at 3 steps (models/README.md: a longer one never helped).
+# The served association (configs/serve.toml) gets its thresholds, patience, the cap on SORT's
+# Mahalanobis gate and the weight and gate of the looks (colours) tuned on the training data's
+# held-back frames, never on the test sequence (models/README.md).
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
-echo "== 4. det_thresh, track_thresh, min_hits and match_dist for $SERVE_TRACKER on the held-back frames -> $MODEL_OUT"
+echo "== 4. the $SERVE_TRACKER tracker config on the held-back frames -> $MODEL_OUT"
 "$BIN" tune --model "$CHECKPOINT" --data "$OUT/train" --split test \
-    --tracker "$SERVE_TRACKER" --candidates 0.3,0.4,0.5,0.6,0.7,0.8 \
-    --track-candidates 0.1,0.2,0.3,0.4,1.0 --min-hits-candidates 1,2 \
-    --patience-candidates 3 --match-dist-candidates 1.0,1.5,2.0 --out "$MODEL_OUT"
+    --tracker "$SERVE_TRACKER" --candidates 0.5,0.6,0.7,0.8 \
+    --track-candidates 0.1,0.2,0.3 --min-hits-candidates 1 \
+    --patience-candidates 3,6 --match-dist-candidates 2.0,3.0,4.0 \
+    --look-weight-candidates 0,4,8,16 --look-gate-candidates 0.25,0.35,0.5,2.5 --out "$MODEL_OUT"
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
