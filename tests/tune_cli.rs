@@ -1,6 +1,5 @@
 //! `mcmot tune`: tries each (detection threshold, track threshold, min_hits, patience, match
-//! distance) candidate on
-//! validation frames, stores the best in the checkpoint (tensors and model config untouched),
+//! distance, look weight, look gate) candidate on validation frames, stores the best in the checkpoint (tensors and model config untouched),
 //! scores what `mcmot track` then does, and rejects bad candidates.
 mod common;
 
@@ -27,9 +26,9 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// A row of the candidate table: the config's five values, then IDF1 % and MOTA %.
+/// A row of the candidate table: the config's seven values, then IDF1 % and MOTA %.
 struct Row {
-    config: [f64; 5],
+    config: [f64; 7],
     idf1: f64,
     mota: f64,
 }
@@ -42,10 +41,10 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 7).then(|| Row {
-                config: [v[0], v[1], v[2], v[3], v[4]],
-                idf1: v[5],
-                mota: v[6],
+            (v.len() == 9).then(|| Row {
+                config: [v[0], v[1], v[2], v[3], v[4], v[5], v[6]],
+                idf1: v[7],
+                mota: v[8],
             })
         })
         .collect()
@@ -98,6 +97,10 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                 "1,3",
                 "--match-dist-candidates",
                 "1,1.5",
+                "--look-weight-candidates",
+                "0,8",
+                "--look-gate-candidates",
+                "0.35,2.5",
                 "--out",
                 &tuned_path,
             ],
@@ -111,7 +114,19 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             for min_hits in [1.0, 2.0] {
                 for patience in [1.0, 3.0] {
                     for match_dist in [1.0, 1.5] {
-                        grid.push([det, track, min_hits, patience, match_dist]);
+                        for look_weight in [0.0, 8.0] {
+                            for look_gate in [0.35, 2.5] {
+                                grid.push([
+                                    det,
+                                    track,
+                                    min_hits,
+                                    patience,
+                                    match_dist,
+                                    look_weight,
+                                    look_gate,
+                                ]);
+                            }
+                        }
                     }
                 }
             }
@@ -136,7 +151,9 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             stored.track_thresh,
             f64::from(stored.min_hits),
             f64::from(stored.inactive_patience),
-            stored.match_dist
+            stored.match_dist,
+            stored.look_weight,
+            stored.look_gate
         ],
         best.config,
         "{stdout}"
@@ -190,6 +207,8 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         ("--track-candidates", "1.5", "track_thresh"),
         ("--min-hits-candidates", "0", "min_hits"),
         ("--match-dist-candidates", "0", "match_dist"),
+        ("--look-weight-candidates", "inf", "look_weight"),
+        ("--look-gate-candidates", "0", "look_gate"),
     ] {
         let bad = mcmot(&[
             "tune",
