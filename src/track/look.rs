@@ -96,7 +96,7 @@ impl Frames {
 
 /// The look of every detection (`cylinders[i]` with score `scores[i]`) in `frames`, seen by
 /// `cameras` (calibrated at the frames' size, in the frames' order). A sample hidden behind a
-/// nearer confident detection is skipped; `None` when no camera shows both the torso and the
+/// nearer confident detection is skipped; `None` when no camera shows the torso, or none the
 /// legs.
 pub fn looks(
     cylinders: &[Cylinder],
@@ -104,6 +104,13 @@ pub fn looks(
     frames: &Frames,
     cameras: &[Camera],
 ) -> Result<Vec<Option<Look>>> {
+    if scores.len() != cylinders.len() {
+        bail!(
+            "looks: {} scores for {} detections",
+            scores.len(),
+            cylinders.len()
+        );
+    }
     if cameras.len() != frames.cameras {
         bail!(
             "looks: {} cameras for {} camera images",
