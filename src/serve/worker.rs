@@ -259,8 +259,8 @@ impl Worker {
         Ok(())
     }
 
-    /// One timestep of one session: the same three moves as `OnlineTracker::step`, timed
-    /// apart. Any failure leaves the session as it was.
+    /// One timestep of one session: the same two moves as `OnlineTracker::step` (observe,
+    /// apply), timed apart. Any failure leaves the session as it was.
     fn step(
         &mut self,
         id: &str,

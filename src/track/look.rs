@@ -134,8 +134,7 @@ pub fn looks(
             let mut torso = ColourMean::default();
             let mut legs = ColourMean::default();
             for (index, view) in views.iter().enumerate() {
-                view.sample(cylinder, &TORSO_HEIGHTS, frames, index, &mut torso);
-                view.sample(cylinder, &LEG_HEIGHTS, frames, index, &mut legs);
+                view.sample(cylinder, frames, index, [&mut torso, &mut legs]);
             }
             Some(Look {
                 torso: torso.mean()?,
@@ -165,15 +164,14 @@ impl<'a> CameraView<'a> {
         Self { camera, occluders }
     }
 
-    /// Adds to `mean` the pixels of `cylinder`'s body at `heights` (fractions of its height)
-    /// that this camera shows: in the image, in front of the camera, not behind an occluder.
+    /// Adds to `torso` and `legs` the pixels of `cylinder`'s body at their sample heights that
+    /// this camera shows: in the image, in front of the camera, not behind an occluder.
     fn sample(
         &self,
         cylinder: &Cylinder,
-        heights: &[f64],
         frames: &Frames,
         camera_index: usize,
-        mean: &mut ColourMean,
+        [torso, legs]: [&mut ColourMean; 2],
     ) {
         let centre = self.camera.center();
         let range = distance_from(self.camera, cylinder);
@@ -193,27 +191,29 @@ impl<'a> CameraView<'a> {
             })
             .map(|(_, _, bbox)| bbox)
             .collect();
-        for &height in heights {
-            for &across in &ACROSS {
-                let offset = across * cylinder.radius;
-                let point = Point3::new(
-                    cylinder.x + offset * ax,
-                    cylinder.y + offset * ay,
-                    height * cylinder.height,
-                );
-                let Some(pixel) = self.camera.project(&point) else {
-                    continue;
-                };
-                let (col, row) = (pixel.x.floor(), pixel.y.floor());
-                let inside = col >= 0.0
-                    && row >= 0.0
-                    && (col as usize) < frames.width
-                    && (row as usize) < frames.height;
-                let hidden = in_front.iter().any(|b| {
-                    pixel.x >= b.x1 && pixel.x <= b.x2 && pixel.y >= b.y1 && pixel.y <= b.y2
-                });
-                if inside && !hidden {
-                    mean.add(frames.pixel(camera_index, row as usize, col as usize));
+        for (heights, mean) in [(&TORSO_HEIGHTS, torso), (&LEG_HEIGHTS, legs)] {
+            for &height in heights {
+                for &across in &ACROSS {
+                    let offset = across * cylinder.radius;
+                    let point = Point3::new(
+                        cylinder.x + offset * ax,
+                        cylinder.y + offset * ay,
+                        height * cylinder.height,
+                    );
+                    let Some(pixel) = self.camera.project(&point) else {
+                        continue;
+                    };
+                    let (col, row) = (pixel.x.floor(), pixel.y.floor());
+                    let inside = col >= 0.0
+                        && row >= 0.0
+                        && (col as usize) < frames.width
+                        && (row as usize) < frames.height;
+                    let hidden = in_front.iter().any(|b| {
+                        pixel.x >= b.x1 && pixel.x <= b.x2 && pixel.y >= b.y1 && pixel.y <= b.y2
+                    });
+                    if inside && !hidden {
+                        mean.add(frames.pixel(camera_index, row as usize, col as usize));
+                    }
                 }
             }
         }
