@@ -18,6 +18,16 @@ if [ ! -d "$OUT/train" ]; then
     "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/train" --frames 1200 --seed 1 \
         --backdrop-every 50
 fi
+# Validation sequences (seeds no training or test uses) for tuning re-identification: its
+# horizon of several seconds needs more people leaving and coming back than the held-back
+# frames show.
+for SEED in 101 102 103; do
+    if [ ! -d "$OUT/val-$SEED" ]; then
+        echo "== 1b. validation sequence: seed $SEED, 100 frames -> $OUT/val-$SEED"
+        "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/val-$SEED" --frames 100 \
+            --seed "$SEED"
+    fi
+done
 if [ ! -d "$OUT/test" ]; then
     echo "== 2. held-out test sequence: seed 2, 100 frames -> $OUT/test"
     "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/test" --frames 100 --seed 2
@@ -38,14 +48,22 @@ fi
 
 # The served association (configs/serve.toml) gets its thresholds, patience, the cap on SORT's
 # Mahalanobis gate and the weight and gate of the looks (colours) tuned on the training data's
-# held-back frames, never on the test sequence (models/README.md).
+# held-back frames, then its re-identification also on the validation sequences; never on the
+# test sequence (models/README.md).
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
 echo "== 4. the $SERVE_TRACKER tracker config on the held-back frames -> $MODEL_OUT"
 "$BIN" tune --model "$CHECKPOINT" --data "$OUT/train" --split test \
     --tracker "$SERVE_TRACKER" --candidates 0.5,0.6,0.7,0.8 \
     --track-candidates 0.1,0.2,0.3 --min-hits-candidates 1 \
     --patience-candidates 3,6 --match-dist-candidates 2.0,3.0,4.0 \
-    --look-weight-candidates 0,4,8,16 --look-gate-candidates 0.25,0.35,0.5,2.5 --out "$MODEL_OUT"
+    --look-weight-candidates 0,4,8,16 --look-gate-candidates 0.25,0.35,0.5,2.5 --out "$MODEL_OUT" \
+    | tee "$OUT/tune.txt"
+DET_THRESH=$(sed -n 's/^det_thresh \([0-9.]*\), .* stored in .*/\1/p' "$OUT/tune.txt")
+echo "== 4b. re-identification by look on top of it, on the held-back frames and the validation sequences"
+"$BIN" tune --model "$MODEL_OUT" --data "$OUT/train" --split test \
+    --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+    --tracker "$SERVE_TRACKER" --candidates "$DET_THRESH" \
+    --reid-patience-candidates 0,5,10,15,20 --reid-gate-candidates 0.1,0.15,0.2,0.25
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \

@@ -404,3 +404,62 @@ fn sort_look_gate_starts_a_new_id_for_other_colours_and_ignores_a_missing_look()
         [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]
     );
 }
+
+/// A red walker seen at x = 0, 0.7 and 1.4, then unseen for `unseen` steps, then someone in
+/// `shirt` 4 m to the side of where it was last seen: the tracker after that step.
+fn after_a_return(reid_patience: u32, unseen: usize, shirt: [f32; 3]) -> SortTracker {
+    let mut sort = SortTracker::new(SortConfig {
+        min_hits: 1,
+        look_gate: 0.35,
+        reid_patience,
+        ..SortConfig::default()
+    });
+    for step in 0..3 {
+        sort.update(&[seen_in(0.9, 0.7 * step as f64, 0.0, RED)])
+            .unwrap();
+    }
+    for _ in 0..unseen {
+        sort.update(&[]).unwrap();
+    }
+    sort.update(&[seen_in(0.9, 1.4, 4.0, shirt)]).unwrap();
+    sort
+}
+
+#[test]
+fn sort_reidentifies_a_lost_track_by_its_look_within_its_patience_and_reach() {
+    // Unseen for 6 steps (3 s), beyond the 3 steps it coasts: a person walks 4 m in that time.
+    let sort = after_a_return(10, 6, RED);
+    assert_eq!(
+        ids_and_statuses(&sort),
+        [(1, TrackStatus::Active)],
+        "same look: same id"
+    );
+    let revived = sort.tracks().next().unwrap().cylinder;
+    assert!(
+        (revived.x - 1.4).abs() < 1e-9 && (revived.y - 4.0).abs() < 1e-9,
+        "the revived track starts afresh at the detection, got {revived:?}"
+    );
+    let ids = |reid_patience, unseen, shirt| {
+        ids_and_statuses(&after_a_return(reid_patience, unseen, shirt))
+    };
+    assert_eq!(
+        ids(0, 6, RED),
+        [(2, TrackStatus::Active)],
+        "without re-identification the lost track is gone and a new id starts"
+    );
+    assert_eq!(
+        ids(5, 6, RED),
+        [(2, TrackStatus::Active)],
+        "past its re-identification patience the track is gone"
+    );
+    assert_eq!(
+        ids(10, 6, BLUE),
+        [(1, TrackStatus::Inactive), (2, TrackStatus::Active)],
+        "another look is someone else"
+    );
+    assert_eq!(
+        ids(10, 1, RED),
+        [(1, TrackStatus::Inactive), (2, TrackStatus::Active)],
+        "4 m in 1 s is farther than a person walks"
+    );
+}

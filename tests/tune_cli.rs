@@ -1,6 +1,7 @@
 //! `mcmot tune`: tries each (detection threshold, track threshold, min_hits, patience, match
-//! distance, look weight, look gate) candidate on validation frames, stores the best in the checkpoint (tensors and model config untouched),
-//! scores what `mcmot track` then does, and rejects bad candidates.
+//! distance, look weight, look gate, re-identification patience and gate) candidate on
+//! validation frames, stores the best in the checkpoint (tensors and model config untouched),
+//! scores what `mcmot track` then does, averages over extra sequences, and rejects bad input.
 mod common;
 
 use mcmot::model::checkpoint::read_tensors;
@@ -26,9 +27,9 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// A row of the candidate table: the config's seven values, then IDF1 % and MOTA %.
+/// A row of the candidate table: the config's nine values, then IDF1 % and MOTA %.
 struct Row {
-    config: [f64; 7],
+    config: [f64; 9],
     idf1: f64,
     mota: f64,
 }
@@ -41,10 +42,10 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 9).then(|| Row {
-                config: [v[0], v[1], v[2], v[3], v[4], v[5], v[6]],
-                idf1: v[7],
-                mota: v[8],
+            (v.len() == 11).then(|| Row {
+                config: [v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]],
+                idf1: v[9],
+                mota: v[10],
             })
         })
         .collect()
@@ -101,6 +102,10 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                 "0,8",
                 "--look-gate-candidates",
                 "0.35,2.5",
+                "--reid-patience-candidates",
+                "0,4",
+                "--reid-gate-candidates",
+                "0.1,0.3",
                 "--out",
                 &tuned_path,
             ],
@@ -116,15 +121,19 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                     for match_dist in [1.0, 1.5] {
                         for look_weight in [0.0, 8.0] {
                             for look_gate in [0.35, 2.5] {
-                                grid.push([
-                                    det,
-                                    track,
-                                    min_hits,
-                                    patience,
-                                    match_dist,
-                                    look_weight,
-                                    look_gate,
-                                ]);
+                                for reid in [[0.0, 0.1], [0.0, 0.3], [4.0, 0.1], [4.0, 0.3]] {
+                                    grid.push([
+                                        det,
+                                        track,
+                                        min_hits,
+                                        patience,
+                                        match_dist,
+                                        look_weight,
+                                        look_gate,
+                                        reid[0],
+                                        reid[1],
+                                    ]);
+                                }
                             }
                         }
                     }
@@ -153,7 +162,9 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             f64::from(stored.inactive_patience),
             stored.match_dist,
             stored.look_weight,
-            stored.look_gate
+            stored.look_gate,
+            f64::from(stored.reid_patience),
+            stored.reid_gate
         ],
         best.config,
         "{stdout}"
@@ -209,6 +220,8 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         ("--match-dist-candidates", "0", "match_dist"),
         ("--look-weight-candidates", "inf", "look_weight"),
         ("--look-gate-candidates", "0", "look_gate"),
+        ("--reid-gate-candidates", "0", "reid_gate"),
+        ("--extra-data", "no/such/dataset", "no/such/dataset"),
     ] {
         let bad = mcmot(&[
             "tune",
@@ -225,5 +238,71 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             message.contains(&format!("`{flag}`")) && message.contains(field),
             "{message}"
         );
+    }
+}
+
+/// Renders `frames` frames of the bundled scene with `seed` into `dir/name`.
+fn sequence(dir: &Path, name: &str, seed: &str) -> String {
+    let path = dir.join(name).to_str().unwrap().to_owned();
+    ok(mcmot(&[
+        "synth",
+        "--scene",
+        "configs/scenes/wildtrack.toml",
+        "--out",
+        &path,
+        "--frames",
+        "6",
+        "--people",
+        "8",
+        "--seed",
+        seed,
+    ]));
+    path
+}
+
+#[test]
+fn extra_sequences_score_each_candidate_by_the_mean_over_all() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::repo().join("models/default.safetensors");
+    let model = model.to_str().unwrap();
+    let (a, b) = (
+        sequence(dir.path(), "a", "5"),
+        sequence(dir.path(), "b", "6"),
+    );
+    let out = dir.path().join("tuned.safetensors");
+    let table = |data: &str, extra: &[&str]| {
+        let mut args = vec![
+            "tune",
+            "--model",
+            model,
+            "--data",
+            data,
+            "--split",
+            "all",
+            "--tracker",
+            "sort-heatmap",
+            "--candidates",
+            "0.5,0.7",
+            "--reid-patience-candidates",
+            "0,4",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        for e in extra {
+            args.extend(["--extra-data", e]);
+        }
+        table_rows(&ok(mcmot(&args)))
+    };
+    let (alone_a, alone_b, both) = (table(&a, &[]), table(&b, &[]), table(&a, &[&b]));
+    assert_eq!(both.len(), 4);
+    for ((a, b), both) in alone_a.iter().zip(&alone_b).zip(&both) {
+        assert_eq!(a.config, both.config);
+        for (one, two, mean) in [(a.idf1, b.idf1, both.idf1), (a.mota, b.mota, both.mota)] {
+            // Each table rounds to 0.1 %.
+            assert!(
+                ((one + two) / 2.0 - mean).abs() <= 0.1,
+                "{one} and {two} average to {mean}"
+            );
+        }
     }
 }

@@ -4,6 +4,7 @@
 //! measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
+use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
@@ -58,6 +59,19 @@ pub struct TuneArgs {
     /// the checkpoint's own by default.
     #[arg(long, value_delimiter = ',')]
     pub look_gate_candidates: Vec<f64>,
+    /// `sort-heatmap`: steps an unseen track may still be re-identified by its look (0:
+    /// never), to try with each of the above; the checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub reid_patience_candidates: Vec<u32>,
+    /// `sort-heatmap`: re-identification colour gates to try with each of the above; the
+    /// checkpoint's own by default.
+    #[arg(long, value_delimiter = ',')]
+    pub reid_gate_candidates: Vec<f64>,
+    /// More held-out sequences (WILDTRACK layout, every frame) to score each candidate on as
+    /// well; the choice then goes by the mean IDF1 (then MOTA) over all of them. Never a test
+    /// sequence.
+    #[arg(long)]
+    pub extra_data: Vec<PathBuf>,
     /// Where to write the tuned checkpoint; the input file itself by default.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -69,10 +83,17 @@ pub fn run(args: TuneArgs) -> Result<()> {
         bail!("field `--candidates`: give at least one threshold");
     }
     let dataset = args.dataset.open()?;
+    let extra = args
+        .extra_data
+        .iter()
+        .map(|path| {
+            Dataset::open(path, None)
+                .with_context(|| format!("field `--extra-data`: cannot open {}", path.display()))
+        })
+        .collect::<Result<Vec<_>>>()?;
     let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let stored = read_tracker_config(&args.model)?;
-    let cameras = camera_indices(&dataset, args.cameras.as_deref())?;
     let mut configs = vec![stored];
     configs = expand(&configs, &args.candidates, |c, v| c.det_thresh = v);
     let track = or_stored(&args.track_candidates, stored.track_thresh);
@@ -87,46 +108,78 @@ pub fn run(args: TuneArgs) -> Result<()> {
     configs = expand(&configs, &look_weight, |c, v| c.look_weight = v);
     let look_gate = or_stored(&args.look_gate_candidates, stored.look_gate);
     configs = expand(&configs, &look_gate, |c, v| c.look_gate = v);
+    let reid_patience = or_stored(&args.reid_patience_candidates, stored.reid_patience);
+    configs = expand(&configs, &reid_patience, |c, v| c.reid_patience = v);
+    let reid_gate = or_stored(&args.reid_gate_candidates, stored.reid_gate);
+    configs = expand(&configs, &reid_gate, |c, v| c.reid_gate = v);
     for config in &configs {
         config.validate().with_context(|| {
             format!(
                 "fields `--candidates`/`--track-candidates`/`--min-hits-candidates`/\
                  `--patience-candidates`/`--match-dist-candidates`/`--look-weight-candidates`/\
-                 `--look-gate-candidates`: {}",
+                 `--look-gate-candidates`/`--reid-patience-candidates`/\
+                 `--reid-gate-candidates`: {}",
                 describe(config)
             )
         })?;
     }
-    let mut run = OfflineRun {
-        model: &model,
-        dataset: &dataset,
-        split: args.dataset.split,
-        cameras,
-        kind: args.tracker,
-        config: stored,
-        progress: false,
-    };
+    let sequences: Vec<(&Dataset, Split)> = std::iter::once((&dataset, args.dataset.split))
+        .chain(extra.iter().map(|d| (d, Split::All)))
+        .collect();
+    let mut runs = sequences
+        .iter()
+        .map(|&(dataset, split)| {
+            Ok(OfflineRun {
+                model: &model,
+                dataset,
+                split,
+                cameras: camera_indices(dataset, args.cameras.as_deref())?,
+                kind: args.tracker,
+                config: stored,
+                progress: false,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
     let recorded = match args.tracker {
         TrackerKind::Queries => None,
-        TrackerKind::Sort | TrackerKind::SortHeatmap => Some(run.record()?),
+        TrackerKind::Sort | TrackerKind::SortHeatmap => Some(
+            runs.iter()
+                .map(OfflineRun::record)
+                .collect::<Result<Vec<_>>>()?,
+        ),
+    };
+    let scope = match extra.len() {
+        0 => format!("{:?} split", args.dataset.split),
+        n => format!(
+            "mean of the {:?} split and {n} more sequences",
+            args.dataset.split
+        ),
     };
     println!(
         "det_thresh  track_thresh  min_hits  patience  match_dist  look_weight  look_gate  \
-         IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {:?} split, {:?})",
-        args.dataset.split, args.tracker
+         reid_patience  reid_gate  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {scope}, {:?})",
+        args.tracker
     );
-    let truth = BevTruth::new(&dataset, args.dataset.split);
+    let truths: Vec<BevTruth> = sequences
+        .iter()
+        .map(|&(dataset, split)| BevTruth::new(dataset, split))
+        .collect();
     let best = best_config(configs, |config| {
-        let rows = match &recorded {
-            Some(recorded) => recorded.track(config)?,
-            None => {
-                run.config = config;
-                run.run()?
-            }
-        };
-        let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
+        let (mut idf1, mut mota) = (0.0, 0.0);
+        for (i, truth) in truths.iter().enumerate() {
+            let rows = match &recorded {
+                Some(recorded) => recorded[i].track(config)?,
+                None => {
+                    runs[i].config = config;
+                    runs[i].run()?
+                }
+            };
+            let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
+            idf1 += metrics.idf1 / truths.len() as f64;
+            mota += metrics.mota / truths.len() as f64;
+        }
         println!(
-            "{:>10.2}  {:>12.2}  {:>8}  {:>8}  {:>10.2}  {:>11.2}  {:>9.2}  {:>5.1}%  {:>5.1}%",
+            "{:>10.2}  {:>12.2}  {:>8}  {:>8}  {:>10.2}  {:>11.2}  {:>9.2}  {:>13}  {:>9.2}  {:>5.1}%  {:>5.1}%",
             config.det_thresh,
             config.track_thresh,
             config.min_hits,
@@ -134,10 +187,12 @@ pub fn run(args: TuneArgs) -> Result<()> {
             config.match_dist,
             config.look_weight,
             config.look_gate,
-            100.0 * metrics.idf1,
-            100.0 * metrics.mota
+            config.reid_patience,
+            config.reid_gate,
+            100.0 * idf1,
+            100.0 * mota
         );
-        Ok((metrics.idf1, metrics.mota))
+        Ok((idf1, mota))
     })?;
     let ScoredConfig { config, idf1, mota } =
         best.context("no candidate threshold gave a finite IDF1")?;
@@ -174,14 +229,16 @@ fn expand<T: Copy>(
 fn describe(config: &TrackerConfig) -> String {
     format!(
         "det_thresh {}, track_thresh {}, min_hits {}, inactive_patience {}, match_dist {}, \
-         look_weight {}, look_gate {}",
+         look_weight {}, look_gate {}, reid_patience {}, reid_gate {}",
         config.det_thresh,
         config.track_thresh,
         config.min_hits,
         config.inactive_patience,
         config.match_dist,
         config.look_weight,
-        config.look_gate
+        config.look_gate,
+        config.reid_patience,
+        config.reid_gate
     )
 }
 

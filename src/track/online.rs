@@ -180,8 +180,8 @@ pub struct Observation {
     pub peaks: Vec<QueryOutput>,
 }
 
-/// SORT takes what the checkpoint stores for detections, duplicates, confirmation, the gate
-/// and how long a track coasts; `track_thresh`, what keeps a track going, is its
+/// SORT takes what the checkpoint stores for detections, duplicates, confirmation, the gate,
+/// how long a track coasts, its looks and re-identification; `track_thresh`, what keeps a track going, is its
 /// weak-detection floor.
 impl From<&TrackerConfig> for SortConfig {
     fn from(config: &TrackerConfig) -> Self {
@@ -194,6 +194,8 @@ impl From<&TrackerConfig> for SortConfig {
             max_age: config.inactive_patience,
             look_weight: config.look_weight,
             look_gate: config.look_gate,
+            reid_patience: config.reid_patience,
+            reid_gate: config.reid_gate,
             ..SortConfig::default()
         }
     }

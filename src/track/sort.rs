@@ -7,7 +7,10 @@
 //! unmatched get a second Hungarian pass over the weak ones (above `low_thresh`): a person
 //! the model half-sees keeps the track it has, but never starts one. As in DeepSORT, a
 //! detection that carries a look (its colours, `sort-heatmap`) is also compared with the
-//! track's: the colour distance adds to the cost and may gate the pair out.
+//! track's: the colour distance adds to the cost and may gate the pair out. A track lost
+//! for longer than its prediction can be trusted (a person who walked out of the area, or
+//! stood hidden) may still be re-identified by its look alone, within `reid_patience` steps
+//! and as far as a person walks in that time.
 use super::kalman::GroundKalman;
 use super::look::Look;
 use super::{QueryOutput, Track, TrackStatus};
@@ -44,6 +47,15 @@ pub struct SortConfig {
     pub look_weight: f64,
     /// Largest colour distance that may be associated (2.5 or more never binds).
     pub look_gate: f64,
+    /// Steps after its last detection during which an unseen track may be re-identified by
+    /// its look, wherever it went (0: never; only tracks and detections with looks).
+    pub reid_patience: u32,
+    /// Largest colour distance at which a track is re-identified: tighter than `look_gate`,
+    /// since position no longer narrows the choice.
+    pub reid_gate: f64,
+    /// The fastest a person is taken to walk, m/s: how far from where a track was last seen
+    /// it may be re-identified.
+    pub reid_speed: f64,
 }
 
 impl Default for SortConfig {
@@ -61,6 +73,9 @@ impl Default for SortConfig {
             measure_std: 0.15,
             look_weight: 0.0,
             look_gate: 2.5,
+            reid_patience: 0,
+            reid_gate: 0.15,
+            reid_speed: 2.0,
         }
     }
 }
@@ -85,6 +100,22 @@ pub struct SortTracker {
 
 /// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
 const GATED_COST: f64 = 1e6;
+
+/// Hungarian assignment on `cost` (rows `tracks`, `cols` columns, row-major): the pairs
+/// under the gate, as (track, column) indices.
+fn assign(tracks: &[usize], cols: usize, cost: Vec<f64>) -> Result<Vec<(usize, usize)>> {
+    if tracks.is_empty() || cols == 0 {
+        return Ok(Vec::new());
+    }
+    let (row_ids, col_ids) = lsap::solve(tracks.len(), cols, &cost, false)
+        .map_err(|e| anyhow::anyhow!("assignment failed: {e:?}"))?;
+    Ok(row_ids
+        .into_iter()
+        .zip(col_ids)
+        .filter(|&(i, j)| cost[i * cols + j] < GATED_COST)
+        .map(|(i, j)| (tracks[i], j))
+        .collect())
+}
 
 impl SortTracker {
     pub fn new(config: SortConfig) -> Self {
@@ -157,14 +188,37 @@ impl SortTracker {
                 }
             }
         }
-        let (row_ids, col_ids) = lsap::solve(rows, cols, &cost, false)
-            .map_err(|e| anyhow::anyhow!("assignment failed: {e:?}"))?;
-        Ok(row_ids
-            .into_iter()
-            .zip(col_ids)
-            .filter(|&(i, j)| cost[i * cols + j] < GATED_COST)
-            .map(|(i, j)| (tracks[i], j))
-            .collect())
+        assign(tracks, cols, cost)
+    }
+
+    /// Re-identification: the unseen `tracks` against the confident `detections` no track
+    /// took, by colour distance alone, gated by `reid_gate` and by how far a person walks at
+    /// `reid_speed` since the track was last seen (at least `max_dist`); the matched (track,
+    /// detection) index pairs. A track or detection without a look is never re-identified.
+    fn reidentify(
+        &self,
+        tracks: &[usize],
+        detections: &[&QueryOutput],
+    ) -> Result<Vec<(usize, usize)>> {
+        let cols = detections.len();
+        let mut cost = vec![GATED_COST; tracks.len() * cols];
+        for (i, &t) in tracks.iter().enumerate() {
+            let track = &self.tracks[t];
+            let Some(mine) = &track.look else { continue };
+            let unseen_steps = f64::from(track.track.inactive_steps + 1);
+            let walked = self.config.reid_speed * self.config.dt * unseen_steps;
+            let reach = self.config.max_dist.max(walked);
+            for (j, d) in detections.iter().enumerate() {
+                let Some(seen) = &d.look else { continue };
+                let colour = mine.distance(seen);
+                // The track's cylinder is where it was last seen: unseen tracks keep it.
+                let dist = track.track.cylinder.ground_distance(&d.cylinder);
+                if dist <= reach && colour <= self.config.reid_gate {
+                    cost[i * cols + j] = colour;
+                }
+            }
+        }
+        assign(tracks, cols, cost)
     }
 
     pub fn update(&mut self, object_outputs: &[QueryOutput]) -> Result<()> {
@@ -177,8 +231,12 @@ impl SortTracker {
         for t in &mut self.tracks {
             t.filter.predict(self.config.dt);
         }
-        let all_tracks: Vec<usize> = (0..self.tracks.len()).collect();
-        let first = self.associate(&all_tracks, &strong)?;
+        // Tracks unseen for longer than they coast are only re-identified, never predicted.
+        let max_age = self.config.max_age;
+        let coasting: Vec<usize> = (0..self.tracks.len())
+            .filter(|&t| self.tracks[t].track.inactive_steps <= max_age)
+            .collect();
+        let first = self.associate(&coasting, &strong)?;
         let mut matched_track = vec![false; self.tracks.len()];
         let mut matched_strong = vec![false; strong.len()];
         for &(t, d) in &first {
@@ -187,7 +245,7 @@ impl SortTracker {
         }
         // ByteTrack's second pass: only tracks seen the step before, so a weak detection
         // cannot revive a coasting track somewhere it may never have been.
-        let followed: Vec<usize> = all_tracks
+        let followed: Vec<usize> = coasting
             .into_iter()
             .filter(|&t| !matched_track[t] && self.tracks[t].track.status == TrackStatus::Active)
             .collect();
@@ -200,6 +258,23 @@ impl SortTracker {
             matched_track[t] = true;
             self.continue_track(t, d, step);
         }
+        if self.config.reid_patience > 0 {
+            let unseen: Vec<usize> = (0..self.tracks.len())
+                .filter(|&t| {
+                    let track = &self.tracks[t];
+                    !matched_track[t]
+                        && track.track.status == TrackStatus::Inactive
+                        && track.hits >= self.config.min_hits
+                })
+                .collect();
+            let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched_strong[d]).collect();
+            let claims: Vec<&QueryOutput> = unclaimed.iter().map(|&d| strong[d]).collect();
+            for (t, c) in self.reidentify(&unseen, &claims)? {
+                matched_track[t] = true;
+                matched_strong[unclaimed[c]] = true;
+                self.revive(t, claims[c], step);
+            }
+        }
         for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
             if !matched {
                 t.track.status = TrackStatus::Inactive;
@@ -207,19 +282,16 @@ impl SortTracker {
             }
         }
         let SortConfig {
-            max_age, min_hits, ..
+            min_hits,
+            reid_patience,
+            ..
         } = self.config;
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
-            t.track.inactive_steps <= max_age && !tentative_missed
+            t.track.inactive_steps <= max_age.max(reid_patience) && !tentative_missed
         });
         for (d, _) in strong.iter().zip(&matched_strong).filter(|(_, m)| !**m) {
-            let filter = GroundKalman::new(
-                d.cylinder.x,
-                d.cylinder.y,
-                self.config.accel_std,
-                self.config.measure_std,
-            );
+            let filter = self.filter_at(d);
             // Ids are given on confirmation, so tentative tracks that die use none up.
             let confirmed = self.config.min_hits <= 1;
             self.tracks.push(SortTrack {
@@ -243,13 +315,34 @@ impl SortTracker {
         Ok(())
     }
 
-    /// Track `t` takes detection `d` at `step`: the filter's corrected position, the
-    /// detection's size and score; a tentative track counts a hit and gets its id on
-    /// confirmation.
+    /// A new filter at detection `d`, its velocity unknown.
+    fn filter_at(&self, d: &QueryOutput) -> GroundKalman {
+        GroundKalman::new(
+            d.cylinder.x,
+            d.cylinder.y,
+            self.config.accel_std,
+            self.config.measure_std,
+        )
+    }
+
+    /// Track `t` takes detection `d` at `step` through its filter.
     fn continue_track(&mut self, t: usize, d: &QueryOutput, step: u64) {
+        self.tracks[t].filter.update(d.cylinder.x, d.cylinder.y);
+        self.take(t, d, step);
+    }
+
+    /// Re-identified track `t` takes detection `d` at `step` with a new filter: its old
+    /// velocity says nothing about where it went meanwhile.
+    fn revive(&mut self, t: usize, d: &QueryOutput, step: u64) {
+        self.tracks[t].filter = self.filter_at(d);
+        self.take(t, d, step);
+    }
+
+    /// Track `t` has taken detection `d` at `step`: the filter's position, the detection's
+    /// size and score; a tentative track counts a hit and gets its id on confirmation.
+    fn take(&mut self, t: usize, d: &QueryOutput, step: u64) {
         let min_hits = self.config.min_hits;
         let t = &mut self.tracks[t];
-        t.filter.update(d.cylinder.x, d.cylinder.y);
         let (x, y) = t.filter.position();
         t.track.cylinder = crate::geometry::Cylinder { x, y, ..d.cylinder };
         t.track.score = d.score;

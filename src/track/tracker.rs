@@ -32,6 +32,12 @@ pub struct TrackerConfig {
     /// `sort-heatmap`: the largest colour distance at which a detection may continue a track
     /// (colour distances never exceed √6 ≈ 2.45, so 2.5 never binds).
     pub look_gate: f64,
+    /// `sort-heatmap`: steps after its last detection during which an unseen track may be
+    /// re-identified by its look (within `reid_gate`) as far away as a person walks in that
+    /// time (0: never).
+    pub reid_patience: u32,
+    /// `sort-heatmap`: the largest colour distance at which an unseen track is re-identified.
+    pub reid_gate: f64,
 }
 
 impl Default for TrackerConfig {
@@ -46,6 +52,8 @@ impl Default for TrackerConfig {
             match_dist: 2.0,
             look_weight: 0.0,
             look_gate: 2.5,
+            reid_patience: 0,
+            reid_gate: 0.15,
         }
     }
 }
@@ -87,6 +95,9 @@ impl TrackerConfig {
         }
         if !(self.look_gate.is_finite() && self.look_gate > 0.0) {
             bail!("tracker field `look_gate`: must be a positive colour distance");
+        }
+        if !(self.reid_gate.is_finite() && self.reid_gate > 0.0) {
+            bail!("tracker field `reid_gate`: must be a positive colour distance");
         }
         if self.min_hits == 0 {
             bail!("tracker field `min_hits`: must be at least 1");
