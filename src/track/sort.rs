@@ -259,12 +259,10 @@ impl SortTracker {
             self.continue_track(t, d, step);
         }
         if self.config.reid_patience > 0 {
+            // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
             let unseen: Vec<usize> = (0..self.tracks.len())
                 .filter(|&t| {
-                    let track = &self.tracks[t];
-                    !matched_track[t]
-                        && track.track.status == TrackStatus::Inactive
-                        && track.hits >= self.config.min_hits
+                    !matched_track[t] && self.tracks[t].track.status == TrackStatus::Inactive
                 })
                 .collect();
             let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched_strong[d]).collect();
