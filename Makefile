@@ -36,7 +36,7 @@ test: $(TORCH_STAMP) $(BENCH_STAMP)
 demo: build
 	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
 
-# Retrains the bundled model from scratch with its two-stage recipe and tunes it (about three and a half hours on 2 cores).
+# Retrains the bundled model from scratch with its two-stage recipe and tunes it (under two hours on 2 idle cores).
 train-default: build
 	bash scripts/train_default.sh $(BIN) out/train-default
 

@@ -2,8 +2,9 @@
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
 # recipe, tunes the served tracker's thresholds on the held-back frames into
 # models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
-# Two stages: the 240x135 recipe from scratch (about 1.5 hours on 2 CPU cores), then that
-# checkpoint fine-tuned at the frames' full 480x270 (about 1.3 hours).
+# Two stages: the 240x135 recipe from scratch (5000 steps, about 65 minutes on 2 idle CPU
+# cores), then that checkpoint fine-tuned at the frames' full 480x270 (1500 steps, about 43
+# minutes): under two hours in all.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
