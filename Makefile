@@ -5,6 +5,8 @@ PYTHON        := $(VENV)/bin/python
 TORCH_STAMP   := $(VENV)/.torch-$(TORCH_VERSION)
 # What scripts/bench_pytorch.py needs beside torch (the bench test runs it too).
 BENCH_STAMP   := $(VENV)/.bench-requirements
+# What tests/deploy_manifests.rs runs to check deploy/ and the Dockerfiles offline.
+DEPLOY_STAMP  := $(VENV)/.deploy-requirements
 # tch builds against the venv's torch; its python must come first on PATH.
 export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
@@ -25,10 +27,14 @@ $(BENCH_STAMP): $(TORCH_STAMP) scripts/requirements-bench.txt
 	$(PYTHON) -m pip install --quiet -r scripts/requirements-bench.txt
 	touch $@
 
+$(DEPLOY_STAMP): $(TORCH_STAMP) scripts/requirements-deploy.txt
+	$(PYTHON) -m pip install --quiet -r scripts/requirements-deploy.txt
+	touch $@
+
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP) $(BENCH_STAMP)
+test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test

@@ -1,0 +1,175 @@
+# `mcmot serve` on Kubernetes: the server replicas and the headless Service the router
+# (router.yaml) finds them through. Apply both: kubectl -n NAMESPACE apply -f deploy/
+# See deploy/README.md for how sessions are pinned, probes and shutdown.
+apiVersion: v1
+kind: Service
+metadata:
+  # Kubernetes gives every pod variables named after each Service of its namespace
+  # (<NAME>_SERVICE_HOST, <NAME>_PORT, ...). The server reads every MCMOT_SERVE_* variable as a
+  # config key and refuses unknown ones, so a Service named `mcmot-serve` (or `mcmot-serve-x`)
+  # would stop it from starting. Hence this name, and enableServiceLinks: false in the pods
+  # for Services that others add to the namespace.
+  name: mcmot
+  labels:
+    app.kubernetes.io/name: mcmot
+    app.kubernetes.io/component: server
+spec:
+  # Headless: DNS answers one address per ready pod, so the router hashes sessions over pods.
+  # A ClusterIP would let kube-proxy choose a pod per connection and undo the pinning.
+  clusterIP: None
+  selector:
+    app.kubernetes.io/name: mcmot
+    app.kubernetes.io/component: server
+  ports:
+    - name: http
+      port: 8080
+      targetPort: http
+---
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: mcmot
+  labels:
+    app.kubernetes.io/name: mcmot
+    app.kubernetes.io/component: server
+spec:
+  # Sessions live in one replica's memory and are created before their id is known to the
+  # router, so more replicas need the server change described in README.md ("Scaling").
+  replicas: 1
+  strategy:
+    type: RollingUpdate
+    rollingUpdate:
+      # A new replica is ready before an old one stops: no window without a server.
+      maxSurge: 1
+      maxUnavailable: 0
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: mcmot
+      app.kubernetes.io/component: server
+  template:
+    metadata:
+      labels:
+        app.kubernetes.io/name: mcmot
+        app.kubernetes.io/component: server
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "8080"
+        prometheus.io/path: /metrics
+    spec:
+      # See the Service's comment: no <SERVICE>_* variables, so none can look like config.
+      enableServiceLinks: false
+      automountServiceAccountToken: false
+      # preStop sleep (10 s) + the server's shutdown deadline (shutdown_timeout_s, default
+      # 30 s) + margin: the kubelet must not SIGKILL a replica that is still draining.
+      terminationGracePeriodSeconds: 50
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      containers:
+        - name: mcmot
+          # Build with the repository's Dockerfile (CPU) or Dockerfile.cuda and push it to
+          # your registry; replace this reference with that one.
+          image: mcmot:0.1.0
+          imagePullPolicy: IfNotPresent
+          command: ["mcmot"]
+          args: ["--log-json", "serve", "--config", "configs/serve.toml"]
+          workingDir: /opt/mcmot
+          ports:
+            - name: http
+              containerPort: 8080
+          env:
+            # The bundled config listens on loopback; the probes and the router come from
+            # outside the container.
+            - name: MCMOT_SERVE_LISTEN
+              value: "0.0.0.0:8080"
+            # torch's threads: the CPU limit, not the node's core count.
+            - name: MCMOT_THREADS
+              value: "2"
+            # Anything that wants a home directory writes to the emptyDir, not the image.
+            - name: HOME
+              value: /tmp
+            # Planned server keys, not read by the server yet (an unknown MCMOT_SERVE_* key
+            # stops it): uncomment once they land (README.md, "Planned").
+            # - name: MCMOT_SERVE_SHUTDOWN_TIMEOUT_S
+            #   value: "30"
+            # - name: MCMOT_SERVE_STATE_DIR
+            #   value: /var/lib/mcmot
+            # - name: MCMOT_SERVE_AUTH_TOKENS
+            #   valueFrom:
+            #     secretKeyRef:
+            #       name: mcmot-auth
+            #       key: tokens
+          resources:
+            # Requests equal to limits: Guaranteed QoS, so the model worker is not throttled
+            # or evicted first under node pressure.
+            requests:
+              cpu: "2"
+              memory: 3Gi
+            limits:
+              cpu: "2"
+              memory: 3Gi
+          # The socket opens only once the model is loaded; until then liveness is not asked.
+          startupProbe:
+            httpGet:
+              path: /healthz
+              port: http
+            periodSeconds: 2
+            failureThreshold: 60
+          livenessProbe:
+            httpGet:
+              path: /healthz
+              port: http
+            periodSeconds: 10
+            timeoutSeconds: 2
+            failureThreshold: 3
+          # Ready once the model worker runs; a dead worker takes the replica out of DNS.
+          readinessProbe:
+            httpGet:
+              path: /readyz
+              port: http
+            periodSeconds: 5
+            timeoutSeconds: 2
+            failureThreshold: 2
+          lifecycle:
+            # SIGTERM comes after this: meanwhile the pod leaves the Service's DNS and the
+            # router (DNS refresh 5 s) stops sending it new requests.
+            preStop:
+              exec:
+                command: ["sleep", "10"]
+          securityContext:
+            runAsNonRoot: true
+            runAsUser: 10001
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities:
+              drop: ["ALL"]
+          volumeMounts:
+            - name: tmp
+              mountPath: /tmp
+            # For the planned state_dir (session snapshots on shutdown).
+            - name: state
+              mountPath: /var/lib/mcmot
+      volumes:
+        - name: tmp
+          emptyDir:
+            sizeLimit: 256Mi
+        - name: state
+          emptyDir:
+            sizeLimit: 1Gi
+---
+# Voluntary disruptions (node drains) take at most one replica at a time; with one replica
+# a drain still proceeds, and its sessions are lost as with any restart (README.md).
+apiVersion: policy/v1
+kind: PodDisruptionBudget
+metadata:
+  name: mcmot
+spec:
+  maxUnavailable: 1
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: mcmot
+      app.kubernetes.io/component: server
