@@ -389,14 +389,22 @@ def count_flops(forward):
     return counter.get_total_flops()
 
 
+def synchronize():
+    """Waits for queued CUDA kernels, so a step's time is its whole time."""
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        torch.cuda.synchronize()
+
+
 def time_steps(forward, warmup, steps):
     with torch.inference_mode():
         for _ in range(warmup):
             forward()
         times = []
         for _ in range(steps):
+            synchronize()
             start = time.perf_counter()
             forward()
+            synchronize()
             times.append((time.perf_counter() - start) * 1e3)
     return times
 
@@ -424,6 +432,13 @@ def main():
         help="after the parity line, read step counts from stdin and answer each with a JSON list "
         "of step times (ms), so the caller can alternate its own timing blocks with ours",
     )
+    parser.add_argument(
+        "--bf16",
+        action="store_true",
+        help="run under torch.autocast(bfloat16), PyTorch's own mixed precision; parity is then "
+        "reported but not enforced",
+    )
+    parser.add_argument("--device", default="cpu", help="torch device: cpu, cuda or cuda:N")
     parser.add_argument("--self-test", action="store_true", help="a random model, no DIR needed")
     parser.add_argument("--config", help="model config TOML for --self-test")
     parser.add_argument("--cameras", type=int, default=7, help="cameras for --self-test")
@@ -448,18 +463,27 @@ def main():
     if args.threads:
         torch.set_num_threads(args.threads)
 
+    device = torch.device(args.device)
+    model = model.to(device)
+    inputs = tuple(x.to(device) if isinstance(x, torch.Tensor) else x for x in inputs)
+    if expected is not None:
+        expected = {k: v.to(device) for k, v in expected.items()}
     if args.channels_last:
         model = model.to(memory_format=torch.channels_last)
         inputs = (inputs[0].contiguous(memory_format=torch.channels_last), *inputs[1:])
 
     def forward():
+        if args.bf16:
+            with torch.autocast(inputs[0].device.type, dtype=torch.bfloat16):
+                outputs = model(*inputs)
+            return {k: v.float() for k, v in outputs.items()}
         return model(*inputs)
 
     diffs, failures = {}, []
     if expected is not None:
         with torch.inference_mode():
             diffs = compare(forward(), expected)
-        failures = parity_failures(diffs)
+        failures = [] if args.bf16 else parity_failures(diffs)
         log("max |PyTorch - ours|:", ", ".join(f"{k} {v:.2e}" for k, v in diffs.items()))
     flops = count_flops(forward)
     times = time_steps(forward, args.warmup, args.steps)
@@ -481,6 +505,7 @@ def main():
                 "max_abs_diff": diffs,
                 "parity_failures": failures,
                 "torch_version": torch.__version__,
+                "precision": "bf16" if args.bf16 else "fp32",
             }
         )
     )

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The encoding comparison of models/README.md: the bundled recipe (`small-240`: calibrated BEV
+# The encoding comparison of docs/experiments.md: the bundled recipe (`small-240`: calibrated BEV
 # lifting) against the thesis's encoding (`small-240-global`: camera + sine2d tokens, global
 # attention), both trained STEPS steps of the same schedule on the same data and seed, each
 # tuned for its trackers on the held-back frames, then scored on the held-out sequences.

@@ -9,7 +9,7 @@ set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
 RECIPE=${RECIPE:-configs/train/synth-small.toml}
-# An empty FINETUNE serves stage 1's checkpoint (as for the ablations of models/README.md).
+# An empty FINETUNE serves stage 1's checkpoint (as for the ablations of docs/experiments.md).
 FINETUNE=${FINETUNE-configs/train/synth-small-480-finetune.toml}
 MODEL_OUT=${MODEL_OUT:-models/default.safetensors}
 mkdir -p "$OUT"
@@ -50,7 +50,7 @@ fi
 # The served association (configs/serve.toml) gets its thresholds, patience, the cap on SORT's
 # Mahalanobis gate and the weight and gate of the looks (colours) tuned on the training data's
 # held-back frames, then its re-identification also on the validation sequences; never on the
-# test sequence (models/README.md).
+# test sequence (docs/experiments.md).
 SERVE_TRACKER=${SERVE_TRACKER:-sort-heatmap}
 echo "== 4. the $SERVE_TRACKER tracker config on the held-back frames -> $MODEL_OUT"
 "$BIN" tune --model "$CHECKPOINT" --data "$OUT/train" --split test \

@@ -1,5 +1,5 @@
 //! mcmot: a multi-camera multi-object tracker. People are cylinders on the ground plane of one
-//! world frame in metres; every camera is a calibration onto that frame (DESIGN.md §2).
+//! world frame in metres; every camera is a calibration onto that frame (docs/design.md §2).
 pub mod bench;
 pub mod cli;
 pub mod dataset;

@@ -1,4 +1,4 @@
-//! Cylinder ↔ box: projection, the inverse, visibility and clipping (DESIGN.md §5).
+//! Cylinder ↔ box: projection, the inverse, visibility and clipping (docs/design.md §5).
 mod common;
 use mcmot::geometry::{BBox, Camera, Cylinder};
 use nalgebra::{Matrix3, Vector3};

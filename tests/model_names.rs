@@ -1,4 +1,4 @@
-//! Parameter names follow DETR's `state_dict` (DESIGN.md §7), so DETR checkpoints load.
+//! Parameter names follow DETR's `state_dict` (docs/design.md §7), so DETR checkpoints load.
 mod model_support;
 
 use mcmot::model::checkpoint::{load_partial, write_tensors};

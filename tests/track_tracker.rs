@@ -1,4 +1,4 @@
-//! The online tracker's state machine and the SORT baseline (DESIGN.md §9).
+//! The online tracker's state machine and the SORT baseline (docs/design.md §9).
 use mcmot::geometry::Cylinder;
 use mcmot::track::*;
 

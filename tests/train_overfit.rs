@@ -47,6 +47,7 @@ fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
         stop_at: None,
         cameras: None,
         progress: false,
+        device: tch::Device::Cpu,
     };
     let config = TrainConfig::read(&repo.join("configs/train/tiny-overfit.toml")).unwrap();
     let mut trainer = Trainer::new(config, &options).unwrap();

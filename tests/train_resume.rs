@@ -80,6 +80,7 @@ fn options(data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> Train
         stop_at,
         cameras: None,
         progress: false,
+        device: tch::Device::Cpu,
     }
 }
 

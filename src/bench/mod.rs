@@ -5,6 +5,7 @@ pub mod decode_cost;
 pub mod http_load;
 pub mod matmul_peak;
 pub mod model_step;
+pub mod precision_quality;
 pub mod pytorch_reference;
 pub mod report;
 pub mod server_process;
@@ -15,6 +16,7 @@ use crate::dataset::Dataset;
 use crate::model::checkpoint;
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::mcmot::Mcmot;
+use crate::model::precision::bf16_is_native;
 use crate::track::frames::to_model_input;
 use crate::track::offline::scene_geometry;
 use anyhow::{bail, Context, Result};
@@ -22,10 +24,17 @@ use model_step::StepInputs;
 use pytorch_reference::{PytorchStep, ReferenceProcess};
 use report::{BenchReport, Measurements};
 use std::path::PathBuf;
+use tch::Kind;
 use timing::Timings;
 
 /// Alternating blocks of our steps and PyTorch's (each `runs / ROUNDS` steps long).
 const INTERLEAVED_ROUNDS: usize = 5;
+
+/// The rendered sequence every timing uses.
+const SERVED_SEED: u64 = 8;
+/// Frames and seed of the held-out sequence tracked in both precisions (the demo's seed).
+const QUALITY_FRAMES: usize = 40;
+const QUALITY_SEED: u64 = 9001;
 
 /// Sessions posting at once in the throughput run (`timesteps_per_s_8`).
 pub const CONCURRENT_SESSIONS: usize = 8;
@@ -45,6 +54,7 @@ pub struct BenchPlan {
     pub serve_config: PathBuf,
     pub python: PathBuf,
     pub threads: i32,
+    pub device: tch::Device,
     pub warmup: usize,
     pub runs: usize,
     pub http_steps: usize,
@@ -53,9 +63,15 @@ pub struct BenchPlan {
 
 pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
     tch::set_num_threads(plan.threads);
-    let mut model = load_model(plan)?;
-    let contiguous_model = load_model(plan)?;
-    model.use_channels_last();
+    let bf16_native = bf16_is_native(plan.device);
+    // As served (BN folded, channels-last, fp32); as served before folding; in NCHW unfolded.
+    let model = load_model(plan, Some(Kind::Float))?;
+    let mut unfolded_model = load_model(plan, None)?;
+    unfolded_model.use_channels_last();
+    let contiguous_model = load_model(plan, None)?;
+    let bf16_model = bf16_native
+        .then(|| load_model(plan, Some(Kind::BFloat16)))
+        .transpose()?;
     let config = model.config().clone();
     let served = synth(
         plan,
@@ -71,48 +87,96 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         scene: &scene,
         images: &images,
     };
-    tracing::info!(config = %config.name, threads = plan.threads, "ours vs PyTorch eager, interleaved");
+    tracing::info!(config = %config.name, threads = plan.threads, bf16_native, "ours vs PyTorch eager, interleaved");
     let (cache, prepare_ms) = inputs.cache()?;
     let reference_dir = plan.out.join("pytorch");
     pytorch_reference::export(&inputs, &cache, &reference_dir)?;
-    let mut reference =
-        ReferenceProcess::start(&plan.python, &reference_dir, plan.threads, plan.warmup)?;
+    let mut reference = ReferenceProcess::start(
+        &plan.python,
+        &reference_dir,
+        plan.threads,
+        plan.warmup,
+        Kind::Float,
+        plan.device,
+    )?;
+    let mut reference_bf16 = bf16_native
+        .then(|| {
+            ReferenceProcess::start(
+                &plan.python,
+                &reference_dir,
+                plan.threads,
+                plan.warmup,
+                Kind::BFloat16,
+                plan.device,
+            )
+        })
+        .transpose()?;
+    let unfolded = StepInputs {
+        model: &unfolded_model,
+        ..inputs
+    };
     let contiguous = StepInputs {
         model: &contiguous_model,
         ..inputs
     };
-    inputs.forward_times(&cache, plan.warmup, false)?;
-    contiguous.forward_times(&cache, plan.warmup, false)?;
+    let bf16 = bf16_model
+        .as_ref()
+        .map(|model| StepInputs { model, ..inputs });
+    for variant in [&inputs, &unfolded, &contiguous]
+        .into_iter()
+        .chain(bf16.as_ref())
+    {
+        variant.forward_times(&cache, plan.warmup, false)?;
+    }
     // Every variant runs in each round, so a slow phase of the machine hits all of them.
     let per_round = plan.runs.div_ceil(INTERLEAVED_ROUNDS);
-    let mut samples: [Vec<f64>; 4] = Default::default();
+    let mut samples: [Vec<f64>; 7] = Default::default();
     for _ in 0..INTERLEAVED_ROUNDS {
         samples[0].extend(inputs.forward_times(&cache, per_round, false)?);
         samples[1].extend(reference.forward_times(per_round)?);
-        samples[2].extend(contiguous.forward_times(&cache, per_round, false)?);
-        samples[3].extend(inputs.forward_times(&cache, per_round, true)?);
+        samples[2].extend(unfolded.forward_times(&cache, per_round, false)?);
+        samples[3].extend(contiguous.forward_times(&cache, per_round, false)?);
+        samples[4].extend(inputs.forward_times(&cache, per_round, true)?);
+        if let (Some(bf16), Some(reference_bf16)) = (&bf16, &mut reference_bf16) {
+            samples[5].extend(bf16.forward_times(&cache, per_round, false)?);
+            samples[6].extend(reference_bf16.forward_times(per_round)?);
+        }
     }
-    let [ours_ms, pytorch_ms, contiguous_ms, with_grad_ms] = samples;
+    let [ours_ms, pytorch_ms, unfolded_ms, contiguous_ms, with_grad_ms, bf16_ms, pytorch_bf16_ms] =
+        samples;
     let pytorch = PytorchStep {
         summary: reference.summary.clone(),
         no_grad: Timings::from_samples(pytorch_ms),
     };
+    let pytorch_bf16 = reference_bf16.as_ref().map(|r| PytorchStep {
+        summary: r.summary.clone(),
+        no_grad: Timings::from_samples(pytorch_bf16_ms),
+    });
     drop(reference);
+    drop(reference_bf16);
     let ours = inputs.step(Timings::from_samples(ours_ms), prepare_ms);
+    let ours_unfolded = unfolded.step(Timings::from_samples(unfolded_ms), prepare_ms);
     let ours_contiguous = contiguous.step(Timings::from_samples(contiguous_ms), prepare_ms);
+    let ours_bf16 = bf16
+        .as_ref()
+        .map(|b| b.step(Timings::from_samples(bf16_ms), prepare_ms));
     let ours_with_grad = Timings::from_samples(with_grad_ms);
     tch::set_num_threads(1);
     let ours_one_thread = inputs.measure(1, per_round)?;
     tch::set_num_threads(plan.threads);
 
-    let matmul_gflops = matmul_peak::matmul_gflops(plan.runs)?;
+    let matmul_gflops =
+        matmul_peak::matmul_gflops(plan.runs, Kind::Float, plan.device, bf16_native)?;
+    let bf16_matmul_gflops =
+        matmul_peak::matmul_gflops(plan.runs, Kind::BFloat16, plan.device, bf16_native)?;
 
     let large = match &plan.large_config {
         Some(path) => {
             let large_config = ModelConfig::from_file(path)?;
             tracing::info!(config = %large_config.name, "timing the large model");
             tch::manual_seed(0);
-            let large_model = Mcmot::new(large_config.clone(), tch::Device::Cpu)?;
+            let mut large_model = Mcmot::new(large_config.clone(), plan.device)?;
+            large_model.prepare_for_inference(Kind::Float);
             let large_images = first_timestep(&served, large_config.image_size)?;
             let large_inputs = StepInputs {
                 model: &large_model,
@@ -124,16 +188,32 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         None => None,
     };
 
+    let precision_quality = match (&plan.model, bf16_native) {
+        (Some(path), true) => {
+            tracing::info!("tracking a held-out sequence in fp32 and bf16");
+            let held_out = synth_seeded(
+                plan,
+                "data-quality",
+                config.image_size,
+                QUALITY_FRAMES,
+                QUALITY_SEED,
+            )?;
+            Some(precision_quality::compare(path, &held_out)?)
+        }
+        _ => None,
+    };
+
     tracing::info!("timing JPEG decode and resize");
     let jpegs = full_hd_jpegs(plan)?;
     let decode = decode_cost::measure(&jpegs, served.cameras.len(), config.image_size, plan.runs)?;
 
     tracing::info!("timing the HTTP service end to end");
-    let server = server_process::ServerProcess::start(
-        &plan.serve_config,
-        &reference_dir.join("model.safetensors"),
-        plan.threads,
-    )?;
+    let served_model = match &plan.model {
+        Some(path) => path.clone(),
+        None => reference_dir.join("model.safetensors"),
+    };
+    let server =
+        server_process::ServerProcess::start(&plan.serve_config, &served_model, plan.threads)?;
     let http_one_session = http_load::run(&server.url, &served, 1, plan.http_steps)?;
     let http_concurrent = http_load::run(
         &server.url,
@@ -145,24 +225,31 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
 
     Ok(BenchReport::new(Measurements {
         ours,
+        ours_unfolded,
         ours_with_grad,
         ours_contiguous,
         ours_one_thread,
+        ours_bf16,
         pytorch,
+        pytorch_bf16,
+        bf16_native,
         matmul_gflops,
+        bf16_matmul_gflops,
         large,
+        precision_quality,
         decode,
         http_one_session,
         http_concurrent,
     }))
 }
 
-fn load_model(plan: &BenchPlan) -> Result<Mcmot> {
-    let model = match &plan.model {
-        Some(path) => checkpoint::load(path, tch::Device::Cpu)?,
+/// The bench's model, laid out for inference in `kind`, or as trained (NCHW, BN apart).
+fn load_model(plan: &BenchPlan, kind: Option<Kind>) -> Result<Mcmot> {
+    let mut model = match &plan.model {
+        Some(path) => checkpoint::load(path, plan.device)?,
         None => {
             tch::manual_seed(0);
-            Mcmot::new(ModelConfig::from_file(&plan.config)?, tch::Device::Cpu)?
+            Mcmot::new(ModelConfig::from_file(&plan.config)?, plan.device)?
         }
     };
     if model.config().architecture != Architecture::Bev {
@@ -171,12 +258,25 @@ fn load_model(plan: &BenchPlan) -> Result<Mcmot> {
             model.config().name
         );
     }
+    if let Some(kind) = kind {
+        model.prepare_for_inference(kind);
+    }
     Ok(model)
 }
 
 /// A fresh synthetic dataset of the scene at `size` (rendered again on every run, so the
 /// numbers never depend on stale files).
 fn synth(plan: &BenchPlan, name: &str, size: [u32; 2], frames: usize) -> Result<Dataset> {
+    synth_seeded(plan, name, size, frames, SERVED_SEED)
+}
+
+fn synth_seeded(
+    plan: &BenchPlan,
+    name: &str,
+    size: [u32; 2],
+    frames: usize,
+    seed: u64,
+) -> Result<Dataset> {
     let out = plan.out.join(name);
     if out.exists() {
         std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
@@ -185,7 +285,7 @@ fn synth(plan: &BenchPlan, name: &str, size: [u32; 2], frames: usize) -> Result<
         scene: plan.scene.clone(),
         out: out.clone(),
         frames,
-        seed: 8,
+        seed,
         width: size[0],
         height: size[1],
         people: 20,

@@ -43,8 +43,16 @@ impl StepInputs<'_> {
         runs: usize,
         record_autograd: bool,
     ) -> anyhow::Result<Vec<f64>> {
-        let tracks = TrackQueries::empty(self.model.config().d_model, self.model.device());
-        let forward = || self.model.forward(self.images, cache, &tracks, false);
+        let device = self.model.device();
+        let tracks = TrackQueries::empty(self.model.config().d_model, device);
+        let forward = || {
+            let output = self.model.forward(self.images, cache, &tracks, false);
+            // CUDA kernels are queued: the step ends when they have run.
+            if let tch::Device::Cuda(index) = device {
+                tch::Cuda::synchronize(index as i64);
+            }
+            output
+        };
         (0..runs)
             .map(|_| {
                 let start = Instant::now();

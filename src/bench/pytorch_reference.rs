@@ -13,7 +13,7 @@ use std::fs::File;
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
-use tch::Tensor;
+use tch::{Device, Kind, Tensor};
 
 pub const SCRIPT: &str = "scripts/bench_pytorch.py";
 
@@ -100,8 +100,22 @@ pub struct ReferenceProcess {
 impl ReferenceProcess {
     /// Starts the script (it loads, checks parity, counts FLOPs and warms up); fails if it
     /// disagrees with our outputs. Its log goes to `dir/pytorch.log`.
-    pub fn start(python: &Path, dir: &Path, threads: i32, warmup: usize) -> Result<Self> {
-        let log_path = dir.join("pytorch.log");
+    /// `kind` bf16 runs it under PyTorch's bf16 autocast (its parity is then reported, not
+    /// enforced: bf16 rounding is beyond the fp32 tolerance by design).
+    pub fn start(
+        python: &Path,
+        dir: &Path,
+        threads: i32,
+        warmup: usize,
+        kind: Kind,
+        device: Device,
+    ) -> Result<Self> {
+        let bf16 = kind == Kind::BFloat16;
+        let log_path = dir.join(if bf16 {
+            "pytorch-bf16.log"
+        } else {
+            "pytorch.log"
+        });
         let log = File::create(&log_path)
             .with_context(|| format!("cannot create {}", log_path.display()))?;
         let mut child = Command::new(python)
@@ -116,6 +130,8 @@ impl ReferenceProcess {
                 "1",
                 "--interleaved",
             ])
+            .args(bf16.then_some("--bf16"))
+            .args(["--device", &torch_device(device)])
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(log)
@@ -168,5 +184,13 @@ impl Drop for ReferenceProcess {
         // Closing stdin ends the script's request loop.
         drop(self.requests.take());
         let _ = self.child.wait();
+    }
+}
+
+/// PyTorch's name of a device.
+fn torch_device(device: Device) -> String {
+    match device {
+        Device::Cuda(index) => format!("cuda:{index}"),
+        _ => "cpu".into(),
     }
 }

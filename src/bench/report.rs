@@ -3,22 +3,36 @@
 use super::decode_cost::DecodeCost;
 use super::http_load::HttpLoad;
 use super::model_step::ModelStep;
+use super::precision_quality::PrecisionQuality;
 use super::pytorch_reference::PytorchStep;
 use super::timing::Timings;
+use super::CONCURRENT_SESSIONS;
 use serde::Serialize;
 use std::fmt::Write;
 
 /// Everything measured, by part.
 #[derive(Debug, Clone, Serialize)]
 pub struct Measurements {
+    /// As served in fp32: batch norms folded into the convs, channels-last.
     pub ours: ModelStep,
+    /// Channels-last with the batch norms apart: what folding saves.
+    pub ours_unfolded: ModelStep,
     pub ours_with_grad: Timings,
     /// Ours with the default NCHW layout: what channels-last saves.
     pub ours_contiguous: ModelStep,
     pub ours_one_thread: ModelStep,
+    /// Ours in bf16; measured only where the hardware has native bf16.
+    pub ours_bf16: Option<ModelStep>,
     pub pytorch: PytorchStep,
+    /// PyTorch under bf16 autocast; measured only where the hardware has native bf16.
+    pub pytorch_bf16: Option<PytorchStep>,
+    /// AMX / AVX512-BF16 on this CPU, or CUDA.
+    pub bf16_native: bool,
     pub matmul_gflops: f64,
+    pub bf16_matmul_gflops: f64,
     pub large: Option<ModelStep>,
+    /// A held-out sequence tracked in fp32 and in bf16 (a trained `--model`, native bf16).
+    pub precision_quality: Option<PrecisionQuality>,
     pub decode: DecodeCost,
     pub http_one_session: HttpLoad,
     pub http_concurrent: HttpLoad,
@@ -26,13 +40,27 @@ pub struct Measurements {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
-    /// Our model step, median, ms.
+    /// Our model step at our best precision, median, ms.
     pub model_step_ms: f64,
-    /// The same model in PyTorch eager mode, same inputs and threads, median, ms.
+    pub model_step_ms_fp32: f64,
+    /// `null` where the hardware has no native bf16 (it is not timed there).
+    pub model_step_ms_bf16: Option<f64>,
+    /// The same model in PyTorch eager mode, same inputs and threads, fp32, median, ms.
     pub pytorch_step_ms: f64,
+    pub pytorch_step_ms_fp32: f64,
+    /// PyTorch under bf16 autocast; `null` without native bf16.
+    pub pytorch_step_ms_bf16: Option<f64>,
+    /// Ours at our best precision over PyTorch at its best.
     pub ratio_vs_pytorch: f64,
+    /// Ours with the batch norms apart over ours folded (fp32).
+    pub fold_speedup: f64,
     /// The fp32 matmul peak of this machine with the same threads.
     pub matmul_gflops: f64,
+    pub bf16_matmul_gflops: f64,
+    pub bf16_native: bool,
+    /// IDF1 and MOTA points (BEV at 1 m) bf16 loses against fp32 on a held-out sequence.
+    pub bf16_idf1_points_lost: Option<f64>,
+    pub bf16_mota_points_lost: Option<f64>,
     /// Our model step's achieved rate (FLOPs counted by torch's FlopCounterMode).
     pub model_gflops: f64,
     /// One session's end-to-end timestep over HTTP, median, ms.
@@ -42,23 +70,41 @@ pub struct BenchReport {
     pub timesteps_per_s: f64,
     /// With `CONCURRENT_SESSIONS` sessions posting at once.
     pub timesteps_per_s_8: f64,
+    /// timesteps_per_s_8 / timesteps_per_s: what batching across sessions buys.
+    pub batching_gain: f64,
     pub measurements: Measurements,
 }
 
 impl BenchReport {
     pub fn new(m: Measurements) -> Self {
-        let model_step_ms = m.ours.no_grad.median_ms;
+        let fp32_ms = m.ours.no_grad.median_ms;
+        let bf16_ms = m.ours_bf16.as_ref().map(|s| s.no_grad.median_ms);
+        let model_step_ms = bf16_ms.map_or(fp32_ms, |b| b.min(fp32_ms));
+        let pytorch_fp32_ms = m.pytorch.no_grad.median_ms;
+        let pytorch_bf16_ms = m.pytorch_bf16.as_ref().map(|p| p.no_grad.median_ms);
+        let pytorch_best_ms = pytorch_bf16_ms.map_or(pytorch_fp32_ms, |b| b.min(pytorch_fp32_ms));
         let http_step_ms = m.http_one_session.step.median_ms;
+        let lost = m.precision_quality.map(|q| q.points_lost());
         Self {
             model_step_ms,
-            pytorch_step_ms: m.pytorch.no_grad.median_ms,
-            ratio_vs_pytorch: model_step_ms / m.pytorch.no_grad.median_ms,
+            model_step_ms_fp32: fp32_ms,
+            model_step_ms_bf16: bf16_ms,
+            pytorch_step_ms: pytorch_fp32_ms,
+            pytorch_step_ms_fp32: pytorch_fp32_ms,
+            pytorch_step_ms_bf16: pytorch_bf16_ms,
+            ratio_vs_pytorch: model_step_ms / pytorch_best_ms,
+            fold_speedup: m.ours_unfolded.no_grad.median_ms / fp32_ms,
             matmul_gflops: m.matmul_gflops,
+            bf16_matmul_gflops: m.bf16_matmul_gflops,
+            bf16_native: m.bf16_native,
+            bf16_idf1_points_lost: lost.map(|l| l.0),
+            bf16_mota_points_lost: lost.map(|l| l.1),
             model_gflops: m.pytorch.summary.forward_flops / (model_step_ms * 1e-3) / 1e9,
             http_step_ms,
             http_overhead_fraction: (http_step_ms - model_step_ms) / model_step_ms,
             timesteps_per_s: m.http_one_session.timesteps_per_s,
             timesteps_per_s_8: m.http_concurrent.timesteps_per_s,
+            batching_gain: m.http_concurrent.timesteps_per_s / m.http_one_session.timesteps_per_s,
             measurements: m,
         }
     }
@@ -75,26 +121,39 @@ impl BenchReport {
             )
         };
         let ours = &m.ours;
+        let median = |t: &Timings| format!("median {:.1} ms, p90 {:.1} ms", t.median_ms, t.p90_ms);
+        let absent = || "not timed: no native bf16 (AMX / AVX512-BF16) here".to_string();
         row(
-            format!("model step, ours ({}, {})", ours.config, step(ours)),
-            format!(
-                "median {:.1} ms, p90 {:.1} ms",
-                ours.no_grad.median_ms, ours.no_grad.p90_ms
-            ),
+            format!("model step, ours fp32 ({}, {})", ours.config, step(ours)),
+            median(&ours.no_grad),
         );
         row(
-            format!(
-                "model step, PyTorch {} eager, same model and inputs",
-                m.pytorch.summary.torch_version
-            ),
-            format!(
-                "median {:.1} ms, p90 {:.1} ms",
-                m.pytorch.no_grad.median_ms, m.pytorch.no_grad.p90_ms
-            ),
+            "model step, ours bf16".into(),
+            m.ours_bf16
+                .as_ref()
+                .map_or_else(absent, |b| median(&b.no_grad)),
+        );
+        let torch = &m.pytorch.summary.torch_version;
+        row(
+            format!("model step, PyTorch {torch} eager fp32, same model and inputs"),
+            median(&m.pytorch.no_grad),
         );
         row(
-            "ratio ours / PyTorch".into(),
+            format!("model step, PyTorch {torch} eager bf16 autocast"),
+            m.pytorch_bf16
+                .as_ref()
+                .map_or_else(absent, |p| median(&p.no_grad)),
+        );
+        row(
+            "ratio ours / PyTorch (each at its best precision)".into(),
             format!("{:.3}", self.ratio_vs_pytorch),
+        );
+        row(
+            "model step with batch norms apart (before folding)".into(),
+            format!(
+                "median {:.1} ms (folding: {:.2}x)",
+                m.ours_unfolded.no_grad.median_ms, self.fold_speedup
+            ),
         );
         let worst_diff = m
             .pytorch
@@ -138,6 +197,27 @@ impl BenchReport {
         );
         row(
             format!(
+                "bf16 matmul peak ({})",
+                if m.bf16_native { "native" } else { "emulated" }
+            ),
+            format!("{:.1} GFLOP/s", self.bf16_matmul_gflops),
+        );
+        row(
+            "bf16 vs fp32 tracking, held-out sequence (IDF1 / MOTA points lost)".into(),
+            match m.precision_quality {
+                Some(q) => {
+                    let (idf1, mota) = q.points_lost();
+                    format!(
+                        "{idf1:+.2} / {mota:+.2} (fp32 {:.1}% / {:.1}%)",
+                        100.0 * q.idf1_fp32,
+                        100.0 * q.mota_fp32
+                    )
+                }
+                None => "not measured: needs --model and native bf16".into(),
+            },
+        );
+        row(
+            format!(
                 "model GFLOP/s ({:.2} GFLOP per step)",
                 m.pytorch.summary.forward_flops / 1e9
             ),
@@ -173,6 +253,10 @@ impl BenchReport {
                 ),
             );
         }
+        row(
+            format!("batching gain ({CONCURRENT_SESSIONS} sessions / 1 session)"),
+            format!("{:.2}x", self.batching_gain),
+        );
         row(
             "HTTP overhead (end to end − model step) / model step".into(),
             format!("{:.1}%", 100.0 * self.http_overhead_fraction),

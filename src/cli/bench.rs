@@ -1,6 +1,7 @@
 //! `mcmot bench`: the performance table (issue 8), or its numbers as JSON with `--json`.
 use crate::bench::{self, BenchPlan};
-use anyhow::Result;
+use crate::model::DeviceSpec;
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -43,6 +44,10 @@ pub struct BenchArgs {
     /// Working directory for the rendered inputs and exported weights.
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
+    /// Where the model runs: `auto` (the first CUDA device libtorch sees, else the CPU),
+    /// `cpu`, `cuda` or `cuda:N`. Both precisions are timed where bf16 is native.
+    #[arg(long, default_value = "auto")]
+    pub device: DeviceSpec,
     /// Print the numbers as one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -58,6 +63,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         serve_config: args.serve_config,
         python: args.python,
         threads: args.threads.unwrap_or_else(super::track::num_threads),
+        device: args.device.resolve().context("field `--device`")?,
         warmup: args.warmup,
         runs: args.runs.max(1),
         http_steps: args.http_steps.max(1),

@@ -1,5 +1,6 @@
 //! The `mcmot` command line: one file per subcommand, each with its clap `Args` and a `run`.
 pub mod bench;
+pub mod compute_args;
 pub mod dataset_args;
 pub mod draw;
 pub mod draw_bev;

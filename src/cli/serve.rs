@@ -1,4 +1,4 @@
-//! `mcmot serve`: the HTTP tracking service (DESIGN.md §11).
+//! `mcmot serve`: the HTTP tracking service (docs/design.md §11).
 use crate::serve::config::ServeConfig;
 use anyhow::Result;
 use std::net::SocketAddr;

@@ -1,4 +1,4 @@
-//! `mcmot synth`: render a synthetic dataset in the WILDTRACK format (DESIGN.md §6).
+//! `mcmot synth`: render a synthetic dataset in the WILDTRACK format (docs/design.md §6).
 use crate::dataset::SceneConfig;
 use crate::synth::{generate, SynthConfig};
 use anyhow::{bail, Context, Result};

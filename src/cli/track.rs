@@ -1,10 +1,11 @@
 //! `mcmot track`: offline tracking of a dataset split with a checkpoint; writes the files
 //! `mcmot eval` scores (`tracks_bev.csv`, `mot/<camera>.txt`).
+use crate::cli::compute_args::ComputeArgs;
 use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::dataset_eval::write_predictions;
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
-use crate::track::stored_config::read_tracker_config;
+use crate::track::stored_config::{read_tracker_config, resolve_tracker_kind};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -20,17 +21,20 @@ pub struct TrackArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Association: the model's track queries, SORT on its object queries, or SORT on its
-    /// BEV heatmap's peaks.
-    #[arg(long, value_enum, default_value = "queries")]
-    pub tracker: TrackerKind,
+    /// BEV heatmap's peaks. By default the one the checkpoint's thresholds were tuned for
+    /// (what `mcmot serve` uses), else `queries`.
+    #[arg(long, value_enum)]
+    pub tracker: Option<TrackerKind>,
     /// Only these cameras (comma-separated ids), e.g. `--cameras C1` for single-view.
     #[arg(long, value_delimiter = ',')]
     pub cameras: Option<Vec<String>>,
     #[command(flatten)]
     pub thresholds: ThresholdArgs,
+    #[command(flatten)]
+    pub compute: ComputeArgs,
 }
 
-/// Overrides of the tracker's thresholds (DESIGN.md §9 defaults, or the checkpoint's own).
+/// Overrides of the tracker's thresholds (docs/design.md §9 defaults, or the checkpoint's own).
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct ThresholdArgs {
     #[arg(long)]
@@ -49,8 +53,9 @@ impl ThresholdArgs {
 
 pub fn run(args: TrackArgs) -> Result<()> {
     tch::set_num_threads(num_threads());
+    let (device, kind) = args.compute.resolve()?;
     let dataset = args.dataset.open()?;
-    let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
+    let model = checkpoint::load_for_inference(&args.model, device, kind)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let config = args.thresholds.apply(read_tracker_config(&args.model)?)?;
     let run = OfflineRun {
@@ -58,7 +63,7 @@ pub fn run(args: TrackArgs) -> Result<()> {
         dataset: &dataset,
         split: args.dataset.split,
         cameras: camera_indices(&dataset, args.cameras.as_deref())?,
-        kind: args.tracker,
+        kind: resolve_tracker_kind(args.tracker, &args.model)?,
         config,
         progress: true,
     };

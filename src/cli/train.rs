@@ -1,8 +1,9 @@
 //! `mcmot train`: run a training recipe on a WILDTRACK-format dataset.
 use crate::cli::track::num_threads;
+use crate::model::DeviceSpec;
 use crate::train::trainer::{BEST, LATEST, LOG};
 use crate::train::{TrainConfig, TrainOptions, Trainer};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -31,6 +32,10 @@ pub struct TrainArgs {
     /// Train on these cameras only (comma-separated ids), e.g. the single-view ablation.
     #[arg(long, value_delimiter = ',')]
     pub cameras: Option<Vec<String>>,
+    /// Where the model trains: `auto` (the first CUDA device libtorch sees, else the CPU),
+    /// `cpu`, `cuda` or `cuda:N`.
+    #[arg(long, default_value = "auto")]
+    pub device: DeviceSpec,
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -48,6 +53,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         stop_at: args.stop_at,
         cameras: args.cameras,
         progress: true,
+        device: args.device.resolve().context("field `--device`")?,
     };
     let mut trainer = Trainer::new(config, &options)?;
     let started = std::time::Instant::now();

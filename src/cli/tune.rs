@@ -1,14 +1,17 @@
 //! `mcmot tune`: choose a checkpoint's detection threshold (and optionally its track
 //! threshold and SORT's confirmation count) for one association on validation frames (never
 //! the test sequence) and store them in the checkpoint, so `track` and `serve` use what was
-//! measured. DESIGN.md §7: an undertrained class head fires on every query at 0.5.
+//! measured. docs/design.md §7: an undertrained class head fires on every query at 0.5.
+use crate::cli::compute_args::ComputeArgs;
 use crate::cli::dataset_args::DatasetArgs;
 use crate::cli::track::num_threads;
 use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
 use crate::track::offline::{camera_indices, OfflineRun};
-use crate::track::stored_config::{read_tracker_config, store_tracker_config};
+use crate::track::stored_config::{
+    read_tracker_config, resolve_tracker_kind, store_tracker_config,
+};
 use crate::track::threshold_search::{best_config, ScoredConfig};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
@@ -21,9 +24,12 @@ pub struct TuneArgs {
     pub model: PathBuf,
     #[command(flatten)]
     pub dataset: DatasetArgs,
-    /// The association the threshold is for.
-    #[arg(long, value_enum, default_value = "queries")]
-    pub tracker: TrackerKind,
+    #[command(flatten)]
+    pub compute: ComputeArgs,
+    /// The association the thresholds are for (stored with them); by default the one the
+    /// checkpoint was tuned for, else `queries`.
+    #[arg(long, value_enum)]
+    pub tracker: Option<TrackerKind>,
     /// Only these cameras (comma-separated ids), for a model trained on them.
     #[arg(long, value_delimiter = ',')]
     pub cameras: Option<Vec<String>>,
@@ -91,9 +97,11 @@ pub fn run(args: TuneArgs) -> Result<()> {
                 .with_context(|| format!("field `--extra-data`: cannot open {}", path.display()))
         })
         .collect::<Result<Vec<_>>>()?;
-    let model = checkpoint::load_for_inference(&args.model, tch::Device::Cpu)
+    let (device, kind) = args.compute.resolve()?;
+    let model = checkpoint::load_for_inference(&args.model, device, kind)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
     let stored = read_tracker_config(&args.model)?;
+    let kind = resolve_tracker_kind(args.tracker, &args.model)?;
     let mut configs = vec![stored];
     configs = expand(&configs, &args.candidates, |c, v| c.det_thresh = v);
     let track = or_stored(&args.track_candidates, stored.track_thresh);
@@ -134,13 +142,13 @@ pub fn run(args: TuneArgs) -> Result<()> {
                 dataset,
                 split,
                 cameras: camera_indices(dataset, args.cameras.as_deref())?,
-                kind: args.tracker,
+                kind,
                 config: stored,
                 progress: false,
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    let recorded = match args.tracker {
+    let recorded = match kind {
         TrackerKind::Queries => None,
         TrackerKind::Sort | TrackerKind::SortHeatmap => Some(
             runs.iter()
@@ -158,7 +166,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     println!(
         "det_thresh  track_thresh  min_hits  patience  match_dist  look_weight  look_gate  \
          reid_patience  reid_gate  IDF1    MOTA   (BEV at {MAIN_BEV_THRESHOLD} m, {scope}, {:?})",
-        args.tracker
+        kind
     );
     let truths: Vec<BevTruth> = sequences
         .iter()
@@ -197,7 +205,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let ScoredConfig { config, idf1, mota } =
         best.context("no candidate threshold gave a finite IDF1")?;
     let out = args.out.as_ref().unwrap_or(&args.model);
-    store_tracker_config(&args.model, &config, out)?;
+    store_tracker_config(&args.model, &config, kind, out)?;
     println!(
         "{} (IDF1 {:.1}%, MOTA {:.1}%) stored in {}",
         describe(&config),

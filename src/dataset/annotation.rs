@@ -1,5 +1,5 @@
 //! `annotations_positions/{frame}.json`: `[{personID, positionID, views: [{viewNum, xmin,
-//! ymin, xmax, ymax}]}]`, where a view with all four at -1 is not visible (DESIGN.md §6).
+//! ymin, xmax, ymax}]}]`, where a view with all four at -1 is not visible (docs/design.md §6).
 use crate::geometry::BBox;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The positionID grid of the WILDTRACK format: gx = id % W, gy = id / W (DESIGN.md §6).
+//! The positionID grid of the WILDTRACK format: gx = id % W, gy = id / W (docs/design.md §6).
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 

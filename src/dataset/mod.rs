@@ -1,4 +1,4 @@
-//! Datasets in the WILDTRACK format (DESIGN.md §6), for WILDTRACK, MultiviewX and synth output.
+//! Datasets in the WILDTRACK format (docs/design.md §6), for WILDTRACK, MultiviewX and synth output.
 pub mod annotation;
 pub mod grid;
 pub mod scene;

@@ -1,4 +1,4 @@
-//! The standard split: the first 90% of frames train, the last 10% test (DESIGN.md §6).
+//! The standard split: the first 90% of frames train, the last 10% test (docs/design.md §6).
 use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 

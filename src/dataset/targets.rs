@@ -1,4 +1,4 @@
-//! Multi-view 3D targets: one cylinder per person per timestep from its boxes (DESIGN.md §5).
+//! Multi-view 3D targets: one cylinder per person per timestep from its boxes (docs/design.md §5).
 use super::{Grid, PersonAnnotation};
 use crate::geometry::{BBox, Camera, Cylinder};
 

@@ -1,5 +1,5 @@
 //! A dataset in the WILDTRACK layout: `Image_subsets/{camera}/{frame}.png|jpg`,
-//! `annotations_positions/{frame}.json`, `calibrations/{intrinsic,extrinsic}/` (DESIGN.md §6).
+//! `annotations_positions/{frame}.json`, `calibrations/{intrinsic,extrinsic}/` (docs/design.md §6).
 //! Annotations are read eagerly (small); images only when asked for.
 use super::annotation::read_annotation;
 use super::scene::DATASET_SCENE_FILE;

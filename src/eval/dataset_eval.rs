@@ -1,4 +1,4 @@
-//! The WILDTRACK protocol on a dataset split (DESIGN.md §10): ground-plane points at 1 m and
+//! The WILDTRACK protocol on a dataset split (docs/design.md §10): ground-plane points at 1 m and
 //! 0.5 m in py-motmetrics' semantics, plus 2D scores per camera at IoU 0.5 and their sum.
 //!
 //! A prediction directory holds `tracks_bev.csv` (see [`super::bev_tracks`]; `frame` is the

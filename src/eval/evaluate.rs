@@ -1,5 +1,5 @@
 //! Scores one sequence in one tool's semantics. HOTA always comes from TrackEval's definition,
-//! as py-motmetrics has none (DESIGN.md §10).
+//! as py-motmetrics has none (docs/design.md §10).
 use super::distance::Distance;
 use super::frame_data::Sequence;
 use super::pairwise::pairwise_frames;

@@ -1,5 +1,5 @@
 //! Tracking evaluation: CLEAR, identity and HOTA metrics in the semantics of py-motmetrics
-//! 1.4.0 and TrackEval (DESIGN.md §10), over generic per-frame ground truth and predictions,
+//! 1.4.0 and TrackEval (docs/design.md §10), over generic per-frame ground truth and predictions,
 //! with MOTChallenge and BEV track file I/O.
 pub mod assignment;
 pub mod bev_tracks;

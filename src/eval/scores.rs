@@ -2,7 +2,7 @@
 //! recompute the ratios, as both tools do), and the final metrics in each tool's formulas.
 use serde::Serialize;
 
-/// Which reference tool's matching, counting and ratio semantics to reproduce (DESIGN.md §10).
+/// Which reference tool's matching, counting and ratio semantics to reproduce (docs/design.md §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {

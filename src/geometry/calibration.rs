@@ -1,4 +1,4 @@
-//! OpenCV FileStorage calibration files as WILDTRACK and MultiviewX ship them (DESIGN.md §6):
+//! OpenCV FileStorage calibration files as WILDTRACK and MultiviewX ship them (docs/design.md §6):
 //! `opencv-matrix` nodes, and WILDTRACK's bare-text `<rvec>`/`<tvec>`.
 use nalgebra::{Matrix3, Vector3};
 use std::fmt::Write as _;

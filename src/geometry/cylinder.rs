@@ -1,4 +1,4 @@
-//! People as vertical cylinders on the ground, and their boxes in a camera (DESIGN.md §5).
+//! People as vertical cylinders on the ground, and their boxes in a camera (docs/design.md §5).
 use super::Camera;
 use nalgebra::{Point2, Point3, Vector3};
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! Scene geometry in one world frame, in metres (DESIGN.md §4–§5).
+//! Scene geometry in one world frame, in metres (docs/design.md §4–§5).
 pub mod calibration;
 pub mod camera;
 pub mod cylinder;

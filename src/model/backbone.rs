@@ -1,8 +1,9 @@
-//! The shared CNN, applied to all V camera images as one batch (DESIGN.md §7). ResNets use
+//! The shared CNN, applied to all V camera images as one batch (docs/design.md §7). ResNets use
 //! torchvision's names under DETR's `backbone.0.body`, so DETR/torchvision weights load.
 use super::config::{BackboneConfig, BackboneKind, FeatureLevel};
+use super::folded_conv::FoldedConv;
 use super::norm::BatchNorm2d;
-use tch::{nn, Tensor};
+use tch::{nn, Kind, Tensor};
 
 /// torchvision's ImageNet normalization; images enter the model as RGB in [0, 1].
 const IMAGENET_MEAN: [f64; 3] = [0.485, 0.456, 0.406];
@@ -39,11 +40,15 @@ fn conv(
     )
 }
 
-/// A 3×3 (or `kernel`) conv, batch-norm and ReLU, as `conv` / `bn` sub-modules.
+/// A 3×3 conv, batch-norm and ReLU, as `conv` / `bn` sub-modules.
 #[derive(Debug)]
 pub struct ConvBnRelu {
     conv: nn::Conv2D,
     bn: BatchNorm2d,
+    stride: i64,
+    dilation: i64,
+    /// Inference only (`fold_batch_norm`): the conv and BN as one conv, in the compute kind.
+    folded: Option<FoldedConv>,
 }
 
 impl ConvBnRelu {
@@ -58,11 +63,31 @@ impl ConvBnRelu {
         Self {
             conv: conv(&vs / "conv", c_in, c_out, 3, stride, dilation),
             bn: BatchNorm2d::new(&vs / "bn", c_out, frozen),
+            stride,
+            dilation,
+            folded: None,
         }
     }
 
+    /// Folds the batch norm into the conv for inference in `kind`; training still uses the
+    /// var store's own conv and BN.
+    pub fn fold_batch_norm(&mut self, kind: Kind) {
+        let padding = self.dilation;
+        self.folded = Some(FoldedConv::new(
+            &self.conv,
+            &self.bn,
+            self.stride,
+            padding,
+            self.dilation,
+            kind,
+        ));
+    }
+
     pub fn forward_t(&self, xs: &Tensor, train: bool) -> Tensor {
-        self.bn.forward_t(&xs.apply(&self.conv), train).relu()
+        match (&self.folded, train) {
+            (Some(folded), false) => folded.forward_relu(xs),
+            _ => self.bn.forward_t(&xs.apply(&self.conv), train).relu(),
+        }
     }
 }
 
@@ -236,6 +261,12 @@ impl LightCnn {
         Self { layers }
     }
 
+    fn fold_batch_norm(&mut self, kind: Kind) {
+        for layer in &mut self.layers {
+            layer.fold_batch_norm(kind);
+        }
+    }
+
     /// The stride-8 and stride-16 maps.
     fn forward_t(&self, xs: &Tensor, train: bool) -> (Tensor, Tensor) {
         let mut x = xs.shallow_clone();
@@ -256,7 +287,7 @@ enum Body {
     Light(LightCnn),
 }
 
-/// `c3`: stride-8 map plus the stride-16 map upsampled, each 1×1-projected (DESIGN.md §8).
+/// `c3`: stride-8 map plus the stride-16 map upsampled, each 1×1-projected (docs/design.md §8).
 #[derive(Debug)]
 struct Neck {
     stride8: nn::Conv2D,
@@ -330,8 +361,17 @@ impl Backbone {
         stride_of(self.output)
     }
 
-    /// images [V, 3, H, W], RGB in [0, 1] → features [V, C, h, w].
-    pub fn forward_t(&self, images: &Tensor, train: bool) -> Tensor {
+    /// Folds the light CNN's batch norms into its convs for inference in `kind` (ResNets keep
+    /// theirs: only the light CNN is served).
+    pub fn fold_batch_norm(&mut self, kind: Kind) {
+        if let Body::Light(cnn) = &mut self.body {
+            cnn.fold_batch_norm(kind);
+        }
+    }
+
+    /// images [V, 3, H, W], RGB in [0, 1] → features [V, C, h, w] in `kind`: the images are
+    /// normalized in their own kind, then every convolution runs in `kind`.
+    pub fn forward_t(&self, images: &Tensor, train: bool, kind: Kind) -> Tensor {
         let mean = Tensor::from_slice(&IMAGENET_MEAN)
             .to_kind(images.kind())
             .to_device(images.device())
@@ -340,7 +380,7 @@ impl Backbone {
             .to_kind(images.kind())
             .to_device(images.device())
             .view([1, 3, 1, 1]);
-        let xs = (images - mean) / std;
+        let xs = ((images - mean) / std).to_kind(kind);
         let (stride8, stride16, stride32) = match &self.body {
             Body::Light(cnn) => {
                 let (s8, s16) = cnn.forward_t(&xs, train);
@@ -410,7 +450,7 @@ mod tests {
         let vs = nn::VarStore::new(tch::Device::Cpu);
         let backbone = Backbone::new(&vs.root(), &config);
         let images = Tensor::rand([2, 3, 45, 70], (tch::Kind::Float, tch::Device::Cpu));
-        let features = tch::no_grad(|| backbone.forward_t(&images, false));
+        let features = tch::no_grad(|| backbone.forward_t(&images, false, Kind::Float));
         let [h, w] = feature_size(45, 70, backbone.stride());
         assert_eq!(features.size(), [2, 8, h, w]);
     }

@@ -1,4 +1,4 @@
-//! Lifting camera features onto the ground (DESIGN.md §7, `bev` step 1): every BEV cell's points
+//! Lifting camera features onto the ground (docs/design.md §7, `bev` step 1): every BEV cell's points
 //! at several heights are projected into every camera and sampled bilinearly there. The sampling
 //! grid depends only on the calibration, so it is built once per session and cached.
 use super::config::ViewPooling;

@@ -1,4 +1,4 @@
-//! The `bev` query decoder (DESIGN.md §7, step 4). Each layer samples the BEV memory at each
+//! The `bev` query decoder (docs/design.md §7, step 4). Each layer samples the BEV memory at each
 //! query's ground reference, lets the queries attend to each other with a sine encoding of the
 //! reference as positional part, and applies an FFN; the heads then refine the reference.
 use super::attention::MultiheadAttention;

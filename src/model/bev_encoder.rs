@@ -1,4 +1,4 @@
-//! The BEV encoder (DESIGN.md §7, `bev` step 2): the lifted heights mixed to d by a 1×1 conv,
+//! The BEV encoder (docs/design.md §7, `bev` step 2): the lifted heights mixed to d by a 1×1 conv,
 //! then dilated 3×3 conv-BN-ReLU layers that widen the ground context cheaply.
 use super::backbone::ConvBnRelu;
 use tch::{nn, Tensor};
@@ -34,6 +34,13 @@ impl BevEncoder {
                     )
                 })
                 .collect(),
+        }
+    }
+
+    /// Folds each layer's batch norm into its conv, for inference in `kind`.
+    pub fn fold_batch_norm(&mut self, kind: tch::Kind) {
+        for layer in &mut self.layers {
+            layer.fold_batch_norm(kind);
         }
     }
 

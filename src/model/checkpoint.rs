@@ -1,4 +1,4 @@
-//! Checkpoints (DESIGN.md §7): one safetensors file with every parameter and batch-norm statistic
+//! Checkpoints (docs/design.md §7): one safetensors file with every parameter and batch-norm statistic
 //! under its DETR-style name, and the model config as JSON metadata.
 use super::config::ModelConfig;
 use super::mcmot::Mcmot;
@@ -196,10 +196,11 @@ pub fn load(path: &Path, device: Device) -> anyhow::Result<Mcmot> {
     Ok(model)
 }
 
-/// `load`, laid out for inference (channels-last convolutions): tracking and serving.
-pub fn load_for_inference(path: &Path, device: Device) -> anyhow::Result<Mcmot> {
+/// `load`, laid out for inference in `kind` (`Mcmot::prepare_for_inference`): tracking and
+/// serving.
+pub fn load_for_inference(path: &Path, device: Device, kind: Kind) -> anyhow::Result<Mcmot> {
     let mut model = load(path, device)?;
-    model.use_channels_last();
+    model.prepare_for_inference(kind);
     Ok(model)
 }
 

@@ -1,4 +1,4 @@
-//! The model configuration (DESIGN.md §7): one TOML file in `configs/model/`, also stored as JSON
+//! The model configuration (docs/design.md §7): one TOML file in `configs/model/`, also stored as JSON
 //! in every checkpoint's metadata so a checkpoint rebuilds its own model.
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -33,7 +33,7 @@ pub enum BackboneKind {
     Resnet18,
     Resnet34,
     Resnet50,
-    /// The measured 7-layer conv-BN-ReLU CNN for CPU training (DESIGN.md §8).
+    /// The measured 7-layer conv-BN-ReLU CNN for CPU training (docs/design.md §8).
     Light,
 }
 
@@ -155,7 +155,7 @@ impl ViewPooling {
     }
 }
 
-/// Min-max bounds of the normalized height and radius (DESIGN.md §4).
+/// Min-max bounds of the normalized height and radius (docs/design.md §4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderBounds {

@@ -1,4 +1,4 @@
-//! Normalized cylinders (the model's output, in [0,1]⁴) ↔ metres (DESIGN.md §4): x and y are
+//! Normalized cylinders (the model's output, in [0,1]⁴) ↔ metres (docs/design.md §4): x and y are
 //! min-max scaled by the scene's ground area, h and r by the configured bounds.
 use super::config::CylinderBounds;
 use crate::geometry::Cylinder;

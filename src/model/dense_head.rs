@@ -1,4 +1,4 @@
-//! The dense BEV head (DESIGN.md §7, `bev` step 3) and the top-K proposals read from it.
+//! The dense BEV head (docs/design.md §7, `bev` step 3) and the top-K proposals read from it.
 //! Dense supervision of these maps is what makes training converge on a CPU.
 use super::bev::BevGrid;
 use super::init::prior_logit;
@@ -15,6 +15,18 @@ pub struct DenseMaps {
     pub height: Tensor,
     /// [rows, columns] logits of the normalized radius.
     pub radius: Tensor,
+}
+
+impl DenseMaps {
+    /// The same maps in `kind` (fp32 for decoding, whatever the head computed in).
+    pub fn to_kind(&self, kind: Kind) -> Self {
+        Self {
+            heatmap: self.heatmap.to_kind(kind),
+            offset: self.offset.to_kind(kind),
+            height: self.height.to_kind(kind),
+            radius: self.radius.to_kind(kind),
+        }
+    }
 }
 
 /// Top-K heatmap peaks: the references and scores of the object queries.

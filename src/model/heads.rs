@@ -1,4 +1,4 @@
-//! The per-query heads (DESIGN.md §7), with DETR's names: `class_embed` (person, no-object) and
+//! The per-query heads (docs/design.md §7), with DETR's names: `class_embed` (person, no-object) and
 //! `bbox_embed`, an MLP d → d → d → 4 whose output refines the query's reference in logit space.
 use super::mlp::Mlp;
 use tch::{nn, nn::Module, Tensor};

@@ -1,4 +1,4 @@
-//! The MCMOT model (thesis §5.3, DESIGN.md §7): one forward pass per timestep over all cameras,
+//! The MCMOT model (thesis §5.3, docs/design.md §7): one forward pass per timestep over all cameras,
 //! shared by training, offline tracking and the service.
 use super::backbone::{feature_size, Backbone};
 use super::bev::{BevGrid, BevSamplingGrid};
@@ -36,6 +36,17 @@ impl ModelOutput {
             .last()
             .expect("a model has at least one decoder layer")
     }
+}
+
+/// One session's timestep in a (possibly batched) forward.
+pub struct StepInput<'a> {
+    /// [V, 3, H, W] RGB in [0, 1] at the model's image size, cameras in the cache's order.
+    pub images: &'a Tensor,
+    pub cache: &'a SceneCache,
+    pub tracks: &'a TrackQueries,
+    /// Run the decoder. Without it the output has the dense maps and proposals only: all
+    /// that SORT on the heatmap's peaks reads (`bev` models; `global` ones always decode).
+    pub decode: bool,
 }
 
 /// How a query with a ground reference gets its positional part in `global`.
@@ -77,6 +88,8 @@ pub struct Mcmot {
     vs: nn::VarStore,
     /// Inference layout: weights and input images channels-last (see `use_channels_last`).
     channels_last: bool,
+    /// What the backbone, BEV encoder and dense head compute in (`prepare_for_inference`).
+    compute_kind: Kind,
     backbone: Backbone,
     modules: Modules,
     heads: Heads,
@@ -149,6 +162,7 @@ impl Mcmot {
             config,
             vs,
             channels_last: false,
+            compute_kind: Kind::Float,
             backbone,
             modules,
             heads,
@@ -160,6 +174,27 @@ impl Mcmot {
     pub fn use_channels_last(&mut self) {
         memory_format::convert_var_store(&self.vs);
         self.channels_last = true;
+    }
+
+    /// Lays the model out for inference in `kind` (fp32 or bf16): channels-last weights, each
+    /// conv-BN pair folded into one conv, and the backbone's, BEV encoder's and dense head's
+    /// weights converted once, so no step converts a weight. Such a model is for inference
+    /// only: its var store holds `kind` weights, and checkpoints are copied from their files.
+    pub fn prepare_for_inference(&mut self, kind: Kind) {
+        self.use_channels_last();
+        self.backbone.fold_batch_norm(kind);
+        if let Modules::Bev(bev) = &mut self.modules {
+            bev.encoder.fold_batch_norm(kind);
+        }
+        if kind != Kind::Float {
+            memory_format::convert_kind(&self.vs, &["backbone.", "bev."], kind);
+        }
+        self.compute_kind = kind;
+    }
+
+    /// The kind `prepare_for_inference` chose (fp32 for a training model).
+    pub fn compute_kind(&self) -> Kind {
+        self.compute_kind
     }
 
     pub fn config(&self) -> &ModelConfig {
@@ -265,6 +300,73 @@ impl Mcmot {
         tracks: &TrackQueries,
         train: bool,
     ) -> anyhow::Result<ModelOutput> {
+        let step = StepInput {
+            images,
+            cache,
+            tracks,
+            decode: true,
+        };
+        let mut outputs = self.forward_batch(&[step], train)?;
+        Ok(outputs.pop().expect("one output per step"))
+    }
+
+    /// Timesteps of several sessions as one forward: the backbone runs once over every
+    /// session's cameras (one convolution batch), then each session's own scene geometry,
+    /// track queries and heads. Each output equals what `forward` gives for that step alone.
+    pub fn forward_batch(
+        &self,
+        steps: &[StepInput<'_>],
+        train: bool,
+    ) -> anyhow::Result<Vec<ModelOutput>> {
+        let device = self.device();
+        let mut images = Vec::with_capacity(steps.len());
+        let mut tracks = Vec::with_capacity(steps.len());
+        for step in steps {
+            self.check_step(step)?;
+            images.push(step.images.to_kind(Kind::Float).to_device(device));
+            tracks.push(TrackQueries {
+                embeddings: step
+                    .tracks
+                    .embeddings
+                    .to_kind(Kind::Float)
+                    .to_device(device),
+                cylinders: step.tracks.cylinders.to_kind(Kind::Float).to_device(device),
+            });
+        }
+        let images = if images.len() == 1 {
+            images.pop().expect("one step")
+        } else {
+            Tensor::cat(&images, 0)
+        };
+        let images = if self.channels_last {
+            memory_format::to_channels_last(&images)
+        } else {
+            images
+        };
+        let features = self
+            .backbone
+            .forward_t(&images, train, self.compute_kind)
+            .to_kind(Kind::Float);
+        let mut first_camera = 0;
+        let mut outputs = Vec::with_capacity(steps.len());
+        for (step, tracks) in steps.iter().zip(&tracks) {
+            let v = step.cache.num_cameras;
+            let features = features.narrow(0, first_camera, v);
+            first_camera += v;
+            outputs.push(match &self.modules {
+                Modules::Global(global) => {
+                    self.forward_global(global, &features, step.cache, tracks, train)
+                }
+                Modules::Bev(bev) => {
+                    self.forward_bev(bev, &features, step.cache, tracks, step.decode, train)?
+                }
+            });
+        }
+        Ok(outputs)
+    }
+
+    fn check_step(&self, step: &StepInput<'_>) -> anyhow::Result<()> {
+        let (cache, tracks) = (step.cache, step.tracks);
         if cache.architecture != self.config.architecture {
             bail!(
                 "scene cache: prepared by a {:?} model, used with a {:?} model",
@@ -272,7 +374,7 @@ impl Mcmot {
                 self.config.architecture
             );
         }
-        let size = images.size();
+        let size = step.images.size();
         let expected = [cache.num_cameras, 3, cache.image_hw[0], cache.image_hw[1]];
         if size != expected {
             bail!(
@@ -289,25 +391,7 @@ impl Mcmot {
                 tracks.cylinders.size()
             );
         }
-        let device = self.device();
-        let images = images.to_kind(Kind::Float).to_device(device);
-        let images = if self.channels_last {
-            memory_format::to_channels_last(&images)
-        } else {
-            images
-        };
-        let tracks = TrackQueries {
-            embeddings: tracks.embeddings.to_kind(Kind::Float).to_device(device),
-            cylinders: tracks.cylinders.to_kind(Kind::Float).to_device(device),
-        };
-        let tracks = &tracks;
-        let features = self.backbone.forward_t(&images, train);
-        match &self.modules {
-            Modules::Global(global) => {
-                Ok(self.forward_global(global, &features, cache, tracks, train))
-            }
-            Modules::Bev(bev) => self.forward_bev(bev, &features, cache, tracks, train),
-        }
+        Ok(())
     }
 
     fn forward_global(
@@ -397,17 +481,31 @@ impl Mcmot {
         features: &Tensor,
         cache: &SceneCache,
         tracks: &TrackQueries,
+        decode: bool,
         train: bool,
     ) -> anyhow::Result<ModelOutput> {
         let grid = cache
             .bev
             .as_ref()
             .context("scene cache was prepared by a `global` model")?;
+        // The lift averages cameras in fp32 (its sampling coordinates must stay exact); the
+        // encoder and dense head convolve in the compute kind.
+        let lifted = grid.lift(features, self.config.bev().view_pooling);
         let memory = bev
             .encoder
-            .forward_t(&grid.lift(features, self.config.bev().view_pooling), train);
-        let dense = bev.head.forward(&memory);
+            .forward_t(&lifted.to_kind(self.compute_kind), train);
+        let dense = bev.head.forward(&memory).to_kind(Kind::Float);
         let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
+        if !decode {
+            return Ok(ModelOutput {
+                layers: Vec::new(),
+                embeddings: Tensor::zeros([0, self.config.d_model], (Kind::Float, memory.device())),
+                num_track_queries: 0,
+                dense: Some(dense),
+                proposals: Some(proposals),
+            });
+        }
+        let memory = memory.to_kind(Kind::Float);
         let proposal_content =
             sample_memory(&memory, &grid.bev, &proposals.cylinders.narrow(1, 0, 2));
         let mut tgt = Tensor::cat(&[tracks.embeddings.shallow_clone(), proposal_content], 0);

@@ -23,3 +23,16 @@ pub fn convert_var_store(vs: &nn::VarStore) {
         }
     });
 }
+
+/// Converts in place every variable whose name starts with one of `prefixes` to `kind`, so
+/// the modules holding them compute in it.
+pub fn convert_kind(vs: &nn::VarStore, prefixes: &[&str], kind: tch::Kind) {
+    tch::no_grad(|| {
+        for (name, mut variable) in vs.variables() {
+            if prefixes.iter().any(|p| name.starts_with(p)) && variable.is_floating_point() {
+                let converted = variable.to_kind(kind);
+                variable.set_data(&converted);
+            }
+        }
+    });
+}

@@ -36,6 +36,15 @@ impl BatchNorm2d {
         }
     }
 
+    /// Eval mode as (scale, shift) per channel, in fp32: y = x·scale + shift.
+    pub fn affine(&self) -> (Tensor, Tensor) {
+        let scale = self.weight.to_kind(tch::Kind::Float)
+            / (self.running_var.to_kind(tch::Kind::Float) + EPS).sqrt();
+        let shift = self.bias.to_kind(tch::Kind::Float)
+            - self.running_mean.to_kind(tch::Kind::Float) * &scale;
+        (scale, shift)
+    }
+
     pub fn forward_t(&self, xs: &Tensor, train: bool) -> Tensor {
         Tensor::batch_norm(
             xs,

@@ -1,4 +1,4 @@
-//! Positional encodings (DESIGN.md §7), each switchable and summed: DETR's `sine2d`, a learned
+//! Positional encodings (docs/design.md §7), each switchable and summed: DETR's `sine2d`, a learned
 //! `camera` embedding, and the `ground` encoding of each token's viewing ray.
 use super::mlp::Mlp;
 use crate::geometry::Camera;

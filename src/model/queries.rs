@@ -1,4 +1,4 @@
-//! Decoder queries (DESIGN.md §7): track queries from the previous step come first, then the
+//! Decoder queries (docs/design.md §7): track queries from the previous step come first, then the
 //! N object queries of the configured mode.
 use super::config::QueryMode;
 use tch::{nn, Device, Kind, Tensor};

@@ -1,4 +1,4 @@
-//! DETR's post-norm transformer (`global`, DESIGN.md §7) with DETR's parameter names: the encoder
+//! DETR's post-norm transformer (`global`, docs/design.md §7) with DETR's parameter names: the encoder
 //! attends over the tokens of all cameras, the decoder's queries cross-attend to all of them.
 use super::attention::MultiheadAttention;
 use super::config::ModelConfig;

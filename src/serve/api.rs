@@ -165,7 +165,7 @@ pub struct CameraBox {
     pub camera: String,
     /// Clipped to the image; absent when the cylinder is behind the camera.
     pub bbox: Option<[f64; 4]>,
-    /// In front of the camera with at least 25% of the box inside the image (DESIGN.md §5).
+    /// In front of the camera with at least 25% of the box inside the image (docs/design.md §5).
     pub visible: bool,
 }
 

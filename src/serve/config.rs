@@ -1,5 +1,6 @@
 //! `configs/serve.toml`: where to listen, which model and scenes to serve, and the limits that
 //! keep the service bounded. Every key can be overridden by an `MCMOT_SERVE_<KEY>` variable.
+use crate::model::{DeviceSpec, Precision};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -37,12 +38,26 @@ pub struct ServeConfig {
     pub image_size_policy: ImageSizePolicy,
     /// The Retry-After a client gets with a 503 for a full queue.
     pub retry_after_s: u64,
-    pub tracker_kind: TrackerKind,
-    /// Thresholds over the checkpoint's own (or DESIGN.md §9's defaults).
+    /// The association; by default the one the checkpoint's thresholds were tuned for.
+    pub tracker_kind: Option<TrackerKind>,
+    /// Thresholds over the checkpoint's own (or docs/design.md §9's defaults).
     pub det_thresh: Option<f64>,
     pub track_thresh: Option<f64>,
     pub reid_thresh: Option<f64>,
+    /// Where the model runs: `auto`, `cpu`, `cuda` or `cuda:N`.
+    pub device: DeviceSpec,
+    /// `auto` (bf16 where the hardware has it), `fp32` or `bf16`.
+    pub precision: Precision,
+    /// Timesteps of different sessions run as one model forward (1: no batching).
+    pub max_batch: usize,
+    /// How long the worker waits for more sessions' timesteps to fill a batch.
+    pub max_batch_delay_ms: u64,
 }
+
+/// Batches beyond this gain nothing on a CPU and hold every session in them back.
+pub const MAX_BATCH_LIMIT: usize = 64;
+/// A longer wait would cost more latency than any batch could save.
+pub const MAX_BATCH_DELAY_LIMIT_MS: u64 = 1000;
 
 impl Default for ServeConfig {
     fn default() -> Self {
@@ -56,10 +71,14 @@ impl Default for ServeConfig {
             max_body_bytes: 64 * 1024 * 1024,
             image_size_policy: ImageSizePolicy::Exact,
             retry_after_s: 1,
-            tracker_kind: TrackerKind::Queries,
+            tracker_kind: None,
             det_thresh: None,
             track_thresh: None,
             reid_thresh: None,
+            device: DeviceSpec::Auto,
+            precision: Precision::Auto,
+            max_batch: 8,
+            max_batch_delay_ms: 2,
         }
     }
 }
@@ -101,6 +120,19 @@ impl ServeConfig {
             if value == 0 {
                 bail!("serve config field `{field}`: must be at least 1");
             }
+        }
+        if !(1..=MAX_BATCH_LIMIT).contains(&self.max_batch) {
+            bail!(
+                "serve config field `max_batch`: must be 1 to {MAX_BATCH_LIMIT}, got {}",
+                self.max_batch
+            );
+        }
+        if self.max_batch_delay_ms > MAX_BATCH_DELAY_LIMIT_MS {
+            bail!(
+                "serve config field `max_batch_delay_ms`: must be at most \
+                 {MAX_BATCH_DELAY_LIMIT_MS}, got {}",
+                self.max_batch_delay_ms
+            );
         }
         if self.session_idle_timeout_s == 0 {
             bail!("serve config field `session_idle_timeout_s`: must be at least 1 second");
@@ -160,6 +192,32 @@ mod tests {
         assert!(format!("{err:#}").contains("queue_size"), "{err:#}");
         let err = ServeConfig::load(None, vars(&[("MCMOT_SERVE_MAX_SESSIONS", "0")])).unwrap_err();
         assert!(format!("{err:#}").contains("max_sessions"), "{err:#}");
+        for (key, value, field) in [
+            ("MCMOT_SERVE_MAX_BATCH", "0", "max_batch"),
+            ("MCMOT_SERVE_MAX_BATCH", "65", "max_batch"),
+            (
+                "MCMOT_SERVE_MAX_BATCH_DELAY_MS",
+                "1001",
+                "max_batch_delay_ms",
+            ),
+            ("MCMOT_SERVE_PRECISION", "fp16", "fp16"),
+            ("MCMOT_SERVE_DEVICE", "gpu", "gpu"),
+        ] {
+            let err = ServeConfig::load(None, vars(&[(key, value)])).unwrap_err();
+            assert!(format!("{err:#}").contains(field), "{key}={value}: {err:#}");
+        }
+        let config = ServeConfig::load(
+            None,
+            vars(&[
+                ("MCMOT_SERVE_DEVICE", "cuda:1"),
+                ("MCMOT_SERVE_PRECISION", "fp32"),
+                ("MCMOT_SERVE_MAX_BATCH", "4"),
+            ]),
+        )
+        .unwrap();
+        assert_eq!(config.device, DeviceSpec::Cuda(1));
+        assert_eq!(config.precision, Precision::Fp32);
+        assert_eq!(config.max_batch, 4);
     }
 
     #[test]

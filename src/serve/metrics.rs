@@ -14,6 +14,8 @@ pub struct Metrics {
     /// By matched route, method and status.
     pub request_seconds: HistogramVec,
     pub model_step_seconds: Histogram,
+    /// Timesteps (of different sessions) per model forward: dynamic batching at work.
+    pub batch_size: Histogram,
     pub decode_seconds: Histogram,
     pub queue_depth: IntGauge,
     pub active_sessions: IntGauge,
@@ -43,6 +45,14 @@ impl Metrics {
                 "model_step_duration_seconds",
                 "One model forward pass plus the tracker update, on the worker",
             ),
+            batch_size: Histogram::with_opts(
+                HistogramOpts::new(
+                    "batch_size",
+                    "Timesteps of different sessions run as one model forward",
+                )
+                .buckets(vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 32.0]),
+            )
+            .expect("valid histogram options"),
             decode_seconds: histogram(
                 "decode_duration_seconds",
                 "Decoding and resizing one timestep's images",
@@ -63,6 +73,7 @@ impl Metrics {
         for collector in [
             Box::new(metrics.request_seconds.clone()) as Box<dyn prometheus::core::Collector>,
             Box::new(metrics.model_step_seconds.clone()),
+            Box::new(metrics.batch_size.clone()),
             Box::new(metrics.decode_seconds.clone()),
             Box::new(metrics.queue_depth.clone()),
             Box::new(metrics.active_sessions.clone()),

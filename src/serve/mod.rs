@@ -1,4 +1,4 @@
-//! The streaming tracking service (DESIGN.md §11): sessions of calibrated cameras, one
+//! The streaming tracking service (docs/design.md §11): sessions of calibrated cameras, one
 //! timestep of frames per request, tracks kept between timesteps by one model worker thread.
 pub mod api;
 pub mod app;

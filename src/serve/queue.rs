@@ -4,6 +4,7 @@
 use super::metrics::Metrics;
 use std::collections::VecDeque;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 pub struct JobQueue<J> {
     state: Mutex<State<J>>,
@@ -84,6 +85,41 @@ impl<J> JobQueue<J> {
         }
     }
 
+    /// Up to `max` more jobs for a batch, in queue order, as long as each one at the front
+    /// `fits`; waits for them at most `delay` (Triton's `max_queue_delay`). Stops at the first
+    /// job that does not fit, which stays first, so nothing is reordered.
+    pub fn pop_batch(
+        &self,
+        max: usize,
+        delay: Duration,
+        mut fits: impl FnMut(&J) -> bool,
+    ) -> Vec<J> {
+        let deadline = Instant::now() + delay;
+        let mut batch = Vec::new();
+        let mut state = self.lock();
+        while batch.len() < max {
+            match state.jobs.front() {
+                Some(job) if fits(job) => {
+                    batch.extend(state.jobs.pop_front());
+                    self.metrics.queue_depth.set(state.jobs.len() as i64);
+                }
+                Some(_) => break,
+                None => {
+                    let now = Instant::now();
+                    if state.closed || now >= deadline {
+                        break;
+                    }
+                    state = self
+                        .available
+                        .wait_timeout(state, deadline - now)
+                        .unwrap_or_else(|poisoned| poisoned.into_inner())
+                        .0;
+                }
+            }
+        }
+        batch
+    }
+
     /// No new jobs; the worker finishes those queued, then stops.
     pub fn close(&self) {
         self.lock().closed = true;
@@ -108,5 +144,27 @@ mod tests {
         assert_eq!(queue.pop(), Some(1));
         assert_eq!(queue.pop(), Some(3));
         assert_eq!(queue.pop(), None);
+    }
+
+    #[test]
+    fn a_batch_takes_fitting_jobs_in_order_and_stops_at_the_first_misfit() {
+        let queue = JobQueue::new(8, Arc::new(Metrics::new()));
+        for job in [2, 4, 5, 6] {
+            queue.push_control(job);
+        }
+        let even = |j: &i32| j % 2 == 0;
+        assert_eq!(queue.pop_batch(8, Duration::ZERO, even), vec![2, 4]);
+        assert_eq!(queue.pop(), Some(5));
+        assert_eq!(
+            queue.pop_batch(0, Duration::from_secs(5), even),
+            Vec::<i32>::new()
+        );
+        assert_eq!(queue.pop_batch(1, Duration::ZERO, even), vec![6]);
+        // An empty queue is waited on for the delay only.
+        let start = Instant::now();
+        assert!(queue
+            .pop_batch(4, Duration::from_millis(20), even)
+            .is_empty());
+        assert!(start.elapsed() >= Duration::from_millis(20));
     }
 }

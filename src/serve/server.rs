@@ -6,7 +6,7 @@ use super::metrics::Metrics;
 use super::queue::JobQueue;
 use super::scenes::SceneCatalog;
 use super::session::Sessions;
-use super::worker::{self, Job, WorkerSettings};
+use super::worker::{self, Batching, Job, WorkerSettings};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::sync::Arc;
@@ -29,6 +29,14 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         Arc::clone(&metrics),
     ));
     let queue = Arc::new(JobQueue::new(config.queue_capacity, Arc::clone(&metrics)));
+    let device = config
+        .device
+        .resolve()
+        .context("serve config field `device`")?;
+    let compute_kind = config
+        .precision
+        .resolve(device)
+        .context("serve config field `precision`")?;
     let tracker_overrides = config.clone();
     let worker = worker::spawn(
         WorkerSettings {
@@ -36,6 +44,12 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
             tracker_kind: config.tracker_kind,
             tracker: Box::new(move |base| tracker_overrides.tracker(base)),
             torch_threads,
+            device,
+            compute_kind,
+            batching: Batching {
+                max_batch: config.max_batch,
+                max_delay: Duration::from_millis(config.max_batch_delay_ms),
+            },
         },
         Arc::clone(&queue),
         Arc::clone(&sessions),

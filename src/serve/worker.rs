@@ -8,7 +8,8 @@ use super::queue::JobQueue;
 use super::session::{Reservation, SessionRecord, Sessions};
 use crate::geometry::Camera;
 use crate::model::{checkpoint, Mcmot, SceneCache, SceneGeometry};
-use crate::track::stored_config::read_tracker_config;
+use crate::track::online::observe_batch;
+use crate::track::stored_config::{read_tracker_config, resolve_tracker_kind};
 use crate::track::{OnlineTracker, TrackerConfig, TrackerKind};
 use anyhow::{Context, Result};
 use axum::http::StatusCode;
@@ -17,7 +18,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use tch::Tensor;
 use tokio::sync::oneshot;
 
@@ -45,10 +46,43 @@ pub enum Job {
 /// Where the worker's settings come from.
 pub struct WorkerSettings {
     pub checkpoint: PathBuf,
-    pub tracker_kind: TrackerKind,
+    /// `None`: the kind the checkpoint was tuned for.
+    pub tracker_kind: Option<TrackerKind>,
     /// Applied over the checkpoint's stored thresholds.
     pub tracker: Box<dyn Fn(TrackerConfig) -> Result<TrackerConfig> + Send>,
     pub torch_threads: i32,
+    pub device: tch::Device,
+    /// What the heavy layers compute in (`Precision::resolve`).
+    pub compute_kind: tch::Kind,
+    pub batching: Batching,
+}
+
+/// Dynamic batching: up to `max_batch` queued timesteps of different sessions run as one
+/// forward, waiting at most `max_delay` for them; a lone session never waits.
+#[derive(Debug, Clone, Copy)]
+pub struct Batching {
+    pub max_batch: usize,
+    pub max_delay: Duration,
+}
+
+impl Batching {
+    pub const OFF: Batching = Batching {
+        max_batch: 1,
+        max_delay: Duration::ZERO,
+    };
+}
+
+/// One job's tracks, model milliseconds and tracker milliseconds, or its error.
+type StepAnswer = Result<(Vec<TrackView>, f64, f64), ApiError>;
+
+/// A timestep job, taken apart.
+struct StepJob {
+    session_id: String,
+    timestep: i64,
+    timestamp: Option<f64>,
+    images: Tensor,
+    decode_ms: f64,
+    reply: oneshot::Sender<Result<FrameAnswer, ApiError>>,
 }
 
 /// What the HTTP side knows about the worker.
@@ -89,6 +123,7 @@ struct WorkerSession {
 
 struct Worker {
     model: Mcmot,
+    batching: Batching,
     tracker_kind: TrackerKind,
     tracker_config: TrackerConfig,
     sessions: HashMap<String, WorkerSession>,
@@ -152,14 +187,23 @@ fn load(
     metrics: Arc<Metrics>,
 ) -> Result<Worker> {
     let path = &settings.checkpoint;
-    let model = checkpoint::load_for_inference(path, tch::Device::Cpu)
+    let model = checkpoint::load_for_inference(path, settings.device, settings.compute_kind)
         .with_context(|| format!("cannot load model {}", path.display()))?;
-    settings.tracker_kind.check_model(model.config())?;
+    let tracker_kind = resolve_tracker_kind(settings.tracker_kind, path)?;
+    tracker_kind.check_model(model.config())?;
     let tracker_config = (settings.tracker)(read_tracker_config(path)?)?;
-    tracing::info!(model = %model.config().name, checkpoint = %path.display(), "model loaded");
+    tracing::info!(
+        model = %model.config().name,
+        checkpoint = %path.display(),
+        device = ?settings.device,
+        precision = crate::model::precision::kind_name(settings.compute_kind),
+        tracker = ?tracker_kind,
+        "model loaded"
+    );
     Ok(Worker {
         model,
-        tracker_kind: settings.tracker_kind,
+        batching: settings.batching,
+        tracker_kind,
         tracker_config,
         sessions: HashMap::new(),
         registry,
@@ -191,23 +235,16 @@ impl Worker {
                     decode_ms,
                     reply,
                 } => {
-                    if reply.is_closed() {
-                        self.skip_for_gone_client();
-                        continue;
-                    }
-                    let answer =
-                        self.step(&session_id, timestep, &images)
-                            .map(|(tracks, model, track)| FrameAnswer {
-                                timestep,
-                                timestamp,
-                                tracks,
-                                timings_ms: Timings {
-                                    decode: decode_ms,
-                                    model,
-                                    track,
-                                },
-                            });
-                    let _ = reply.send(answer);
+                    let first = StepJob {
+                        session_id,
+                        timestep,
+                        timestamp,
+                        images,
+                        decode_ms,
+                        reply,
+                    };
+                    let batch = self.gather_batch(first, queue);
+                    self.run_batch(batch);
                 }
                 Job::Close { session_id } => {
                     self.sessions.remove(&session_id);
@@ -215,6 +252,88 @@ impl Worker {
             }
         }
         tracing::info!("model worker stopped");
+    }
+
+    /// `first` and the timesteps queued right behind it, one per session, in queue order.
+    /// The batch never outgrows the open sessions, so a lone session never waits.
+    fn gather_batch(&self, first: StepJob, queue: &JobQueue<Job>) -> Vec<StepJob> {
+        let max_more = self
+            .batching
+            .max_batch
+            .min(self.sessions.len())
+            .saturating_sub(1);
+        let mut in_batch = vec![first.session_id.clone()];
+        let more = queue.pop_batch(max_more, self.batching.max_delay, |job| match job {
+            Job::Step { session_id, .. } if !in_batch.contains(session_id) => {
+                in_batch.push(session_id.clone());
+                true
+            }
+            _ => false,
+        });
+        let mut batch = vec![first];
+        batch.extend(more.into_iter().map(|job| match job {
+            Job::Step {
+                session_id,
+                timestep,
+                timestamp,
+                images,
+                decode_ms,
+                reply,
+            } => StepJob {
+                session_id,
+                timestep,
+                timestamp,
+                images,
+                decode_ms,
+                reply,
+            },
+            _ => unreachable!("pop_batch takes timestep jobs only"),
+        }));
+        batch
+    }
+
+    /// Answers every job of the batch: those that can run share one model forward.
+    fn run_batch(&mut self, batch: Vec<StepJob>) {
+        let mut runnable = Vec::with_capacity(batch.len());
+        for job in batch {
+            if job.reply.is_closed() {
+                self.skip_for_gone_client();
+                continue;
+            }
+            match self.check_step(&job.session_id, job.timestep) {
+                Ok(()) => runnable.push(job),
+                Err(err) => {
+                    let _ = job.reply.send(Err(err));
+                }
+            }
+        }
+        if runnable.is_empty() {
+            return;
+        }
+        self.metrics.batch_size.observe(runnable.len() as f64);
+        match self.step_batch(&runnable) {
+            Ok(answers) => {
+                for (job, answer) in runnable.into_iter().zip(answers) {
+                    let _ = job
+                        .reply
+                        .send(answer.map(|(tracks, model, track)| FrameAnswer {
+                            timestep: job.timestep,
+                            timestamp: job.timestamp,
+                            tracks,
+                            timings_ms: Timings {
+                                decode: job.decode_ms,
+                                model,
+                                track,
+                            },
+                        }));
+                }
+            }
+            Err(err) => {
+                for job in runnable {
+                    let _ = job.reply.send(Err(err.clone()));
+                }
+            }
+        }
     }
 
     fn skip_for_gone_client(&self) {
@@ -259,52 +378,70 @@ impl Worker {
         Ok(())
     }
 
-    /// One timestep of one session: the same two moves as `OnlineTracker::step` (observe,
-    /// apply), timed apart. Any failure leaves the session as it was.
-    fn step(
-        &mut self,
-        id: &str,
-        timestep: i64,
-        images: &Tensor,
-    ) -> Result<(Vec<TrackView>, f64, f64), ApiError> {
+    /// Whether `timestep` may run for session `id` now.
+    fn check_step(&self, id: &str, timestep: i64) -> Result<(), ApiError> {
         let session = self
             .sessions
-            .get_mut(id)
+            .get(id)
             .ok_or_else(|| ApiError::session_not_found(id))?;
-        if let Some(last) = session.last_timestep {
-            if timestep <= last {
-                return Err(ApiError::new(
-                    StatusCode::CONFLICT,
-                    "timestep_not_increasing",
-                    format!("timestep {timestep} is not after the session's last timestep {last}"),
-                )
-                .with_field("timestep"));
-            }
+        match session.last_timestep {
+            Some(last) if timestep <= last => Err(ApiError::new(
+                StatusCode::CONFLICT,
+                "timestep_not_increasing",
+                format!("timestep {timestep} is not after the session's last timestep {last}"),
+            )
+            .with_field("timestep")),
+            _ => Ok(()),
         }
+    }
+
+    /// One timestep of each job's session (distinct sessions, checked), as one model forward:
+    /// the same two moves as `OnlineTracker::step` (observe, apply), timed apart. A failure of
+    /// the forward leaves every session as it was, and a failed tracker update its own session.
+    /// Per job: tracks, model ms, tracker ms.
+    fn step_batch(&mut self, jobs: &[StepJob]) -> Result<Vec<StepAnswer>, ApiError> {
         let start = Instant::now();
-        let observation = session
-            .tracker
-            .observe(&self.model, images, &session.cache)
-            .map_err(|e| ApiError::internal(format!("model step failed: {e:#}")))?;
-        session
-            .tracker
-            .apply(&observation)
-            .map_err(|e| ApiError::internal(format!("tracker update failed: {e:#}")))?;
-        let model_elapsed = start.elapsed();
-        self.metrics
-            .model_step_seconds
-            .observe(model_elapsed.as_secs_f64());
-        session.last_timestep = Some(timestep);
-        let track_start = Instant::now();
-        let tracks: Vec<TrackView> = session
-            .tracker
-            .tracks()
-            .into_iter()
-            .map(|t| TrackView::new(t, &session.cameras))
-            .collect();
-        let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
-        self.registry.publish(id, timestep, tracks.clone());
-        Ok((tracks, model_elapsed.as_secs_f64() * 1e3, track_ms))
+        let observations = {
+            let inputs: Vec<_> = jobs
+                .iter()
+                .map(|job| {
+                    let session = &self.sessions[&job.session_id];
+                    (&session.tracker, &job.images, &session.cache)
+                })
+                .collect();
+            observe_batch(&self.model, &inputs)
+                .map_err(|e| ApiError::internal(format!("model step failed: {e:#}")))?
+        };
+        let model_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut answers = Vec::with_capacity(jobs.len());
+        for (job, observation) in jobs.iter().zip(&observations) {
+            let track_start = Instant::now();
+            let session = self
+                .sessions
+                .get_mut(&job.session_id)
+                .expect("checked sessions stay open within a batch");
+            if let Err(e) = session.tracker.apply(observation) {
+                answers.push(Err(ApiError::internal(format!(
+                    "tracker update failed: {e:#}"
+                ))));
+                continue;
+            }
+            session.last_timestep = Some(job.timestep);
+            let tracks: Vec<TrackView> = session
+                .tracker
+                .tracks()
+                .into_iter()
+                .map(|t| TrackView::new(t, &session.cameras))
+                .collect();
+            let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
+            self.metrics
+                .model_step_seconds
+                .observe((model_ms + track_ms) / 1e3);
+            self.registry
+                .publish(&job.session_id, job.timestep, tracks.clone());
+            answers.push(Ok((tracks, model_ms, track_ms)));
+        }
+        Ok(answers)
     }
 }
 
@@ -321,6 +458,7 @@ mod tests {
         let config = ModelConfig::from_file(&root.join("configs/model/tiny-bev.toml")).unwrap();
         Worker {
             model: Mcmot::new(config, tch::Device::Cpu).unwrap(),
+            batching: Batching::OFF,
             tracker_kind: TrackerKind::Queries,
             tracker_config: TrackerConfig::default(),
             sessions: HashMap::new(),
@@ -343,6 +481,101 @@ mod tests {
             reply,
         };
         (job, answer)
+    }
+
+    /// Queues the opening of session `id` on two WILDTRACK cameras at the tiny model's size.
+    fn open(
+        queue: &JobQueue<Job>,
+        registry: &Arc<Sessions>,
+        id: &str,
+    ) -> oneshot::Receiver<Result<(), ApiError>> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let scene = SceneConfig::read(&root.join("configs/scenes/wildtrack.toml")).unwrap();
+        let cameras: Vec<Camera> = scene
+            .load_cameras(&scene.calibration_root().unwrap())
+            .unwrap()[..2]
+            .iter()
+            .map(|c| c.scaled_to(96, 64))
+            .collect();
+        let a = scene.area;
+        let (reply, opened) = oneshot::channel();
+        queue.push_control(Job::Open {
+            record: SessionRecord::new(id.into(), None, cameras),
+            area: [a.xmin, a.xmax, a.ymin, a.ymax],
+            reservation: registry.reserve().unwrap(),
+            reply,
+        });
+        opened
+    }
+
+    /// Every answer of a run of the worker over a queue of two sessions' timesteps, in order.
+    /// The model's weights are copied from `weights`: torch's seed is shared by every test
+    /// thread, so two seeded inits need not agree.
+    fn answers_with(
+        batching: Batching,
+        weights: &tch::nn::VarStore,
+    ) -> (Vec<Result<FrameAnswer, ApiError>>, Arc<Metrics>) {
+        let metrics = Arc::new(Metrics::new());
+        let registry = Arc::new(Sessions::new(
+            4,
+            Duration::from_secs(60),
+            Arc::clone(&metrics),
+        ));
+        let queue = JobQueue::new(8, Arc::clone(&metrics));
+        let opened = [open(&queue, &registry, "a"), open(&queue, &registry, "b")];
+        let mut answers = Vec::new();
+        // b's second timestep 0 must be refused; a's timestep 1 waits behind a's timestep 0.
+        for (id, timestep) in [("a", 0), ("b", 0), ("a", 1), ("b", 0), ("b", 1)] {
+            let (job, answer) = step(id, timestep);
+            queue.push_control(job);
+            answers.push(answer);
+        }
+        queue.close();
+        let mut worker = tiny_worker(Arc::clone(&registry), Arc::clone(&metrics));
+        worker.model.var_store_mut().copy(weights).unwrap();
+        worker.batching = batching;
+        worker.run(&queue);
+        for o in opened {
+            o.blocking_recv().unwrap().unwrap();
+        }
+        let answers = answers
+            .into_iter()
+            .map(|a| a.blocking_recv().unwrap())
+            .collect();
+        (answers, metrics)
+    }
+
+    #[test]
+    fn queued_timesteps_of_different_sessions_run_as_one_batch_with_the_same_answers() {
+        let batching = Batching {
+            max_batch: 8,
+            max_delay: Duration::ZERO,
+        };
+        let weights = tiny_worker(
+            Arc::new(Sessions::new(
+                1,
+                Duration::from_secs(1),
+                Arc::new(Metrics::new()),
+            )),
+            Arc::new(Metrics::new()),
+        )
+        .model;
+        let (batched, metrics) = answers_with(batching, weights.var_store());
+        let (alone, _) = answers_with(Batching::OFF, weights.var_store());
+        for (i, (b, a)) in batched.iter().zip(&alone).enumerate() {
+            match (b, a) {
+                (Ok(b), Ok(a)) => {
+                    assert_eq!(b.timestep, a.timestep);
+                    assert_eq!(b.tracks, a.tracks, "answer {i}");
+                }
+                (Err(b), Err(a)) => assert_eq!(b, a),
+                _ => panic!("answer {i}: batched {b:?}, alone {a:?}"),
+            }
+        }
+        assert!(batched[3].is_err(), "a repeated timestep is refused");
+        // [a0, b0], then [a1] (a's next step never joins a's own batch), then [b1].
+        assert_eq!(metrics.batch_size.get_sample_count(), 3);
+        assert_eq!(metrics.batch_size.get_sample_sum(), 4.0);
     }
 
     #[test]

@@ -21,7 +21,7 @@ pub struct SynthConfig {
     /// Increment of the frame number between two rendered frames.
     pub frame_step: u32,
     /// A box is annotated in a view only if at least this share of the person's in-image
-    /// silhouette survives occlusion (DESIGN.md §6).
+    /// silhouette survives occlusion (docs/design.md §6).
     pub min_visible_silhouette: f64,
     /// A new site look (ground, walls, props) every this many frames; one look when `None`.
     /// A model trained on one look learns that look: many make it learn people.

@@ -1,4 +1,4 @@
-//! Synthetic scenes (DESIGN.md §6): a crowd walking through a calibrated scene, rendered
+//! Synthetic scenes (docs/design.md §6): a crowd walking through a calibrated scene, rendered
 //! with real occlusion into a dataset in the WILDTRACK format.
 pub mod appearance;
 pub mod background;

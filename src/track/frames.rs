@@ -21,7 +21,7 @@ pub fn resize_for_model(image: &RgbImage, width: u32, height: u32) -> Result<Rgb
     Ok(resized)
 }
 
-/// Resizes where needed (the calibration is scaled the same way, DESIGN.md §4) and stacks.
+/// Resizes where needed (the calibration is scaled the same way, docs/design.md §4) and stacks.
 pub fn to_model_input(images: &[RgbImage], width: u32, height: u32) -> Result<Tensor> {
     Ok(to_model_bytes(images, width, height)?.to_kind(Kind::Float) / 255.0)
 }

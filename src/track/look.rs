@@ -2,7 +2,7 @@
 //! that sees them unhidden. SORT on the heatmap compares looks when it associates, so two
 //! people who cross or walk close keep their own ids (DeepSORT's appearance cue, with colours
 //! where DeepSORT has a learned embedding: the model's own embeddings do not tell people
-//! apart, models/README.md).
+//! apart, docs/experiments.md).
 use crate::geometry::{BBox, Camera, Cylinder};
 use anyhow::{bail, Result};
 use nalgebra::Point3;

@@ -1,4 +1,4 @@
-//! Online tracking in BEV (DESIGN.md §9): the track-query state machine shared verbatim by
+//! Online tracking in BEV (docs/design.md §9): the track-query state machine shared verbatim by
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
 pub mod frames;
 pub mod kalman;

@@ -5,7 +5,7 @@ use super::look::{looks, Frames};
 use super::{QueryOutput, SortConfig, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
-use crate::model::mcmot::{Mcmot, ModelOutput};
+use crate::model::mcmot::{Mcmot, ModelOutput, StepInput};
 use crate::model::queries::TrackQueries;
 use crate::model::scene::SceneCache;
 use anyhow::{bail, Context, Result};
@@ -132,26 +132,13 @@ impl OnlineTracker {
         images: &Tensor,
         cache: &SceneCache,
     ) -> Result<Observation> {
-        let queries = self.track_queries(model);
-        let output = tch::no_grad(|| model.forward(images, cache, &queries, false))?;
-        let peaks = match self.association {
-            Association::SortHeatmap(_) => {
-                let mut peaks = proposal_outputs(&output, &self.codec)?;
-                let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
-                let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
-                let frames = Frames::from_tensor(images)?;
-                for (peak, look) in
-                    peaks
-                        .iter_mut()
-                        .zip(looks(&cylinders, &scores, &frames, &cache.cameras)?)
-                {
-                    peak.look = look;
-                }
-                peaks
-            }
-            Association::Queries(_) | Association::Sort(_) => Vec::new(),
-        };
-        Ok(Observation { output, peaks })
+        let mut observations = observe_batch(model, &[(self, images, cache)])?;
+        Ok(observations.pop().expect("one observation per session"))
+    }
+
+    /// Whether this association reads the decoder's queries (SORT on the heatmap does not).
+    fn reads_decoder(&self) -> bool {
+        !matches!(self.association, Association::SortHeatmap(_))
     }
 
     /// Whether the model's input depends on this tracker's state (its track queries).
@@ -162,14 +149,79 @@ impl OnlineTracker {
     /// Hands an observation (made for this tracker's current track queries) to the tracker.
     pub fn apply(&mut self, observation: &Observation) -> Result<()> {
         let output = &observation.output;
-        let outputs = query_outputs(output, &self.codec);
-        let (track_outputs, object_outputs) = outputs.split_at(output.num_track_queries as usize);
+        let tracks = output.num_track_queries as usize;
         match &mut self.association {
-            Association::Queries(t) => t.update(track_outputs, object_outputs),
-            Association::Sort(t) => t.update(object_outputs),
+            Association::Queries(t) => {
+                let outputs = query_outputs(output, &self.codec);
+                let (track_outputs, object_outputs) = outputs.split_at(tracks);
+                t.update(track_outputs, object_outputs)
+            }
+            Association::Sort(t) => t.update(&query_outputs(output, &self.codec)[tracks..]),
+            // The heatmap's peaks only: this observation has no decoder output.
             Association::SortHeatmap(t) => t.update(&observation.peaks),
         }
     }
+}
+
+/// One timestep of several sessions (tracker, images [V, 3, H, W], scene cache) as one model
+/// forward (`Mcmot::forward_batch`); each observation equals that session's `observe`.
+pub fn observe_batch(
+    model: &Mcmot,
+    sessions: &[(&OnlineTracker, &Tensor, &SceneCache)],
+) -> Result<Vec<Observation>> {
+    let queries: Vec<TrackQueries> = sessions
+        .iter()
+        .map(|(tracker, _, _)| tracker.track_queries(model))
+        .collect();
+    let steps: Vec<StepInput<'_>> = sessions
+        .iter()
+        .zip(&queries)
+        .map(|((tracker, images, cache), tracks)| StepInput {
+            images,
+            cache,
+            tracks,
+            decode: tracker.reads_decoder(),
+        })
+        .collect();
+    let start = std::time::Instant::now();
+    let outputs = tch::no_grad(|| model.forward_batch(&steps, false))?;
+    let forward_ms = start.elapsed().as_secs_f64() * 1e3;
+    let observations = sessions
+        .iter()
+        .zip(outputs)
+        .map(|((tracker, images, cache), output)| {
+            let peaks = match tracker.association {
+                Association::SortHeatmap(_) => {
+                    heatmap_peaks(&output, &tracker.codec, images, cache)?
+                }
+                Association::Queries(_) | Association::Sort(_) => Vec::new(),
+            };
+            Ok(Observation { output, peaks })
+        })
+        .collect();
+    let looks_ms = start.elapsed().as_secs_f64() * 1e3 - forward_ms;
+    tracing::debug!(sessions = sessions.len(), forward_ms, looks_ms, "observed");
+    observations
+}
+
+/// The heatmap's peaks as detections, each with its look in this timestep's images.
+fn heatmap_peaks(
+    output: &ModelOutput,
+    codec: &CylinderCodec,
+    images: &Tensor,
+    cache: &SceneCache,
+) -> Result<Vec<QueryOutput>> {
+    let mut peaks = proposal_outputs(output, codec)?;
+    let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
+    let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
+    let frames = Frames::from_tensor(images)?;
+    for (peak, look) in peaks
+        .iter_mut()
+        .zip(looks(&cylinders, &scores, &frames, &cache.cameras)?)
+    {
+        peak.look = look;
+    }
+    Ok(peaks)
 }
 
 /// What the association sees of one timestep.

@@ -1,4 +1,4 @@
-//! Trackformer's state machine on the ground plane (DESIGN.md §9). Per timestep the model
+//! Trackformer's state machine on the ground plane (docs/design.md §9). Per timestep the model
 //! scores every track query (active and inactive tracks) and every object query; this file
 //! decides which tracks stay, which sleep, which wake up, and which detections start new ids.
 use super::look::Look;

@@ -1,4 +1,4 @@
-//! The set criterion (DESIGN.md §8): per decoder layer, cross-entropy with the no-object class
+//! The set criterion (docs/design.md §8): per decoder layer, cross-entropy with the no-object class
 //! weighted by `eos_coef` and L1 on matched normalized cylinders, normalized by the number of
 //! objects; for `bev` also the CenterNet focal loss on the heatmap and L1 on its offset,
 //! height and radius maps at the foot cells.

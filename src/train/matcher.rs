@@ -1,4 +1,4 @@
-//! DETR's Hungarian matcher (DESIGN.md §8): cost = w_cls·(−p(person)) + w_L1·‖Δ cylinder‖₁ on
+//! DETR's Hungarian matcher (docs/design.md §8): cost = w_cls·(−p(person)) + w_L1·‖Δ cylinder‖₁ on
 //! normalized cylinders, solved as a rectangular linear sum assignment (SciPy's algorithm).
 use anyhow::{anyhow, Result};
 use serde::{Deserialize, Serialize};

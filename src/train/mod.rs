@@ -1,4 +1,4 @@
-//! Training (DESIGN.md §8): matcher, set criterion with the dense BEV losses, Trackformer's
+//! Training (docs/design.md §8): matcher, set criterion with the dense BEV losses, Trackformer's
 //! track-query sampling, AdamW with parameter groups, and the loop.
 pub mod config;
 pub mod criterion;

@@ -1,4 +1,4 @@
-//! AdamW over named parameter groups (DESIGN.md §8). Hand-written rather than tch's
+//! AdamW over named parameter groups (docs/design.md §8). Hand-written rather than tch's
 //! optimizer because resuming must restore the moment estimates, which tch does not expose.
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};

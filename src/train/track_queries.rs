@@ -1,4 +1,4 @@
-//! Trackformer's track-query training (DESIGN.md §8): a previous frame run without gradient
+//! Trackformer's track-query training (docs/design.md §8): a previous frame run without gradient
 //! gives the track queries, with false negatives dropped and false positives added; the
 //! current frame is then matched in three parts.
 use super::config::TrackQueryConfig;

@@ -1,4 +1,4 @@
-//! The training loop (DESIGN.md §8): sample a timestep (and, for track queries, an earlier
+//! The training loop (docs/design.md §8): sample a timestep (and, for track queries, an earlier
 //! one), run the model, the three-part matching and the set + dense losses, accumulate over a
 //! batch, step AdamW; validate by tracking the validation frames and scoring them; keep the
 //! latest and the best checkpoint and everything needed to resume.
@@ -47,6 +47,8 @@ pub struct TrainOptions {
     /// Cameras to train on (ids); all when `None`.
     pub cameras: Option<Vec<String>>,
     pub progress: bool,
+    /// Where the model and its inputs live (`DeviceSpec::resolve`).
+    pub device: Device,
 }
 
 /// What survives a stop: where the run is and the best validation so far.
@@ -99,7 +101,7 @@ impl Trainer {
             .check_model(&model_config)
             .context("training config field `validation_tracker`")?;
         tch::manual_seed(config.seed as i64);
-        let model = Mcmot::new(model_config, Device::Cpu)?;
+        let model = Mcmot::new(model_config, options.device)?;
         if let Some(init) = config.init_checkpoint() {
             load_exact(&model, &init).context("training config field `init`")?;
         }
@@ -167,7 +169,7 @@ impl Trainer {
             // Copied because `frame_images` needs `&mut self`.
             let previous = self.dataset.split(Split::Train)[index - gap].clone();
             let images = self.frame_images(previous.frame)?;
-            let empty = TrackQueries::empty(d, Device::Cpu);
+            let empty = TrackQueries::empty(d, self.model.device());
             let output = tch::no_grad(|| self.model.forward(&images, &self.cache, &empty, false))?;
             sample_track_queries(
                 &output,
@@ -178,7 +180,7 @@ impl Trainer {
             )?
         } else {
             SampledTracks {
-                queries: TrackQueries::empty(d, Device::Cpu),
+                queries: TrackQueries::empty(d, self.model.device()),
                 ids: Vec::new(),
             }
         };
@@ -189,9 +191,11 @@ impl Trainer {
             .forward(&images, &self.cache, &sampled.queries, true)?;
         let targets = self.targets(&current);
         let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
-        let target_tensor = Tensor::from_slice(&target_rows).view([targets.len() as i64, 4]);
+        let target_tensor = Tensor::from_slice(&target_rows)
+            .view([targets.len() as i64, 4])
+            .to_device(self.model.device());
         let num_objects = (targets.len() as f64).max(1.0);
-        let zero = || Tensor::zeros([], (Kind::Float, Device::Cpu));
+        let zero = || Tensor::zeros([], (Kind::Float, self.model.device()));
         let (mut ce, mut l1) = (zero(), zero());
         for layer in &output.layers {
             let assignment = assign_targets(layer, &sampled.ids, &targets, &self.config.matcher)?;
@@ -247,7 +251,12 @@ impl Trainer {
     }
 
     fn save_state(&self, optimizer: &AdamW, state: &RunState) -> Result<()> {
-        save_with_tracker(&self.model, &state.tracker, &self.out.join(LATEST))?;
+        save_with_tracker(
+            &self.model,
+            &state.tracker,
+            self.config.validation_tracker,
+            &self.out.join(LATEST),
+        )?;
         write_tensors(
             &self.out.join(OPTIMIZER_STATE),
             &optimizer.state_tensors(),
@@ -360,7 +369,12 @@ impl Trainer {
                 ));
                 if idf1 > state.best_idf1 {
                     state.best_idf1 = idf1;
-                    save_with_tracker(&self.model, &state.tracker, &self.out.join(BEST))?;
+                    save_with_tracker(
+                        &self.model,
+                        &state.tracker,
+                        self.config.validation_tracker,
+                        &self.out.join(BEST),
+                    )?;
                 }
                 validations.push(validation);
                 self.save_state(&optimizer, &state)?;
@@ -375,7 +389,7 @@ impl Trainer {
     }
 
     /// Loads the checkpoint at `path` (the best one), chooses `det_thresh` for it on the
-    /// validation frames (DESIGN.md §7: early in training every query may fire at 0.5) and
+    /// validation frames (docs/design.md §7: early in training every query may fire at 0.5) and
     /// stores that in the checkpoint.
     pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
         load_exact(&self.model, path)?;
@@ -393,7 +407,7 @@ impl Trainer {
             self.validate(tracker, &truth)
         })?
         .map_or(self.config.tracker, |best| best.config);
-        save_with_tracker(&self.model, &chosen, path)?;
+        save_with_tracker(&self.model, &chosen, self.config.validation_tracker, path)?;
         Ok(chosen)
     }
 }
