@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod eval;
 pub mod geometry;
 pub mod model;
+pub mod perturb;
 pub mod serve;
 pub mod synth;
 pub mod track;

@@ -9,6 +9,7 @@ pub mod init;
 pub mod inspect;
 pub mod metrics;
 pub mod model_info;
+pub mod perturb;
 pub mod replay;
 pub mod serve;
 pub mod synth;
@@ -64,6 +65,9 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Stream a dataset through a running service; writes the files `mcmot track` writes.
     Replay(replay::ReplayArgs),
+    /// Copy a dataset with seeded per-camera image perturbations, dead cameras or a jittered
+    /// calibration (the robustness suite's scenarios).
+    Perturb(perturb::PerturbArgs),
 }
 
 pub fn run(command: Command) -> anyhow::Result<()> {
@@ -82,6 +86,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Serve(args) => serve::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Perturb(args) => perturb::run(args),
     }
 }
 
