@@ -1,5 +1,6 @@
 //! A training recipe (`configs/train/*.toml`): which model, the optimizer, the losses, the
 //! track-query sampling and how often to validate.
+use super::augment::AugmentConfig;
 use super::criterion::LossWeights;
 use super::matcher::MatcherWeights;
 use super::optimizer::OptimizerConfig;
@@ -64,6 +65,9 @@ pub struct TrainConfig {
     pub matcher: MatcherWeights,
     #[serde(default)]
     pub track_queries: TrackQueryConfig,
+    /// Per-camera image augmentation of every training sample (off by default).
+    #[serde(default)]
+    pub augment: AugmentConfig,
     #[serde(default)]
     pub tracker: TrackerConfig,
     /// The association validation tracks with: pick the best checkpoint by the tracker that
@@ -111,6 +115,10 @@ impl TrainConfig {
             .tracker
             .validate()
             .with_context(|| file.display().to_string())?;
+        config
+            .augment
+            .validate()
+            .with_context(|| format!("training config {}", file.display()))?;
         Ok(config)
     }
 

@@ -1,5 +1,6 @@
 //! Training (docs/design.md §8): matcher, set criterion with the dense BEV losses, Trackformer's
 //! track-query sampling, AdamW with parameter groups, and the loop.
+pub mod augment;
 pub mod config;
 pub mod criterion;
 pub mod curves;

@@ -169,6 +169,7 @@ impl Trainer {
             // Copied because `frame_images` needs `&mut self`.
             let previous = self.dataset.split(Split::Train)[index - gap].clone();
             let images = self.frame_images(previous.frame)?;
+            let images = self.config.augment.apply(&images, rng)?;
             let empty = TrackQueries::empty(d, self.model.device());
             let output = tch::no_grad(|| self.model.forward(&images, &self.cache, &empty, false))?;
             sample_track_queries(
@@ -186,6 +187,7 @@ impl Trainer {
         };
         let current = self.dataset.split(Split::Train)[index].clone();
         let images = self.frame_images(current.frame)?;
+        let images = self.config.augment.apply(&images, rng)?;
         let output = self
             .model
             .forward(&images, &self.cache, &sampled.queries, true)?;
