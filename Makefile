@@ -48,7 +48,7 @@ train-default: build
 
 # Our model vs PyTorch eager, the matmul peak, decode and HTTP end to end: one table.
 bench: build $(BENCH_STAMP)
-	$(BIN) bench
+	$(BIN) bench --model models/default.safetensors
 
 fmt:
 	cargo fmt
