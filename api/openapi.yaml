@@ -41,6 +41,7 @@ paths:
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
         '422': { $ref: '#/components/responses/Unprocessable' }
         '429': { $ref: '#/components/responses/TooManySessions' }
+        '500': { $ref: '#/components/responses/WorkerFailed' }
         '503': { $ref: '#/components/responses/Unavailable' }
     get:
       operationId: listSessions
@@ -120,6 +121,7 @@ paths:
         '413': { $ref: '#/components/responses/PayloadTooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
         '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/WorkerFailed' }
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/sessions/{id}/tracks:
     parameters:
@@ -149,7 +151,7 @@ paths:
   /healthz:
     get:
       operationId: health
-      summary: The process is up.
+      summary: The process is up and its model worker is running.
       responses:
         '200':
           description: Up.
@@ -157,10 +159,11 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Health'
+        '503': { $ref: '#/components/responses/Unavailable' }
   /readyz:
     get:
       operationId: readiness
-      summary: The model is loaded and its worker is running.
+      summary: The model is loaded, its worker is running and the server is not draining (503 after SIGTERM).
       responses:
         '200':
           description: Ready.
@@ -237,8 +240,13 @@ components:
       content:
         application/json:
           schema: { $ref: '#/components/schemas/Error' }
+    WorkerFailed:
+      description: The model worker failed on this request (`worker_failed`); the sessions in it were closed.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/Error' }
     Unavailable:
-      description: The model queue is full (retry after `Retry-After` seconds), or the worker is down.
+      description: The model queue is full or the decoders are busy (retry after `Retry-After` seconds), the worker is down, or the server is draining.
       headers:
         Retry-After:
           description: Seconds to wait before retrying; sent when the queue is full.
@@ -261,7 +269,7 @@ components:
             code:
               type: string
               description: Stable and machine-readable, e.g. `timestep_not_increasing`.
-              examples: [session_not_found, queue_full, image_size_mismatch]
+              examples: [session_not_found, queue_full, decoders_busy, image_size_mismatch, area_too_large, too_many_cameras, too_many_pixels, area_not_seen, worker_failed, draining]
             message:
               type: string
             field:

@@ -413,13 +413,14 @@ fn server_starts_with_the_deployment_environment_and_no_service_looks_like_confi
         http["containerPort"].as_u64().unwrap()
     );
     assert!(config.listen.ip().is_unspecified(), "{}", config.listen);
-    // What the name `mcmot-serve` would have done.
+    // A Service named `mcmot-serve` injects MCMOT_SERVE_SERVICE_HOST and friends: the server
+    // skips variables that are no config key (with a warning), so it still starts.
     let named_like_the_server: Value = serde_yaml::from_str(
         "metadata: {name: mcmot-serve}\nspec: {ports: [{name: http, port: 80}]}",
     )
     .unwrap();
-    let err = serve_config(service_link_variables(&named_like_the_server)).unwrap_err();
-    assert!(format!("{err:#}").contains("unknown field"), "{err:#}");
+    let config = serve_config(service_link_variables(&named_like_the_server)).unwrap();
+    assert_eq!(config, serve_config(Vec::new()).unwrap());
 }
 
 #[test]

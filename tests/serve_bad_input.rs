@@ -196,6 +196,19 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         "invalid_image",
         Some("C1"),
     );
+    let mut half_jpeg = jpeg(96, 64);
+    half_jpeg.truncate(half_jpeg.len() / 2);
+    let request = suite
+        .frames(&session)
+        .multipart(form(&next, &[part("C1", half_jpeg), c5.clone()]));
+    suite.case(
+        "the first half of a JPEG",
+        FRAMES_OP,
+        request,
+        422,
+        "invalid_image",
+        Some("C1"),
+    );
     let mut corrupt_png = c1.1.clone();
     corrupt_png.truncate(c1.1.len() / 2);
     let request = suite
@@ -511,6 +524,89 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         "invalid_calibration",
         Some("cameras[0].tvec"),
     );
+
+    // Hostile sessions: each would have crashed, hung or exhausted the server.
+    let area = |xmin: f64, xmax: f64, ymin: f64, ymax: f64| {
+        let mut body = inline.clone();
+        body["area"] = json!({"xmin": xmin, "xmax": xmax, "ymin": ymin, "ymax": ymax});
+        body
+    };
+    for (name, body, code) in [
+        ("a 1e6 m area", area(0.0, 1e6, 0.0, 1e6), "area_too_large"),
+        ("a 3e8 m area", area(-3e8, 3e8, 0.0, 1.0), "area_too_large"),
+        // 200 m is within max_area_m, but 400 x 400 cells of 0.5 m are too many.
+        (
+            "a 200 m area",
+            area(0.0, 200.0, 0.0, 200.0),
+            "area_too_large",
+        ),
+        (
+            "an area no camera sees",
+            area(5000.0, 5010.0, 5000.0, 5010.0),
+            "area_not_seen",
+        ),
+    ] {
+        let field = if code == "area_not_seen" {
+            "cameras"
+        } else {
+            "area"
+        };
+        let request = suite.sessions().json(&body);
+        suite.case(name, CREATE_OP, request, 422, code, Some(field));
+    }
+    for (name, edit, field) in [
+        (
+            "an 11000x11000 camera",
+            Box::new(|c: &mut Value| {
+                c["width"] = json!(11000);
+                c["height"] = json!(11000);
+            }) as Box<dyn Fn(&mut Value)>,
+            "cameras[0].width",
+        ),
+        (
+            "a rotation vector of 1e200",
+            Box::new(|c: &mut Value| c["rvec"] = json!([1e200, 1e200, 1e200])),
+            "cameras[0].rvec",
+        ),
+        (
+            "a focal length of 1e300",
+            Box::new(|c: &mut Value| c["K"][0][0] = json!(1e300)),
+            "cameras[0].K",
+        ),
+        (
+            "a principal point far outside the image",
+            Box::new(|c: &mut Value| c["K"][1][2] = json!(-1e5)),
+            "cameras[0].K",
+        ),
+    ] {
+        let request = suite.sessions().json(&with_camera(&inline, edit));
+        suite.case(
+            name,
+            CREATE_OP,
+            request,
+            422,
+            "invalid_calibration",
+            Some(field),
+        );
+    }
+    let mut many = inline.clone();
+    let first = many["cameras"][0].clone();
+    many["cameras"] = json!((0..17)
+        .map(|i| {
+            let mut c = first.clone();
+            c["id"] = json!(format!("X{i}"));
+            c
+        })
+        .collect::<Vec<_>>());
+    let request = suite.sessions().json(&many);
+    suite.case(
+        "17 cameras",
+        CREATE_OP,
+        request,
+        422,
+        "too_many_cameras",
+        Some("cameras"),
+    );
     let request = suite
         .sessions()
         .json(&with_camera(&inline, |c| c["K"][1][1] = json!(0.0)));
@@ -697,6 +793,15 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         .unwrap();
     assert!(
         metrics.contains("mcmot_rejected_requests_total{reason=\"timestep_not_increasing\"} 2"),
+        "{metrics}"
+    );
+    // Five timesteps were answered with tracks; every rejection left the count alone.
+    assert!(metrics.contains("mcmot_timesteps_total 5"), "{metrics}");
+    assert!(
+        metrics.contains(&format!(
+            "mcmot_build_info{{version=\"{}\"}} 1",
+            env!("CARGO_PKG_VERSION")
+        )),
         "{metrics}"
     );
 }

@@ -19,9 +19,27 @@ fn resident_kib(pid: u32) -> u64 {
 
 #[test]
 fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answered() {
+    flood(
+        &[("queue_capacity", "1"), ("max_concurrent_decodes", "64")],
+        "queue_full",
+    );
+}
+
+#[test]
+fn busy_decoders_answer_503_with_retry_after_and_every_accepted_request_is_answered() {
+    flood(
+        &[("queue_capacity", "64"), ("max_concurrent_decodes", "1")],
+        "decoders_busy",
+    );
+}
+
+/// Every client posts all its timesteps, retrying each 503 (which must be `refusal`).
+fn flood(settings: &[(&str, &str)], refusal: &str) {
     let fixture = Fixture::new();
     let dataset = fixture.dataset();
-    let server = fixture.serve(&[("queue_capacity", "1"), ("retry_after_s", "1")]);
+    let mut settings = settings.to_vec();
+    settings.push(("retry_after_s", "1"));
+    let server = fixture.serve(&settings);
     let client = client();
     let url = server.url.clone();
     let sessions: Vec<String> = (0..CLIENTS)
@@ -63,7 +81,7 @@ fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answe
                                     break;
                                 }
                                 503 => {
-                                    assert_eq!(error_of(&body).0, "queue_full");
+                                    assert_eq!(error_of(&body).0, refusal);
                                     assert_eq!(retry_after.as_deref(), Some("1"));
                                     refused += 1;
                                     // The test retries sooner than Retry-After asks, to keep it short.
@@ -82,7 +100,7 @@ fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answe
 
     assert!(
         refused > 0,
-        "{CLIENTS} clients against a queue of one were never refused"
+        "{CLIENTS} clients against a limit of one were never refused"
     );
     for session in &sessions {
         let (_, info) = get_json(&client, &format!("{url}/v1/sessions/{session}"));
@@ -104,7 +122,7 @@ fn a_full_queue_answers_503_with_retry_after_and_every_accepted_request_is_answe
         .unwrap();
     assert!(
         metrics.contains(&format!(
-            "mcmot_rejected_requests_total{{reason=\"queue_full\"}} {refused}"
+            "mcmot_rejected_requests_total{{reason=\"{refusal}\"}} {refused}"
         )),
         "{metrics}"
     );

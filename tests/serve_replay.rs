@@ -204,3 +204,36 @@ fn sigterm_during_a_replay_answers_requests_in_flight_and_exits_0() {
         "the replay hung"
     );
 }
+
+#[test]
+fn a_request_that_outlives_the_shutdown_deadline_does_not_hold_the_server() {
+    let fixture = Fixture::new();
+    let dataset = fixture.dataset();
+    let server = fixture.serve(&[("shutdown_timeout_s", "1")]);
+    let client = client();
+    let session = open_session(&client, &server.url, &inline_session(&dataset));
+    // A request whose body never comes: the server is reading it when the signal arrives.
+    let host = server.url.trim_start_matches("http://").to_owned();
+    let mut stream = TcpStream::connect(&host).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(60)))
+        .unwrap();
+    let frame = dataset.frames[0].frame;
+    let (head, _) = multipart_request(&host, &session, frame, &frame_images(&dataset, frame));
+    stream.write_all(&head).unwrap();
+    let mut interim = [0u8; 25];
+    stream.read_exact(&mut interim).unwrap();
+    assert!(interim.starts_with(b"HTTP/1.1 100 Continue"));
+    let signalled = Instant::now();
+    server.terminate();
+    let status = server.wait_exit();
+    let waited = signalled.elapsed();
+    assert!(
+        !status.success(),
+        "exiting with a request unanswered is a failure: {status}"
+    );
+    assert!(
+        waited >= Duration::from_secs(1) && waited < Duration::from_secs(30),
+        "exited {waited:?} after the signal, with a 1 s deadline"
+    );
+}

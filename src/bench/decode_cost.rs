@@ -3,12 +3,18 @@
 use super::timing::Timings;
 use crate::geometry::Camera;
 use crate::serve::config::ImageSizePolicy;
-use crate::serve::decode::decode_timestep;
+use crate::serve::decode::{decode_timestep, DecodeLimits};
 use anyhow::{bail, Context, Result};
 use axum::body::Bytes;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+
+/// The bench decodes whatever frames it is given.
+const UNLIMITED: DecodeLimits = DecodeLimits {
+    max_image_pixels: u64::MAX,
+    max_request_pixels: u64::MAX,
+};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct DecodeCost {
@@ -49,8 +55,14 @@ pub fn measure(
         .map(|i| placeholder_camera(i, width, height))
         .collect::<Result<Vec<_>>>()?;
     let decode = |cameras: &[Camera], images: &[Bytes]| {
-        decode_timestep(cameras, images, ImageSizePolicy::Resize, model_size)
-            .map_err(|e| anyhow::anyhow!("{}", e.message))
+        decode_timestep(
+            cameras,
+            images,
+            ImageSizePolicy::Resize,
+            model_size,
+            UNLIMITED,
+        )
+        .map_err(|e| anyhow::anyhow!("{}", e.message))
     };
     let mut camera = 0;
     let per_frame = Timings::measure(1, runs * cameras, || {

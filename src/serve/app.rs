@@ -24,6 +24,10 @@ pub struct Shared {
     pub queue: Arc<JobQueue<Job>>,
     pub worker: WorkerStatus,
     pub metrics: Arc<Metrics>,
+    /// Permits to decode a request's images (`max_concurrent_decodes`).
+    pub decodes: Arc<tokio::sync::Semaphore>,
+    /// Set on SIGINT/SIGTERM: `/readyz` answers 503 so that no new traffic is routed here.
+    pub draining: Arc<std::sync::atomic::AtomicBool>,
 }
 
 pub type AppState = Arc<Shared>;

@@ -52,6 +52,21 @@ pub struct ServeConfig {
     pub max_batch: usize,
     /// How long the worker waits for more sessions' timesteps to fill a batch.
     pub max_batch_delay_ms: u64,
+    /// A session's ground area: its longer side at most this (metres) ...
+    pub max_area_m: f64,
+    /// ... and at most this many cells of the model's BEV grid (memory and time grow with it).
+    pub max_bev_cells: i64,
+    /// Cameras in one session.
+    pub max_cameras: usize,
+    /// Pixels of one camera image (its calibration, and each image's header).
+    pub max_image_pixels: u64,
+    /// Pixels of one timestep's images together, checked from their headers before decoding.
+    pub max_request_pixels: u64,
+    /// Requests decoding images at once; beyond this, 503 with Retry-After.
+    pub max_concurrent_decodes: usize,
+    /// After SIGINT/SIGTERM, how long requests in flight may take before the server exits
+    /// without them (non-zero status).
+    pub shutdown_timeout_s: u64,
 }
 
 /// Batches beyond this gain nothing on a CPU and hold every session in them back.
@@ -79,6 +94,13 @@ impl Default for ServeConfig {
             precision: Precision::Auto,
             max_batch: 8,
             max_batch_delay_ms: 2,
+            max_area_m: 200.0,
+            max_bev_cells: 40_000,
+            max_cameras: 16,
+            max_image_pixels: 4096 * 4096,
+            max_request_pixels: 8 * 1920 * 1080,
+            max_concurrent_decodes: 2,
+            shutdown_timeout_s: 30,
         }
     }
 }
@@ -98,11 +120,23 @@ impl ServeConfig {
             }
             None => toml::Table::new(),
         };
+        let known = Self::keys();
         for (name, raw) in env {
             let Some(key) = name.strip_prefix(ENV_PREFIX) else {
                 continue;
             };
-            table.insert(key.to_lowercase(), env_value(&raw));
+            let key = key.to_lowercase();
+            // The environment is shared (Kubernetes injects `<SERVICE>_SERVICE_HOST` for every
+            // Service): a variable that is no config key is not ours, so it is skipped, not
+            // fatal. A misspelt key in the file still is.
+            if !known.contains(&key) {
+                tracing::warn!(
+                    variable = %name,
+                    "ignoring an MCMOT_SERVE_* variable that is not a serve config key"
+                );
+                continue;
+            }
+            table.insert(key, env_value(&raw));
         }
         let config: ServeConfig = table
             .try_into()
@@ -111,11 +145,24 @@ impl ServeConfig {
         Ok(config)
     }
 
+    /// Every config key, as the file and the `MCMOT_SERVE_*` variables name them.
+    pub fn keys() -> Vec<String> {
+        match serde_json::to_value(ServeConfig::default()) {
+            Ok(serde_json::Value::Object(fields)) => fields.keys().cloned().collect(),
+            _ => unreachable!("a struct serializes to a JSON object"),
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
         for (field, value) in [
             ("queue_capacity", self.queue_capacity),
             ("max_sessions", self.max_sessions),
             ("max_body_bytes", self.max_body_bytes),
+            ("max_cameras", self.max_cameras),
+            ("max_concurrent_decodes", self.max_concurrent_decodes),
+            ("max_bev_cells", self.max_bev_cells.max(0) as usize),
+            ("max_image_pixels", self.max_image_pixels as usize),
+            ("max_request_pixels", self.max_request_pixels as usize),
         ] {
             if value == 0 {
                 bail!("serve config field `{field}`: must be at least 1");
@@ -132,6 +179,18 @@ impl ServeConfig {
                 "serve config field `max_batch_delay_ms`: must be at most \
                  {MAX_BATCH_DELAY_LIMIT_MS}, got {}",
                 self.max_batch_delay_ms
+            );
+        }
+        if !(self.max_area_m.is_finite() && self.max_area_m > 0.0) {
+            bail!(
+                "serve config field `max_area_m`: must be a positive number of metres, got {}",
+                self.max_area_m
+            );
+        }
+        if !(1..=3600).contains(&self.shutdown_timeout_s) {
+            bail!(
+                "serve config field `shutdown_timeout_s`: must be 1 to 3600 seconds, got {}",
+                self.shutdown_timeout_s
             );
         }
         if self.session_idle_timeout_s == 0 {
@@ -187,8 +246,22 @@ mod tests {
     }
 
     #[test]
-    fn unknown_keys_and_bad_limits_are_named() {
-        let err = ServeConfig::load(None, vars(&[("MCMOT_SERVE_QUEUE_SIZE", "1")])).unwrap_err();
+    fn unknown_variables_are_skipped_but_unknown_file_keys_and_bad_limits_are_named() {
+        let config = ServeConfig::load(
+            None,
+            vars(&[
+                ("MCMOT_SERVE_SERVICE_HOST", "10.0.0.1"),
+                ("MCMOT_SERVE_SERVICE_PORT", "80"),
+                ("MCMOT_SERVE_QUEUE_CAPACITY", "3"),
+            ]),
+        )
+        .unwrap();
+        assert_eq!(config.queue_capacity, 3);
+        assert!(ServeConfig::keys().contains(&"tracker_kind".to_string()));
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("serve.toml");
+        std::fs::write(&file, "queue_size = 1\n").unwrap();
+        let err = ServeConfig::load(Some(&file), Vec::new()).unwrap_err();
         assert!(format!("{err:#}").contains("queue_size"), "{err:#}");
         let err = ServeConfig::load(None, vars(&[("MCMOT_SERVE_MAX_SESSIONS", "0")])).unwrap_err();
         assert!(format!("{err:#}").contains("max_sessions"), "{err:#}");

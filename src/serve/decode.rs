@@ -11,20 +11,48 @@ use image::{ImageFormat, ImageReader, RgbImage};
 use std::io::Cursor;
 use tch::Tensor;
 
-/// `images[i]` is camera `cameras[i]`'s encoded image. Cameras are decoded and resized in
-/// parallel, one thread each: the model waits for the slowest camera, not for their sum.
+/// Bounds on what one timestep's images may decode to, checked from their headers first.
+#[derive(Debug, Clone, Copy)]
+pub struct DecodeLimits {
+    pub max_image_pixels: u64,
+    pub max_request_pixels: u64,
+}
+
+/// `images[i]` is camera `cameras[i]`'s encoded image. Every header is read and checked
+/// before any pixel is decoded; then cameras are decoded and resized in parallel, one thread
+/// each: the model waits for the slowest camera, not for their sum.
 pub fn decode_timestep(
     cameras: &[Camera],
     images: &[Bytes],
     policy: ImageSizePolicy,
     model_size: [u32; 2],
+    limits: DecodeLimits,
 ) -> Result<Tensor, ApiError> {
+    let formats = cameras
+        .iter()
+        .zip(images)
+        .map(|(camera, bytes)| probe(camera, bytes, policy, limits))
+        .collect::<Result<Vec<_>, ApiError>>()?;
+    let total: u64 = formats.iter().map(|(_, pixels)| pixels).sum();
+    if total > limits.max_request_pixels {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "too_many_pixels",
+            format!(
+                "this timestep's images have {total} pixels together; this service decodes at \
+                 most {} a request (`max_request_pixels`)",
+                limits.max_request_pixels
+            ),
+        )
+        .with_field("images"));
+    }
     let decoded = std::thread::scope(|scope| {
         let decoders: Vec<_> = cameras
             .iter()
             .zip(images)
-            .map(|(camera, bytes)| {
-                scope.spawn(move || decode_image(camera, bytes, policy, model_size))
+            .zip(&formats)
+            .map(|((camera, bytes), &(format, _))| {
+                scope.spawn(move || decode_image(camera, bytes, format, model_size))
             })
             .collect();
         decoders
@@ -36,13 +64,14 @@ pub fn decode_timestep(
     to_model_input(&decoded, width, height).map_err(|e| ApiError::internal(format!("{e:#}")))
 }
 
-/// One camera's image, decoded and at the model's size.
-fn decode_image(
+/// One camera's image format and pixel count, from its header; every check that needs no
+/// decoding: format, size against the calibration and the limits, a JPEG cut short.
+fn probe(
     camera: &Camera,
     bytes: &[u8],
     policy: ImageSizePolicy,
-    model_size: [u32; 2],
-) -> Result<RgbImage, ApiError> {
+    limits: DecodeLimits,
+) -> Result<(ImageFormat, u64), ApiError> {
     let field = camera.name.as_str();
     let format = match image::guess_format(bytes) {
         Ok(format @ (ImageFormat::Jpeg | ImageFormat::Png)) => format,
@@ -65,16 +94,9 @@ fn decode_image(
             ))
         }
     };
-    let undecodable = |e: image::ImageError| {
-        ApiError::invalid(
-            "invalid_image",
-            field,
-            format!("camera `{field}`: cannot decode the {format:?} image: {e}"),
-        )
-    };
     let (width, height) = ImageReader::with_format(Cursor::new(bytes), format)
         .into_dimensions()
-        .map_err(undecodable)?;
+        .map_err(|e| undecodable(field, format, e))?;
     if policy == ImageSizePolicy::Exact && (width, height) != (camera.width, camera.height) {
         return Err(ApiError::invalid(
             "image_size_mismatch",
@@ -85,8 +107,54 @@ fn decode_image(
             ),
         ));
     }
+    let pixels = width as u64 * height as u64;
+    if pixels > limits.max_image_pixels {
+        return Err(ApiError::invalid(
+            "image_too_large",
+            field,
+            format!(
+                "camera `{field}`: {width}x{height} is {pixels} pixels; this service takes at \
+                 most {} an image (`max_image_pixels`)",
+                limits.max_image_pixels
+            ),
+        ));
+    }
+    // The JPEG decoder fills a missing tail with grey rather than failing, so a file cut short
+    // (no end-of-image marker) would be tracked as if it were whole.
+    if format == ImageFormat::Jpeg && !ends_with_jpeg_eoi(bytes) {
+        return Err(ApiError::invalid(
+            "invalid_image",
+            field,
+            format!("camera `{field}`: the JPEG is truncated (no end-of-image marker)"),
+        ));
+    }
+    Ok((format, pixels))
+}
+
+/// Whether the JPEG's last marker (before any zero padding) is EOI, FF D9.
+fn ends_with_jpeg_eoi(bytes: &[u8]) -> bool {
+    let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+    bytes[..end].ends_with(&[0xFF, 0xD9])
+}
+
+fn undecodable(field: &str, format: ImageFormat, e: image::ImageError) -> ApiError {
+    ApiError::invalid(
+        "invalid_image",
+        field,
+        format!("camera `{field}`: cannot decode the {format:?} image: {e}"),
+    )
+}
+
+/// One camera's image (probed), decoded and at the model's size.
+fn decode_image(
+    camera: &Camera,
+    bytes: &[u8],
+    format: ImageFormat,
+    model_size: [u32; 2],
+) -> Result<RgbImage, ApiError> {
+    let field = camera.name.as_str();
     let image = image::load_from_memory_with_format(bytes, format)
-        .map_err(undecodable)?
+        .map_err(|e| undecodable(field, format, e))?
         .into_rgb8();
     let [model_width, model_height] = model_size;
     if image.dimensions() == (model_width, model_height) {

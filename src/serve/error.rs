@@ -101,6 +101,26 @@ impl ApiError {
         }
     }
 
+    pub fn busy_decoding(retry_after_s: u64) -> Self {
+        Self {
+            retry_after_s: Some(retry_after_s),
+            ..Self::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "decoders_busy",
+                "as many requests as this service decodes at once are decoding; retry later",
+            )
+        }
+    }
+
+    /// The worker dropped a job unanswered: it failed on it (a panic, caught) or it stopped.
+    pub fn worker_failed() -> Self {
+        Self::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "worker_failed",
+            "the model worker failed on this request; the sessions in it were closed",
+        )
+    }
+
     pub fn worker_unavailable() -> Self {
         Self::new(
             StatusCode::SERVICE_UNAVAILABLE,

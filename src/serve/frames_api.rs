@@ -4,7 +4,7 @@
 use super::api::FrameAnswer;
 use super::app::AppState;
 use super::body::read_limited;
-use super::decode::decode_timestep;
+use super::decode::{decode_timestep, DecodeLimits};
 use super::error::ApiError;
 use super::worker::Job;
 use axum::body::{Body, Bytes};
@@ -13,6 +13,7 @@ use axum::extract::{FromRequest, Multipart, Path, Request, State};
 use axum::http::header;
 use axum::Json;
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::time::Instant;
 use tokio::sync::oneshot;
 
@@ -74,12 +75,21 @@ pub async fn post_frames(
     if state.queue.is_full() {
         return Err(ApiError::queue_full(state.config.retry_after_s));
     }
+    // Decoding holds a request's pixels in memory: only so many requests decode at once.
+    let Ok(decode_permit) = Arc::clone(&state.decodes).try_acquire_owned() else {
+        return Err(ApiError::busy_decoding(state.config.retry_after_s));
+    };
     let policy = state.config.image_size_policy;
     let model_size = state.worker.model_image_size;
+    let limits = DecodeLimits {
+        max_image_pixels: state.config.max_image_pixels,
+        max_request_pixels: state.config.max_request_pixels,
+    };
     let decode_cameras = cameras.clone();
     let start = Instant::now();
     let images = tokio::task::spawn_blocking(move || {
-        decode_timestep(&decode_cameras, &ordered, policy, model_size)
+        let _permit = decode_permit;
+        decode_timestep(&decode_cameras, &ordered, policy, model_size, limits)
     })
     .await
     .map_err(|e| ApiError::internal(format!("image decoding stopped: {e}")))??;
@@ -101,9 +111,7 @@ pub async fn post_frames(
     if state.queue.try_push(job).is_err() {
         return Err(ApiError::queue_full(state.config.retry_after_s));
     }
-    Ok(Json(
-        answer.await.map_err(|_| ApiError::worker_unavailable())??,
-    ))
+    Ok(Json(answer.await.map_err(|_| ApiError::worker_failed())??))
 }
 
 async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Timestep, ApiError> {

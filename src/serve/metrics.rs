@@ -1,7 +1,7 @@
 //! The service's Prometheus metrics, on a registry of its own (served at `GET /metrics`).
 use prometheus::{
-    Encoder, Histogram, HistogramOpts, HistogramVec, IntCounterVec, IntGauge, Opts, Registry,
-    TextEncoder,
+    Encoder, Histogram, HistogramOpts, HistogramVec, IntCounter, IntCounterVec, IntGauge,
+    IntGaugeVec, Opts, Registry, TextEncoder,
 };
 
 /// Seconds; from a fast metadata read to a slow CPU model step.
@@ -16,6 +16,10 @@ pub struct Metrics {
     pub model_step_seconds: Histogram,
     /// Timesteps (of different sessions) per model forward: dynamic batching at work.
     pub batch_size: Histogram,
+    /// Timesteps answered with tracks.
+    pub timesteps: IntCounter,
+    /// Always 1, labelled with the version that is running.
+    pub build_info: IntGaugeVec,
     pub decode_seconds: Histogram,
     pub queue_depth: IntGauge,
     pub active_sessions: IntGauge,
@@ -53,6 +57,13 @@ impl Metrics {
                 .buckets(vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 32.0]),
             )
             .expect("valid histogram options"),
+            timesteps: IntCounter::new("timesteps_total", "Timesteps answered with tracks")
+                .expect("valid counter options"),
+            build_info: IntGaugeVec::new(
+                Opts::new("build_info", "The running build (always 1)"),
+                &["version"],
+            )
+            .expect("valid gauge options"),
             decode_seconds: histogram(
                 "decode_duration_seconds",
                 "Decoding and resizing one timestep's images",
@@ -74,6 +85,8 @@ impl Metrics {
             Box::new(metrics.request_seconds.clone()) as Box<dyn prometheus::core::Collector>,
             Box::new(metrics.model_step_seconds.clone()),
             Box::new(metrics.batch_size.clone()),
+            Box::new(metrics.timesteps.clone()),
+            Box::new(metrics.build_info.clone()),
             Box::new(metrics.decode_seconds.clone()),
             Box::new(metrics.queue_depth.clone()),
             Box::new(metrics.active_sessions.clone()),
@@ -85,6 +98,10 @@ impl Metrics {
                 .register(collector)
                 .expect("metric names are unique");
         }
+        metrics
+            .build_info
+            .with_label_values(&[env!("CARGO_PKG_VERSION")])
+            .set(1);
         metrics
     }
 

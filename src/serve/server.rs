@@ -9,6 +9,7 @@ use super::session::Sessions;
 use super::worker::{self, Batching, Job, WorkerSettings};
 use anyhow::{Context, Result};
 use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -21,6 +22,7 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         .clone()
         .context("no model to serve: pass --model or set `model` in the serve config")?;
     let catalog = SceneCatalog::load(&config.scenes_dir)?;
+    let draining = Arc::new(AtomicBool::new(false));
     let metrics = Arc::new(Metrics::new());
     let idle_timeout = Duration::from_secs(config.session_idle_timeout_s);
     let sessions = Arc::new(Sessions::new(
@@ -50,6 +52,7 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
                 max_batch: config.max_batch,
                 max_delay: Duration::from_millis(config.max_batch_delay_ms),
             },
+            max_bev_cells: config.max_bev_cells,
         },
         Arc::clone(&queue),
         Arc::clone(&sessions),
@@ -62,8 +65,11 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         queue: Arc::clone(&queue),
         worker: worker.status.clone(),
         metrics,
+        decodes: Arc::new(tokio::sync::Semaphore::new(config.max_concurrent_decodes)),
+        draining: Arc::clone(&draining),
     });
     let worker_queue = Arc::clone(&queue);
+    let shutdown_deadline = Duration::from_secs(config.shutdown_timeout_s);
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let served = runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(config.listen)
@@ -78,10 +84,21 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
             Arc::clone(&queue),
             idle_timeout,
         ));
-        let result = axum::serve(listener, router(state))
-            .with_graceful_shutdown(shutdown_signal())
-            .await
-            .context("the HTTP server failed");
+        let signalled = Arc::new(tokio::sync::Notify::new());
+        let server = axum::serve(listener, router(state))
+            .with_graceful_shutdown(shutdown_signal(draining, Arc::clone(&signalled)));
+        let deadline = async {
+            signalled.notified().await;
+            tokio::time::sleep(shutdown_deadline).await;
+        };
+        let result = tokio::select! {
+            served = server => served.context("the HTTP server failed"),
+            _ = deadline => Err(anyhow::anyhow!(
+                "requests still in flight {}s after the shutdown signal \
+                 (`shutdown_timeout_s`): exiting without them",
+                shutdown_deadline.as_secs()
+            )),
+        };
         expiry.abort();
         result
     });
@@ -108,7 +125,8 @@ async fn expire_idle_sessions(
     }
 }
 
-async fn shutdown_signal() {
+/// Resolves on SIGINT or SIGTERM, after marking the server draining.
+async fn shutdown_signal(draining: Arc<AtomicBool>, signalled: Arc<tokio::sync::Notify>) {
     let interrupt = async {
         if tokio::signal::ctrl_c().await.is_err() {
             std::future::pending::<()>().await;
@@ -126,4 +144,6 @@ async fn shutdown_signal() {
         _ = interrupt => tracing::info!("SIGINT: finishing in-flight requests"),
         _ = terminate => tracing::info!("SIGTERM: finishing in-flight requests"),
     }
+    draining.store(true, Ordering::SeqCst);
+    signalled.notify_one();
 }

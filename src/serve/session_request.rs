@@ -1,6 +1,7 @@
 //! A `POST /v1/sessions` body → the session's cameras (metres) and ground area, with every
 //! rejection naming the field at fault.
 use super::api::{CreateSession, InlineCamera};
+use super::config::ServeConfig;
 use super::error::ApiError;
 use super::frames_api::RESERVED_PARTS;
 use super::scenes::SceneCatalog;
@@ -16,9 +17,17 @@ pub struct SessionGeometry {
     pub area: Area,
 }
 
+/// Focal lengths beyond this many image widths are no lens (they would put every point on
+/// the principal point).
+const MAX_FOCAL_PER_WIDTH: f64 = 100.0;
+/// A rotation vector's angle is its norm; beyond a few turns it is a unit mistake, and far
+/// beyond it the rotation is not finite.
+const MAX_ROTATION_RAD: f64 = 100.0;
+
 pub fn resolve(
     request: CreateSession,
     catalog: &SceneCatalog,
+    limits: &ServeConfig,
 ) -> Result<SessionGeometry, ApiError> {
     match (request.scene, request.cameras) {
         (Some(_), Some(_)) => Err(ApiError::invalid(
@@ -73,11 +82,34 @@ pub fn resolve(
                     "needs finite xmin < xmax and ymin < ymax, metres",
                 ));
             }
+            let side = (area.xmax - area.xmin).max(area.ymax - area.ymin);
+            if side > limits.max_area_m {
+                return Err(ApiError::invalid(
+                    "area_too_large",
+                    "area",
+                    format!(
+                        "the area's longer side is {side} m; this service takes at most {} m \
+                         (`max_area_m`)",
+                        limits.max_area_m
+                    ),
+                ));
+            }
             if inline.is_empty() {
                 return Err(ApiError::invalid(
                     "invalid_calibration",
                     "cameras",
                     "at least one camera is needed",
+                ));
+            }
+            if inline.len() > limits.max_cameras {
+                return Err(ApiError::invalid(
+                    "too_many_cameras",
+                    "cameras",
+                    format!(
+                        "{} cameras; this service takes at most {} a session (`max_cameras`)",
+                        inline.len(),
+                        limits.max_cameras
+                    ),
                 ));
             }
             let mut cameras = Vec::with_capacity(inline.len());
@@ -96,6 +128,7 @@ pub fn resolve(
                         "a camera id must be non-empty and not a reserved part name",
                     ));
                 }
+                check_ranges(camera, index, limits)?;
                 let built = build_camera(camera).map_err(|e| calibration_error(index, &e))?;
                 cameras.push(if request.left_handed_world {
                     built.in_left_handed_world()
@@ -110,6 +143,63 @@ pub fn resolve(
             })
         }
     }
+}
+
+/// What a real camera's calibration can be: an image of bounded size, focal lengths within a
+/// hundred image widths, the principal point near the image, a rotation of a few turns.
+fn check_ranges(camera: &InlineCamera, index: usize, limits: &ServeConfig) -> Result<(), ApiError> {
+    let invalid = |field: &str, message: String| {
+        Err(ApiError::invalid(
+            "invalid_calibration",
+            format!("cameras[{index}].{field}"),
+            message,
+        ))
+    };
+    if camera.width == 0 || camera.height == 0 {
+        return Ok(()); // `Camera::new` names the empty side.
+    }
+    let pixels = camera.width as u64 * camera.height as u64;
+    if pixels > limits.max_image_pixels {
+        return invalid(
+            "width",
+            format!(
+                "{}x{} is {pixels} pixels; this service takes at most {} (`max_image_pixels`)",
+                camera.width, camera.height, limits.max_image_pixels
+            ),
+        );
+    }
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let k = |r: usize, c: usize| camera.k[r][c].value();
+    let max_focal = MAX_FOCAL_PER_WIDTH * w.max(h);
+    for (name, value) in [("fx", k(0, 0)), ("fy", k(1, 1))] {
+        if !(value.is_finite() && value > 0.0 && value <= max_focal) {
+            return invalid(
+                "K",
+                format!("{name} = {value}: a focal length must be in (0, {max_focal}] pixels"),
+            );
+        }
+    }
+    for (name, value, size) in [("cx", k(0, 2), w), ("cy", k(1, 2), h)] {
+        if !(value.is_finite() && -size <= value && value <= 2.0 * size) {
+            return invalid(
+                "K",
+                format!("{name} = {value}: the principal point must lie within one image size of the image"),
+            );
+        }
+    }
+    let angle = camera
+        .rvec
+        .iter()
+        .map(|v| v.value().powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if !(angle.is_finite() && angle <= MAX_ROTATION_RAD) {
+        return invalid(
+            "rvec",
+            format!("a rotation of {angle} rad; a rotation vector's norm is its angle, at most {MAX_ROTATION_RAD}"),
+        );
+    }
+    Ok(())
 }
 
 fn build_camera(camera: &InlineCamera) -> Result<Camera, GeometryError> {

@@ -19,7 +19,7 @@ pub async fn create(
 ) -> Result<(StatusCode, Json<SessionInfo>), ApiError> {
     let body = read_limited(body, state.config.max_body_bytes).await?;
     let request = parse_json_body(&headers, &body)?;
-    let geometry = resolve(request, &state.catalog)?;
+    let geometry = resolve(request, &state.catalog, &state.config)?;
     let reservation = state.sessions.reserve()?;
     let record = SessionRecord::new(new_session_id(), geometry.scene, geometry.cameras);
     let id = record.id.clone();
@@ -34,7 +34,7 @@ pub async fn create(
     if state.queue.try_push(job).is_err() {
         return Err(ApiError::queue_full(state.config.retry_after_s));
     }
-    answer.await.map_err(|_| ApiError::worker_unavailable())??;
+    answer.await.map_err(|_| ApiError::worker_failed())??;
     Ok((StatusCode::CREATED, Json(state.sessions.info(&id)?)))
 }
 

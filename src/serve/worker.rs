@@ -7,7 +7,8 @@ use super::metrics::Metrics;
 use super::queue::JobQueue;
 use super::session::{Reservation, SessionRecord, Sessions};
 use crate::geometry::Camera;
-use crate::model::{checkpoint, Mcmot, SceneCache, SceneGeometry};
+use crate::model::bev::BevGrid;
+use crate::model::{checkpoint, Architecture, Mcmot, SceneCache, SceneGeometry};
 use crate::track::online::observe_batch;
 use crate::track::stored_config::{read_tracker_config, resolve_tracker_kind};
 use crate::track::{OnlineTracker, TrackerConfig, TrackerKind};
@@ -55,6 +56,8 @@ pub struct WorkerSettings {
     /// What the heavy layers compute in (`Precision::resolve`).
     pub compute_kind: tch::Kind,
     pub batching: Batching,
+    /// A session's BEV grid may have at most this many cells (`max_bev_cells`).
+    pub max_bev_cells: i64,
 }
 
 /// Dynamic batching: up to `max_batch` queued timesteps of different sessions run as one
@@ -124,11 +127,22 @@ struct WorkerSession {
 struct Worker {
     model: Mcmot,
     batching: Batching,
+    /// The sessions of the batch being run: closed if it panics.
+    in_batch: Vec<String>,
+    max_bev_cells: i64,
     tracker_kind: TrackerKind,
     tracker_config: TrackerConfig,
     sessions: HashMap<String, WorkerSession>,
     registry: Arc<Sessions>,
     metrics: Arc<Metrics>,
+}
+
+/// The sessions a job is about (a batch's others are in `Worker::in_batch`).
+fn job_sessions(job: &Job) -> Vec<String> {
+    match job {
+        Job::Open { record, .. } => vec![record.id.clone()],
+        Job::Step { session_id, .. } | Job::Close { session_id } => vec![session_id.clone()],
+    }
 }
 
 /// Clears the alive flag however the thread ends.
@@ -203,6 +217,8 @@ fn load(
     Ok(Worker {
         model,
         batching: settings.batching,
+        in_batch: Vec::new(),
+        max_bev_cells: settings.max_bev_cells,
         tracker_kind,
         tracker_config,
         sessions: HashMap::new(),
@@ -212,46 +228,70 @@ fn load(
 }
 
 impl Worker {
+    /// Runs every job; a job that panics is dropped unanswered (its client gets 500), the
+    /// sessions it touched are closed (their state may be half-updated), and the worker goes
+    /// on with the next job.
     fn run(mut self, queue: &JobQueue<Job>) {
         while let Some(job) = queue.pop() {
-            match job {
-                Job::Open {
-                    record,
-                    area,
-                    reservation,
-                    reply,
-                } => {
-                    if reply.is_closed() {
-                        self.skip_for_gone_client();
-                        continue;
-                    }
-                    let _ = reply.send(self.open(record, area, reservation));
+            let mut sessions = job_sessions(&job);
+            let outcome =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.run_job(job, queue)));
+            sessions.append(&mut self.in_batch);
+            if outcome.is_err() {
+                tracing::error!(
+                    ?sessions,
+                    "the model worker panicked on a job; closing its sessions"
+                );
+                self.metrics
+                    .rejected_requests
+                    .with_label_values(&["worker_failed"])
+                    .inc();
+                for id in &sessions {
+                    self.sessions.remove(id);
+                    self.registry.remove(id);
                 }
-                Job::Step {
+            }
+        }
+        tracing::info!("model worker stopped");
+    }
+
+    fn run_job(&mut self, job: Job, queue: &JobQueue<Job>) {
+        match job {
+            Job::Open {
+                record,
+                area,
+                reservation,
+                reply,
+            } => {
+                if reply.is_closed() {
+                    self.skip_for_gone_client();
+                    return;
+                }
+                let _ = reply.send(self.open(record, area, reservation));
+            }
+            Job::Step {
+                session_id,
+                timestep,
+                timestamp,
+                images,
+                decode_ms,
+                reply,
+            } => {
+                let first = StepJob {
                     session_id,
                     timestep,
                     timestamp,
                     images,
                     decode_ms,
                     reply,
-                } => {
-                    let first = StepJob {
-                        session_id,
-                        timestep,
-                        timestamp,
-                        images,
-                        decode_ms,
-                        reply,
-                    };
-                    let batch = self.gather_batch(first, queue);
-                    self.run_batch(batch);
-                }
-                Job::Close { session_id } => {
-                    self.sessions.remove(&session_id);
-                }
+                };
+                let batch = self.gather_batch(first, queue);
+                self.run_batch(batch);
+            }
+            Job::Close { session_id } => {
+                self.sessions.remove(&session_id);
             }
         }
-        tracing::info!("model worker stopped");
     }
 
     /// `first` and the timesteps queued right behind it, one per session, in queue order.
@@ -310,6 +350,7 @@ impl Worker {
         if runnable.is_empty() {
             return;
         }
+        self.in_batch = runnable.iter().map(|j| j.session_id.clone()).collect();
         self.metrics.batch_size.observe(runnable.len() as f64);
         match self.step_batch(&runnable) {
             Ok(answers) => {
@@ -334,6 +375,7 @@ impl Worker {
                 }
             }
         }
+        self.in_batch.clear();
     }
 
     fn skip_for_gone_client(&self) {
@@ -352,6 +394,23 @@ impl Worker {
     ) -> Result<(), ApiError> {
         let scene = SceneGeometry::new(record.cameras.to_vec(), area)
             .map_err(|e| ApiError::invalid("invalid_calibration", "cameras", e.to_string()))?;
+        // Before anything is allocated for it: the grid's memory grows with its cells.
+        if self.model.config().architecture == Architecture::Bev {
+            let cell = self.model.config().bev().cell_size;
+            let grid = BevGrid::new(area, cell);
+            let cells = grid.rows.saturating_mul(grid.columns);
+            if cells > self.max_bev_cells {
+                return Err(ApiError::invalid(
+                    "area_too_large",
+                    "area",
+                    format!(
+                        "the area is {} x {} cells of {cell} m; this service takes at most {} \
+                         cells (`max_bev_cells`)",
+                        grid.columns, grid.rows, self.max_bev_cells
+                    ),
+                ));
+            }
+        }
         let cache = self.model.prepare(&scene).map_err(|e| {
             ApiError::invalid(
                 "scene_unsupported",
@@ -359,6 +418,17 @@ impl Worker {
                 format!("the served model cannot take this scene: {e:#}"),
             )
         })?;
+        if cache
+            .bev
+            .as_ref()
+            .is_some_and(|grid| grid.mask.sum(tch::Kind::Float).double_value(&[]) == 0.0)
+        {
+            return Err(ApiError::invalid(
+                "area_not_seen",
+                "cameras",
+                "no camera sees any part of the area: check the calibration and the area",
+            ));
+        }
         let tracker = OnlineTracker::new(
             self.tracker_kind,
             self.tracker_config,
@@ -439,6 +509,7 @@ impl Worker {
                 .observe((model_ms + track_ms) / 1e3);
             self.registry
                 .publish(&job.session_id, job.timestep, tracks.clone());
+            self.metrics.timesteps.inc();
             answers.push(Ok((tracks, model_ms, track_ms)));
         }
         Ok(answers)
@@ -459,6 +530,8 @@ mod tests {
         Worker {
             model: Mcmot::new(config, tch::Device::Cpu).unwrap(),
             batching: Batching::OFF,
+            in_batch: Vec::new(),
+            max_bev_cells: 40_000,
             tracker_kind: TrackerKind::Queries,
             tracker_config: TrackerConfig::default(),
             sessions: HashMap::new(),
