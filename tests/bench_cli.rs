@@ -75,3 +75,17 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
     assert_eq!(http["sessions"], 8);
     assert_eq!(http["step"]["runs"], 8, "8 sessions x 1 timed step each");
 }
+
+#[test]
+fn a_python_without_the_reference_requirements_names_make_bench() {
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .current_dir(&repo)
+        .args(["bench", "--python", "/nonexistent/python", "--no-large"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("make bench"), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+}

@@ -62,6 +62,7 @@ pub struct BenchPlan {
 }
 
 pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
+    pytorch_reference::check_python(&plan.python)?;
     tch::set_num_threads(plan.threads);
     let bf16_native = bf16_is_native(plan.device);
     // As served (BN folded, channels-last, fp32); as served before folding; in NCHW unfolded.

@@ -187,6 +187,24 @@ impl Drop for ReferenceProcess {
     }
 }
 
+/// Fails in one line, before anything is timed, where `python` lacks what the reference
+/// script imports (`make demo` installs torch only; `make bench` adds the rest).
+pub fn check_python(python: &Path) -> Result<()> {
+    let probe = Command::new(python)
+        .args(["-c", "import torch, safetensors"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status();
+    match probe {
+        Ok(status) if status.success() => Ok(()),
+        _ => anyhow::bail!(
+            "the PyTorch reference needs torch and safetensors in {}: run `make bench`, which \
+             installs scripts/requirements-bench.txt",
+            python.display()
+        ),
+    }
+}
+
 /// PyTorch's name of a device.
 fn torch_device(device: Device) -> String {
     match device {
