@@ -42,7 +42,7 @@ test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP)
 demo: build
 	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
 
-# Retrains the bundled model from scratch with its two-stage recipe and tunes it (under two hours on 2 idle cores).
+# Retrains the bundled model from scratch with its three-stage recipe and tunes it (about 2 h 20 min on 2 idle cores, not yet timed end to end).
 train-default: build
 	bash scripts/train_default.sh $(BIN) out/train-default
 

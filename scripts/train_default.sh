@@ -2,15 +2,18 @@
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
 # recipe, tunes the served tracker's thresholds on the held-back frames into
 # models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
-# Two stages: the 240x135 recipe from scratch (5000 steps, about 65 minutes on 2 idle CPU
-# cores), then that checkpoint fine-tuned at the frames' full 480x270 (1500 steps, about 43
-# minutes): under two hours in all.
+# Three stages: the 240x135 recipe from scratch (5000 steps, about 65 minutes on 2 idle CPU
+# cores), that checkpoint fine-tuned at the frames' full 480x270 (1500 steps, about 43
+# minutes), then fine-tuned again with per-camera image augmentation (800 steps, about 25
+# minutes at 2 idle cores' rates; not yet timed end to end): about 2 h 20 min in all.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
 RECIPE=${RECIPE:-configs/train/synth-small.toml}
 # An empty FINETUNE serves stage 1's checkpoint (as for the ablations of docs/experiments.md).
 FINETUNE=${FINETUNE-configs/train/synth-small-480-finetune.toml}
+# An empty AUGMENT serves stage 2's checkpoint (the model before augmentation).
+AUGMENT=${AUGMENT-configs/train/synth-small-480-augment.toml}
 MODEL_OUT=${MODEL_OUT:-models/default.safetensors}
 mkdir -p "$OUT"
 
@@ -45,6 +48,13 @@ if [ -n "$FINETUNE" ]; then
     [ -f "$OUT/finetune/state.json" ] && START=(--resume)
     "$BIN" train --config "$FINETUNE" --data "$OUT/train" --out "$OUT/finetune" "${START[@]}"
     CHECKPOINT="$OUT/finetune/best.safetensors"
+fi
+if [ -n "$AUGMENT" ]; then
+    echo "== 3c. fine-tuning $CHECKPOINT with augmentation, $AUGMENT -> $OUT/augment"
+    START=(--init "$CHECKPOINT")
+    [ -f "$OUT/augment/state.json" ] && START=(--resume)
+    "$BIN" train --config "$AUGMENT" --data "$OUT/train" --out "$OUT/augment" "${START[@]}"
+    CHECKPOINT="$OUT/augment/best.safetensors"
 fi
 
 # The served association (configs/serve.toml) gets its thresholds, patience, the cap on SORT's
