@@ -660,23 +660,7 @@ mod tests {
             Arc::clone(&metrics),
         ));
         let queue = JobQueue::new(8, Arc::clone(&metrics));
-        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let scene = SceneConfig::read(&root.join("configs/scenes/wildtrack.toml")).unwrap();
-        let cameras: Vec<Camera> = scene
-            .load_cameras(&scene.calibration_root().unwrap())
-            .unwrap()[..2]
-            .iter()
-            .map(|c| c.scaled_to(96, 64))
-            .collect();
-        let record = SessionRecord::new("s".into(), None, cameras);
-        let a = scene.area;
-        let (reply, opened) = oneshot::channel();
-        queue.push_control(Job::Open {
-            record,
-            area: [a.xmin, a.xmax, a.ymin, a.ymax],
-            reservation: registry.reserve().unwrap(),
-            reply,
-        });
+        let opened = open(&queue, &registry, "s");
         let (gone, dropped) = step("s", 0);
         drop(dropped);
         queue.push_control(gone);
