@@ -1,9 +1,10 @@
 //! `mcmot synth`: render a synthetic dataset in the WILDTRACK format (docs/design.md §6).
+use crate::dataset::output_dir::ensure_empty_output;
 use crate::dataset::SceneConfig;
 use crate::synth::{generate, SynthConfig};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct SynthArgs {
@@ -61,7 +62,7 @@ pub fn run(args: SynthArgs) -> Result<()> {
         .iter()
         .map(|c| c.scaled_to(config.width, config.height))
         .collect();
-    ensure_empty(&args.out)?;
+    ensure_empty_output(&args.out)?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let progress = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames, {elapsed} (eta {eta})")
@@ -103,23 +104,4 @@ fn keep_cameras(mut scene: SceneConfig, ids: &[String]) -> Result<SceneConfig> {
     }
     scene.cameras.retain(|c| ids.contains(&c.id));
     Ok(scene)
-}
-
-/// Refuses to mix a new dataset with the files of an old one.
-fn ensure_empty(out: &Path) -> Result<()> {
-    if out.exists() {
-        let mut entries = std::fs::read_dir(out).with_context(|| {
-            format!(
-                "field `--out`: {} is not a readable directory",
-                out.display()
-            )
-        })?;
-        if entries.next().is_some() {
-            bail!(
-                "field `--out`: {} is not empty; choose a new directory",
-                out.display()
-            );
-        }
-    }
-    Ok(())
 }

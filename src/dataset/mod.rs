@@ -1,6 +1,7 @@
 //! Datasets in the WILDTRACK format (docs/design.md §6), for WILDTRACK, MultiviewX and synth output.
 pub mod annotation;
 pub mod grid;
+pub mod output_dir;
 pub mod scene;
 pub mod split;
 pub mod targets;

@@ -7,6 +7,7 @@ pub mod calibration_noise;
 pub mod photometric;
 pub mod seed;
 
+use crate::dataset::output_dir::ensure_empty_output;
 use crate::dataset::wildtrack::{CALIBRATION_DIR, IMAGE_DIR};
 use crate::dataset::Dataset;
 use crate::geometry::calibration::{write_extrinsics, ExtrinsicStyle, Extrinsics};
@@ -358,20 +359,7 @@ fn frame_key(stem: &std::ffi::OsStr) -> u64 {
 
 /// Creates `out`, refusing a non-empty one and one inside the input.
 fn prepare_out(input: &Path, out: &Path) -> Result<()> {
-    if out.exists() {
-        let mut entries = std::fs::read_dir(out).with_context(|| {
-            format!(
-                "field `--out`: {} is not a readable directory",
-                out.display()
-            )
-        })?;
-        if entries.next().is_some() {
-            bail!(
-                "field `--out`: {} is not empty; choose a new directory",
-                out.display()
-            );
-        }
-    }
+    ensure_empty_output(out)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let (input, out_abs) = (input.canonicalize()?, out.canonicalize()?);
     if out_abs.starts_with(&input) {

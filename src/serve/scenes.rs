@@ -20,8 +20,8 @@ pub struct SceneCatalog {
 }
 
 impl SceneCatalog {
-    /// Scenes without a `calibrations` directory (MultiviewX's comes with its dataset) are
-    /// skipped; a scene whose calibration does not load stops the start-up.
+    /// Scenes without a `calibrations` directory are skipped; a scene whose calibration does
+    /// not load stops the start-up.
     pub fn load(dir: &Path) -> Result<Self> {
         let mut scenes = BTreeMap::new();
         let entries = std::fs::read_dir(dir)
