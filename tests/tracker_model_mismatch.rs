@@ -64,7 +64,7 @@ fn sort_heatmap_on_a_global_model_is_refused_before_any_frame() {
         "nothing is written"
     );
 
-    // configs/serve.toml serves with sort-heatmap: the server must not start on this model.
+    // Served with sort-heatmap, the server must not start on this model.
     let mut serve = Command::new(env!("CARGO_BIN_EXE_mcmot"))
         .args([
             "serve",
@@ -73,6 +73,7 @@ fn sort_heatmap_on_a_global_model_is_refused_before_any_frame() {
             "--listen",
             "127.0.0.1:0",
         ])
+        .env("MCMOT_SERVE_TRACKER_KIND", "sort-heatmap")
         .current_dir(common::repo())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
