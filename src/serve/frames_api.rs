@@ -6,7 +6,7 @@ use super::app::AppState;
 use super::body::read_limited;
 use super::decode::{decode_timestep, DecodeLimits};
 use super::error::ApiError;
-use super::worker::Job;
+use super::worker::{Job, StepJob};
 use axum::body::{Body, Bytes};
 use axum::extract::multipart::{Field, MultipartError};
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
@@ -100,14 +100,14 @@ pub async fn post_frames(
         .observe(decode_elapsed.as_secs_f64());
 
     let (reply, answer) = oneshot::channel();
-    let job = Job::Step {
+    let job = Job::Step(StepJob {
         session_id: id,
         timestep,
         timestamp,
         images,
         decode_ms: decode_elapsed.as_secs_f64() * 1e3,
         reply,
-    };
+    });
     if state.queue.try_push(job).is_err() {
         return Err(ApiError::queue_full(state.config.retry_after_s));
     }

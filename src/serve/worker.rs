@@ -30,15 +30,7 @@ pub enum Job {
         reservation: Reservation,
         reply: oneshot::Sender<Result<(), ApiError>>,
     },
-    Step {
-        session_id: String,
-        timestep: i64,
-        timestamp: Option<f64>,
-        /// [V, 3, H, W] at the model's size, in the session's camera order.
-        images: Tensor,
-        decode_ms: f64,
-        reply: oneshot::Sender<Result<FrameAnswer, ApiError>>,
-    },
+    Step(StepJob),
     Close {
         session_id: String,
     },
@@ -78,14 +70,15 @@ impl Batching {
 /// One job's tracks, model milliseconds and tracker milliseconds, or its error.
 type StepAnswer = Result<(Vec<TrackView>, f64, f64), ApiError>;
 
-/// A timestep job, taken apart.
-struct StepJob {
-    session_id: String,
-    timestep: i64,
-    timestamp: Option<f64>,
-    images: Tensor,
-    decode_ms: f64,
-    reply: oneshot::Sender<Result<FrameAnswer, ApiError>>,
+/// One session's timestep, for the worker to run.
+pub struct StepJob {
+    pub session_id: String,
+    pub timestep: i64,
+    pub timestamp: Option<f64>,
+    /// [V, 3, H, W] at the model's size, in the session's camera order.
+    pub images: Tensor,
+    pub decode_ms: f64,
+    pub reply: oneshot::Sender<Result<FrameAnswer, ApiError>>,
 }
 
 /// What the HTTP side knows about the worker.
@@ -141,7 +134,9 @@ struct Worker {
 fn job_sessions(job: &Job) -> Vec<String> {
     match job {
         Job::Open { record, .. } => vec![record.id.clone()],
-        Job::Step { session_id, .. } | Job::Close { session_id } => vec![session_id.clone()],
+        Job::Step(StepJob { session_id, .. }) | Job::Close { session_id } => {
+            vec![session_id.clone()]
+        }
     }
 }
 
@@ -269,22 +264,7 @@ impl Worker {
                 }
                 let _ = reply.send(self.open(record, area, reservation));
             }
-            Job::Step {
-                session_id,
-                timestep,
-                timestamp,
-                images,
-                decode_ms,
-                reply,
-            } => {
-                let first = StepJob {
-                    session_id,
-                    timestep,
-                    timestamp,
-                    images,
-                    decode_ms,
-                    reply,
-                };
+            Job::Step(first) => {
                 let batch = self.gather_batch(first, queue);
                 self.run_batch(batch);
             }
@@ -304,29 +284,15 @@ impl Worker {
             .saturating_sub(1);
         let mut in_batch = vec![first.session_id.clone()];
         let more = queue.pop_batch(max_more, self.batching.max_delay, |job| match job {
-            Job::Step { session_id, .. } if !in_batch.contains(session_id) => {
-                in_batch.push(session_id.clone());
+            Job::Step(step) if !in_batch.contains(&step.session_id) => {
+                in_batch.push(step.session_id.clone());
                 true
             }
             _ => false,
         });
         let mut batch = vec![first];
         batch.extend(more.into_iter().map(|job| match job {
-            Job::Step {
-                session_id,
-                timestep,
-                timestamp,
-                images,
-                decode_ms,
-                reply,
-            } => StepJob {
-                session_id,
-                timestep,
-                timestamp,
-                images,
-                decode_ms,
-                reply,
-            },
+            Job::Step(step) => step,
             _ => unreachable!("pop_batch takes timestep jobs only"),
         }));
         batch
@@ -545,14 +511,14 @@ mod tests {
         timestep: i64,
     ) -> (Job, oneshot::Receiver<Result<FrameAnswer, ApiError>>) {
         let (reply, answer) = oneshot::channel();
-        let job = Job::Step {
+        let job = Job::Step(StepJob {
             session_id: session_id.to_owned(),
             timestep,
             timestamp: None,
             images: Tensor::zeros([2, 3, 64, 96], (tch::Kind::Float, tch::Device::Cpu)),
             decode_ms: 0.0,
             reply,
-        };
+        });
         (job, answer)
     }
 
