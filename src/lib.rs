@@ -1,5 +1,6 @@
 //! mcmot: a multi-camera multi-object tracker. People are cylinders on the ground plane of one
 //! world frame in metres; every camera is a calibration onto that frame (docs/design.md §2).
+pub mod appearance;
 pub mod bench;
 pub mod cli;
 pub mod dataset;
@@ -7,6 +8,7 @@ pub mod eval;
 pub mod geometry;
 pub mod model;
 pub mod perturb;
+pub mod preprocess;
 pub mod serve;
 pub mod synth;
 pub mod track;

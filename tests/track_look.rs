@@ -2,11 +2,11 @@
 //! trousers, and a person hidden behind a confident detection takes no colour from it.
 mod common;
 
+use mcmot::appearance::{looks, Frames, Look};
 use mcmot::dataset::SceneConfig;
 use mcmot::geometry::{Camera, Cylinder};
+use mcmot::preprocess::to_model_input;
 use mcmot::synth::{backdrop, render_view, Appearance, Person, SynthConfig};
-use mcmot::track::frames::to_model_input;
-use mcmot::track::look::{looks, Frames, Look};
 use nalgebra::Point2;
 
 const WIDTH: u32 = 480;

@@ -343,7 +343,7 @@ fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
 
 fn seen_in(score: f64, x: f64, y: f64, shirt: [f32; 3]) -> QueryOutput {
     QueryOutput {
-        look: Some(mcmot::track::look::Look {
+        look: Some(mcmot::appearance::Look {
             torso: shirt,
             legs: [0.1; 3],
         }),

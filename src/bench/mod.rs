@@ -17,8 +17,8 @@ use crate::model::checkpoint;
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::mcmot::Mcmot;
 use crate::model::precision::bf16_is_native;
-use crate::track::frames::to_model_input;
-use crate::track::offline::scene_geometry;
+use crate::preprocess::scene_geometry;
+use crate::preprocess::to_model_input;
 use anyhow::{bail, Context, Result};
 use model_step::StepInputs;
 use pytorch_reference::{PytorchStep, ReferenceProcess};
@@ -293,6 +293,9 @@ fn synth_seeded(
         frame_interval: 0.5,
         backdrop_every: None,
         cameras: None,
+        random_rig: None,
+        rig_cameras: None,
+        rig_area: None,
     })?;
     Dataset::open(&out, None)
 }

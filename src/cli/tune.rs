@@ -8,7 +8,8 @@ use crate::cli::track::num_threads;
 use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
-use crate::track::offline::{camera_indices, OfflineRun};
+use crate::preprocess::camera_indices;
+use crate::track::offline::OfflineRun;
 use crate::track::stored_config::{
     read_tracker_config, resolve_tracker_kind, store_tracker_config,
 };

@@ -1,10 +1,12 @@
 //! One timestep's image parts → the model's input tensor, on a blocking thread (never on the
 //! async runtime). Only JPEG and PNG are accepted; sizes are checked against the calibration
 //! from the header, before any pixel is decoded.
+use super::api::CameraFrame;
 use super::config::ImageSizePolicy;
 use super::error::ApiError;
+use super::viewer::preview::camera_frame;
 use crate::geometry::Camera;
-use crate::track::frames::{resize_for_model, to_model_input};
+use crate::preprocess::{resize_for_model, to_model_input};
 use axum::body::Bytes;
 use axum::http::StatusCode;
 use image::{ImageFormat, ImageReader, RgbImage};
@@ -18,16 +20,25 @@ pub struct DecodeLimits {
     pub max_request_pixels: u64,
 }
 
+/// A timestep's images as the model's input and, when asked for, as viewers' frames.
+pub struct DecodedTimestep {
+    pub input: Tensor,
+    /// In camera order; empty unless asked for.
+    pub frames: Vec<CameraFrame>,
+}
+
 /// `images[i]` is camera `cameras[i]`'s encoded image. Every header is read and checked
 /// before any pixel is decoded; then cameras are decoded and resized in parallel, one thread
-/// each: the model waits for the slowest camera, not for their sum.
+/// each: the model waits for the slowest camera, not for their sum. `with_frames`: each
+/// decoded image is also downscaled for viewers, where it is still at full size.
 pub fn decode_timestep(
     cameras: &[Camera],
     images: &[Bytes],
     policy: ImageSizePolicy,
     model_size: [u32; 2],
     limits: DecodeLimits,
-) -> Result<Tensor, ApiError> {
+    with_frames: bool,
+) -> Result<DecodedTimestep, ApiError> {
     let formats = cameras
         .iter()
         .zip(images)
@@ -52,16 +63,22 @@ pub fn decode_timestep(
             .zip(images)
             .zip(&formats)
             .map(|((camera, bytes), &(format, _))| {
-                scope.spawn(move || decode_image(camera, bytes, format, model_size))
+                scope.spawn(move || decode_image(camera, bytes, format, model_size, with_frames))
             })
             .collect();
         decoders
             .into_iter()
             .map(|decoder| decoder.join().expect("an image decoder thread panicked"))
-            .collect::<Result<Vec<RgbImage>, ApiError>>()
+            .collect::<Result<Vec<(RgbImage, Option<CameraFrame>)>, ApiError>>()
     })?;
+    let (decoded, frames): (Vec<RgbImage>, Vec<Option<CameraFrame>>) = decoded.into_iter().unzip();
     let [width, height] = model_size;
-    to_model_input(&decoded, width, height).map_err(|e| ApiError::internal(format!("{e:#}")))
+    let input = to_model_input(&decoded, width, height)
+        .map_err(|e| ApiError::internal(format!("{e:#}")))?;
+    Ok(DecodedTimestep {
+        input,
+        frames: frames.into_iter().flatten().collect(),
+    })
 }
 
 /// One camera's image format and pixel count, from its header; every check that needs no
@@ -145,21 +162,33 @@ fn undecodable(field: &str, format: ImageFormat, e: image::ImageError) -> ApiErr
     )
 }
 
-/// One camera's image (probed), decoded and at the model's size.
+/// One camera's image (probed), decoded and at the model's size, and its viewer frame.
 fn decode_image(
     camera: &Camera,
     bytes: &[u8],
     format: ImageFormat,
     model_size: [u32; 2],
-) -> Result<RgbImage, ApiError> {
+    with_frame: bool,
+) -> Result<(RgbImage, Option<CameraFrame>), ApiError> {
     let field = camera.name.as_str();
     let image = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| undecodable(field, format, e))?
         .into_rgb8();
+    // A frame is for looking at: one that cannot be made costs the viewer a picture, never
+    // the client its answer.
+    let frame = with_frame
+        .then(|| camera_frame(field, &image))
+        .and_then(|made| {
+            made.inspect_err(
+                |e| tracing::warn!(camera = field, error = %format!("{e:#}"), "no viewer frame"),
+            )
+            .ok()
+        });
     let [model_width, model_height] = model_size;
     if image.dimensions() == (model_width, model_height) {
-        return Ok(image);
+        return Ok((image, frame));
     }
-    resize_for_model(&image, model_width, model_height)
-        .map_err(|e| ApiError::internal(format!("camera `{field}`: {e:#}")))
+    let resized = resize_for_model(&image, model_width, model_height)
+        .map_err(|e| ApiError::internal(format!("camera `{field}`: {e:#}")))?;
+    Ok((resized, frame))
 }

@@ -1,10 +1,11 @@
 //! A constant-velocity Kalman filter on the ground plane: state (x, y, vx, vy), metres.
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector4};
+use serde::{Deserialize, Serialize};
 
 /// H: a detection observes the position, not the velocity.
 const OBSERVE: Matrix2x4<f64> = Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroundKalman {
     state: Vector4<f64>,
     covariance: Matrix4<f64>,

@@ -1,8 +1,6 @@
 //! Online tracking in BEV (docs/design.md §9): the track-query state machine shared verbatim by
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
-pub mod frames;
 pub mod kalman;
-pub mod look;
 pub mod offline;
 pub mod online;
 pub mod records;

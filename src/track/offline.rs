@@ -1,5 +1,4 @@
 //! Offline tracking over a dataset split: images from disk, one `OnlineTracker` step per frame.
-use super::frames::to_model_input;
 use super::online::{Observation, OnlineTracker, TrackerKind};
 use super::records::bev_rows;
 use super::TrackerConfig;
@@ -7,43 +6,11 @@ use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::Mcmot;
-use crate::model::scene::{SceneCache, SceneGeometry};
-use anyhow::{bail, Context, Result};
+use crate::model::scene::SceneCache;
+use crate::preprocess::{scene_geometry, to_model_input};
+use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use tch::Tensor;
-
-/// The cameras a run looks through: all, or a subset by id (the single-view ablation).
-pub fn camera_indices(dataset: &Dataset, ids: Option<&[String]>) -> Result<Vec<usize>> {
-    match ids {
-        None => Ok((0..dataset.cameras.len()).collect()),
-        Some(ids) => ids
-            .iter()
-            .map(|id| {
-                dataset.camera_index(id).with_context(|| {
-                    let known: Vec<_> = dataset.cameras.iter().map(|c| c.name.as_str()).collect();
-                    format!(
-                        "--cameras: unknown camera `{id}` (the dataset has {})",
-                        known.join(", ")
-                    )
-                })
-            })
-            .collect(),
-    }
-}
-
-/// The model's view of a dataset through some of its cameras; each camera keeps its own
-/// embedding slot (its index in the dataset), so a subset is the same cameras, fewer.
-pub fn scene_geometry(dataset: &Dataset, cameras: &[usize]) -> Result<SceneGeometry> {
-    let a = &dataset.scene.area;
-    Ok(SceneGeometry::with_camera_slots(
-        cameras
-            .iter()
-            .map(|&i| dataset.cameras[i].clone())
-            .collect(),
-        [a.xmin, a.xmax, a.ymin, a.ymax],
-        cameras.iter().map(|&i| i as i64).collect(),
-    )?)
-}
 
 pub struct OfflineRun<'a> {
     pub model: &'a Mcmot,

@@ -1,8 +1,8 @@
 //! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
-use super::look::{looks, Frames};
 use super::{QueryOutput, SortConfig, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
+use crate::appearance::{looks, Frames};
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::{Mcmot, ModelOutput, StepInput};
@@ -44,11 +44,22 @@ impl TrackerKind {
     }
 }
 
-#[derive(Debug, Clone)]
-enum Association {
+/// The association's whole state: its tracks (embeddings, filters, looks) and id counter.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub enum Association {
     Queries(Tracker),
     Sort(SortTracker),
     SortHeatmap(SortTracker),
+}
+
+impl Association {
+    pub fn kind(&self) -> TrackerKind {
+        match self {
+            Association::Queries(_) => TrackerKind::Queries,
+            Association::Sort(_) => TrackerKind::Sort,
+            Association::SortHeatmap(_) => TrackerKind::SortHeatmap,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -66,6 +77,16 @@ impl OnlineTracker {
             TrackerKind::SortHeatmap => Association::SortHeatmap(sort()),
         };
         Self { association, codec }
+    }
+
+    /// A tracker that goes on from a saved state (a session snapshot, src/serve/persist);
+    /// the codec follows from the scene, so it is not part of the state.
+    pub fn resume(association: Association, codec: CylinderCodec) -> Self {
+        Self { association, codec }
+    }
+
+    pub fn association(&self) -> &Association {
+        &self.association
     }
 
     /// Live tracks, active and inactive.

@@ -12,8 +12,8 @@
 //! stood hidden) may still be re-identified by its look alone, within `reid_patience` steps
 //! and as far as a person walks in that time.
 use super::kalman::GroundKalman;
-use super::look::Look;
 use super::{QueryOutput, Track, TrackStatus};
+use crate::appearance::Look;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
@@ -80,7 +80,7 @@ impl Default for SortConfig {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct SortTrack {
     track: Track,
     filter: GroundKalman,
@@ -90,7 +90,7 @@ struct SortTrack {
     look: Option<Look>,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SortTracker {
     config: SortConfig,
     tracks: Vec<SortTrack>,

@@ -1,7 +1,7 @@
 //! Trackformer's state machine on the ground plane (docs/design.md §9). Per timestep the model
 //! scores every track query (active and inactive tracks) and every object query; this file
 //! decides which tracks stay, which sleep, which wake up, and which detections start new ids.
-use super::look::Look;
+use crate::appearance::Look;
 use crate::geometry::Cylinder;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -125,7 +125,7 @@ pub struct QueryOutput {
     pub look: Option<Look>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Track {
     pub id: u64,
     pub status: TrackStatus,
@@ -146,7 +146,7 @@ pub struct TrackQuery<'a> {
     pub cylinder: Cylinder,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tracker {
     config: TrackerConfig,
     tracks: Vec<Track>,

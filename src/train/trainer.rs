@@ -16,8 +16,8 @@ use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::Mcmot;
 use crate::model::queries::TrackQueries;
 use crate::model::scene::SceneCache;
-use crate::track::frames::to_model_bytes;
-use crate::track::offline::{scene_geometry, OfflineRun};
+use crate::preprocess::{camera_indices, scene_geometry, to_model_bytes};
+use crate::track::offline::OfflineRun;
 use crate::track::stored_config::save_with_tracker;
 use crate::track::threshold_search::best_config;
 use crate::track::TrackerConfig;
@@ -105,7 +105,7 @@ impl Trainer {
         if let Some(init) = config.init_checkpoint() {
             load_exact(&model, &init).context("training config field `init`")?;
         }
-        let cameras = crate::track::offline::camera_indices(&dataset, options.cameras.as_deref())?;
+        let cameras = camera_indices(&dataset, options.cameras.as_deref())?;
         let scene = scene_geometry(&dataset, &cameras)?;
         let cache = model.prepare(&scene)?;
         let codec = model.codec(&scene);

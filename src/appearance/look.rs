@@ -6,6 +6,7 @@
 use crate::geometry::{BBox, Camera, Cylinder};
 use anyhow::{bail, Result};
 use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 /// Sample heights as fractions of the person's height: the torso lies between the hips
@@ -23,7 +24,7 @@ const SAME_PERSON: f64 = 0.5;
 const MOMENTUM: f32 = 0.8;
 
 /// Mean RGB in [0, 1] of the torso and of the legs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Look {
     pub torso: [f32; 3],
     pub legs: [f32; 3],

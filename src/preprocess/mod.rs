@@ -1,0 +1,8 @@
+//! What every command does before the model sees a timestep: camera images to the model's
+//! input tensor, and a dataset's cameras to the model's scene geometry. Training, offline
+//! tracking, the service and the benchmarks share it.
+pub mod images;
+pub mod scene_view;
+
+pub use images::{resize_for_model, to_model_bytes, to_model_input};
+pub use scene_view::{camera_indices, scene_geometry};
