@@ -19,11 +19,13 @@ WIDTH=${WIDTH:-480}
 HEIGHT=${HEIGHT:-270}
 PY=python3
 [ -x .venv/bin/python ] && PY=.venv/bin/python
-WILDTRACK=configs/scenes/wildtrack.toml
-MULTIVIEWX=configs/scenes/multiviewx.toml
+WILDTRACK="--scene configs/scenes/wildtrack.toml"
+MULTIVIEWX="--scene configs/scenes/multiviewx.toml"
+# A rig of its own seed (no training data uses --random-rig 20150): 5 cameras, 20 m x 14 m.
+RANDOM_RIG="--random-rig 20150 --rig-cameras 5 --rig-area 20x14"
 
-# key | label | scene | people | synth seed | perturb seed | `mcmot perturb` options ("" none,
-# "-" not runnable yet: the label says what it needs)
+# key | label | scene (`mcmot synth` options) | people | synth seed | perturb seed |
+# `mcmot perturb` options ("" for none)
 ALL_SCENARIOS=(
     "clean|as rendered (20 people)|$WILDTRACK|20|20010|0|"
     "cast15|colour casts, channel gains [0.85, 1.15]|$WILDTRACK|20|20020|20021|--channel-gain 0.85,1.15"
@@ -39,7 +41,7 @@ ALL_SCENARIOS=(
     "multiviewx|MultiviewX geometry (6 cameras, 25 m x 16 m)|$MULTIVIEWX|20|20120|0|"
     "drop-c3|camera C3 missing (black frames)|$WILDTRACK|20|20130|20131|--drop-camera C3"
     "calib2|calibration noise, ~2 px|$WILDTRACK|20|20140|20141|--calibration-noise 2"
-    "random-rig|random rig not seen in training: not yet, needs synth --random-rig|-|20|0|0|-"
+    "random-rig|random rig not seen in training (5 cameras, 20 m x 14 m)|$RANDOM_RIG|20|20150|0|"
 )
 
 mkdir -p "$OUT/data" "$OUT/pred" "$OUT/eval"
@@ -50,13 +52,13 @@ for spec in "${ALL_SCENARIOS[@]}"; do
     printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$key" "$label" "$people" "$seed" "$pseed" "$options" \
         >> "$OUT/scenarios.tsv"
     if [ -n "${SCENARIOS:-}" ] && [[ " $SCENARIOS " != *" $key "* ]]; then continue; fi
-    [ "$options" = "-" ] && continue
     [ -f "$OUT/eval/$key.json" ] && continue
     start=$(date +%s)
     clean="$OUT/data/$key-clean"
     if [ ! -f "$clean/scene.toml" ]; then
         rm -rf "$clean.tmp"
-        "$BIN" synth --scene "$scene" --out "$clean.tmp" --frames "$FRAMES" --seed "$seed" \
+        # shellcheck disable=SC2086 # the scene's options are words
+        "$BIN" synth $scene --out "$clean.tmp" --frames "$FRAMES" --seed "$seed" \
             --people "$people" --width "$WIDTH" --height "$HEIGHT" 2> "$OUT/data/$key-synth.log"
         mv "$clean.tmp" "$clean"
     fi
@@ -91,10 +93,6 @@ rows = []
 for line in open(os.path.join(out, "scenarios.tsv")):
     key, label, people, seed, pseed, options = line.rstrip("\n").split("\t")
     row = {"scenario": label, "key": key}
-    if options == "-":
-        row["status"] = "not yet"
-        rows.append(row)
-        continue
     row.update(synth_seed=int(seed), people=int(people), frames=int(frames))
     if options:
         row.update(perturb_seed=int(pseed), perturb=options)

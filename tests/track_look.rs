@@ -6,7 +6,7 @@ use mcmot::appearance::{looks, Frames, Look};
 use mcmot::dataset::SceneConfig;
 use mcmot::geometry::{Camera, Cylinder};
 use mcmot::preprocess::to_model_input;
-use mcmot::synth::{backdrop, render_view, Appearance, Person, SynthConfig};
+use mcmot::synth::{backdrop, render_view, Appearance, BodyShape, Pattern, Person, SynthConfig};
 use nalgebra::Point2;
 
 const WIDTH: u32 = 480;
@@ -30,6 +30,8 @@ fn person(id: i64, (x, y): (f64, f64), height: f64, radius: f64, shirt: [f32; 3]
             shirt,
             skin: [0.88, 0.67, 0.52],
             hair: [0.22, 0.14, 0.08],
+            pattern: Pattern::Plain,
+            shape: BodyShape::STANDARD,
         },
     }
 }

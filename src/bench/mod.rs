@@ -294,6 +294,7 @@ fn synth_seeded(
         backdrop_every: None,
         cameras: None,
         random_rig: None,
+        randomize: Vec::new(),
         rig_cameras: None,
         rig_area: None,
     })?;

@@ -1,7 +1,9 @@
 //! `mcmot synth`: render a synthetic dataset in the WILDTRACK format (docs/design.md §6).
 use crate::dataset::output_dir::ensure_empty_output;
 use crate::dataset::SceneConfig;
-use crate::synth::{generate, SynthConfig};
+use crate::synth::{
+    generate, random_rig, DomainRandomization, Randomization, RigSpec, SynthConfig,
+};
 use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -39,6 +41,23 @@ pub struct SynthArgs {
     /// Keep only these cameras (ids, comma-separated, e.g. `C1,C5`), in scene order.
     #[arg(long, value_delimiter = ',')]
     pub cameras: Option<Vec<String>>,
+    /// Render from a random camera rig of this seed in place of --scene's cameras: 3 to 8
+    /// cameras at random positions, heights, orientations and focal lengths around an area of
+    /// random size (written to the dataset's scene.toml and calibrations/).
+    #[arg(long, conflicts_with_all = ["scene", "cameras"])]
+    pub random_rig: Option<u64>,
+    /// Domain randomization, comma-separated: `camera-response` (each camera its own white
+    /// balance, exposure and tone curve), `lighting` (each site look its own light direction
+    /// and strength), `textures` (striped, checked and logo shirts), `body-shapes`
+    /// (proportions), or `all`.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub randomize: Vec<Randomization>,
+    /// With --random-rig: exactly this many cameras.
+    #[arg(long, requires = "random_rig")]
+    pub rig_cameras: Option<usize>,
+    /// With --random-rig: exactly this area, `WIDTHxDEPTH` in metres (e.g. `20x14`).
+    #[arg(long, requires = "random_rig", value_parser = parse_area)]
+    pub rig_area: Option<(f64, f64)>,
 }
 
 pub fn run(args: SynthArgs) -> Result<()> {
@@ -50,18 +69,31 @@ pub fn run(args: SynthArgs) -> Result<()> {
         people: args.people,
         frame_interval: args.frame_interval,
         backdrop_every: args.backdrop_every,
+        domain: DomainRandomization::from_list(&args.randomize),
         ..SynthConfig::default()
     };
     config.validate()?;
-    let mut scene = SceneConfig::read(&args.scene)?;
-    if let Some(ids) = &args.cameras {
-        scene = keep_cameras(scene, ids)?;
-    }
-    let cameras: Vec<_> = scene
-        .load_cameras(&scene.calibration_root()?)?
-        .iter()
-        .map(|c| c.scaled_to(config.width, config.height))
-        .collect();
+    let (scene, cameras) = match args.random_rig {
+        Some(rig_seed) => {
+            let spec = RigSpec::default()
+                .with_cameras(args.rig_cameras)
+                .with_area(args.rig_area);
+            let rig = random_rig(&spec, rig_seed, config.width, config.height)?;
+            (rig.scene, rig.cameras)
+        }
+        None => {
+            let mut scene = SceneConfig::read(&args.scene)?;
+            if let Some(ids) = &args.cameras {
+                scene = keep_cameras(scene, ids)?;
+            }
+            let cameras: Vec<_> = scene
+                .load_cameras(&scene.calibration_root()?)?
+                .iter()
+                .map(|c| c.scaled_to(config.width, config.height))
+                .collect();
+            (scene, cameras)
+        }
+    };
     ensure_empty_output(&args.out)?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let progress = ProgressBar::new(config.frames as u64).with_style(
@@ -86,6 +118,19 @@ pub fn run(args: SynthArgs) -> Result<()> {
         "synthetic dataset written"
     );
     Ok(())
+}
+
+/// `WIDTHxDEPTH` in metres, e.g. `20x14`.
+fn parse_area(text: &str) -> Result<(f64, f64), String> {
+    let parsed = text
+        .split_once(['x', 'X'])
+        .and_then(|(w, d)| Some((w.trim().parse::<f64>().ok()?, d.trim().parse::<f64>().ok()?)));
+    match parsed {
+        Some((w, d)) if w.is_finite() && d.is_finite() && w > 0.0 && d > 0.0 => Ok((w, d)),
+        _ => Err(format!(
+            "`{text}` is not WIDTHxDEPTH in metres with both positive, e.g. 20x14"
+        )),
+    }
 }
 
 /// The scene restricted to the cameras named, kept in scene order.

@@ -2,6 +2,7 @@
 //! inside a courtyard of facades, sky above. Each pixel is ray-cast (supersampled against
 //! aliasing of the far paving); the ground point under each pixel is kept for shadows.
 use super::appearance::Colour;
+use super::domain::Light;
 use crate::dataset::Area;
 use crate::geometry::Camera;
 use nalgebra::{Point2, Point3, Vector3};
@@ -32,11 +33,14 @@ pub struct Backdrop {
     window: Colour,
     sky_horizon: Colour,
     sky_zenith: Colour,
+    /// The light people are shaded by and cast their shadows from.
+    pub light: Light,
 }
 
 /// A camera's backdrop image and the ground point seen at each pixel centre.
 pub struct Background {
     pub image: image::RgbImage,
+    pub light: Light,
     ground: Vec<Option<[f32; 2]>>,
 }
 
@@ -71,6 +75,7 @@ impl Backdrop {
             window: [0.15, 0.18, 0.24],
             sky_horizon: [0.80, 0.85, 0.90],
             sky_zenith: [0.40, 0.58, 0.85],
+            light: Light::FRONTAL,
         }
     }
 
@@ -103,7 +108,11 @@ impl Backdrop {
                 });
             }
         }
-        Background { image, ground }
+        Background {
+            image,
+            light: self.light,
+            ground,
+        }
     }
 
     fn colour(&self, surface: &Surface) -> Colour {

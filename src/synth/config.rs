@@ -1,4 +1,5 @@
 //! The knobs of one synthetic render: length, seed, resolution, crowd size, timing.
+use super::domain::DomainRandomization;
 use anyhow::{bail, Result};
 
 /// Avoidance is quadratic in the crowd size; beyond this a render would crawl.
@@ -26,6 +27,8 @@ pub struct SynthConfig {
     /// A new site look (ground, walls, props) every this many frames; one look when `None`.
     /// A model trained on one look learns that look: many make it learn people.
     pub backdrop_every: Option<usize>,
+    /// Per-camera colour response, lighting, patterned clothing, body shapes; none by default.
+    pub domain: DomainRandomization,
 }
 
 impl Default for SynthConfig {
@@ -40,6 +43,7 @@ impl Default for SynthConfig {
             frame_step: WILDTRACK_FRAME_STEP,
             min_visible_silhouette: 0.1,
             backdrop_every: None,
+            domain: DomainRandomization::default(),
         }
     }
 }

@@ -8,6 +8,7 @@ use super::walkers::Crowd;
 use super::SynthConfig;
 use crate::dataset::{Area, DatasetWriter, PersonAnnotation, SceneConfig};
 use crate::geometry::Camera;
+use crate::perturb::photometric::Photometric;
 use anyhow::{bail, Context, Result};
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use rand::SeedableRng;
@@ -35,9 +36,18 @@ pub fn simulate(area: &Area, config: &SynthConfig) -> Vec<SynthFrame> {
             if index > 0 {
                 crowd.advance(config.frame_interval);
             }
+            let mut people = crowd.people();
+            if config.domain.restyles_people() {
+                for person in &mut people {
+                    person.appearance =
+                        config
+                            .domain
+                            .style(config.seed, person.id, person.appearance);
+                }
+            }
             SynthFrame {
                 frame: config.frame_number(index),
-                people: crowd.people(),
+                people,
             }
         })
         .collect()
@@ -46,7 +56,9 @@ pub fn simulate(area: &Area, config: &SynthConfig) -> Vec<SynthFrame> {
 /// The site's `index`-th look for this seed (the first is the seed's only one by default).
 pub fn backdrop(config: &SynthConfig, index: usize) -> Backdrop {
     let stream = BACKDROP_STREAM.wrapping_add((index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    Backdrop::sample(&mut ChaCha8Rng::seed_from_u64(config.seed ^ stream))
+    let mut backdrop = Backdrop::sample(&mut ChaCha8Rng::seed_from_u64(config.seed ^ stream));
+    backdrop.light = config.domain.light(config.seed, index);
+    backdrop
 }
 
 /// Writes the dataset for `scene` to `out`, with `cameras` already at the rendered size,
@@ -82,6 +94,9 @@ pub fn generate(
         );
     }
     let writer = DatasetWriter::create(out, scene, cameras)?;
+    let responses: Vec<_> = (0..cameras.len())
+        .map(|camera| config.domain.camera_response(config.seed, camera))
+        .collect();
     let frames = simulate(&scene.area, config);
     let looks = config.backdrop_index(frames.len().saturating_sub(1)) + 1;
     let backgrounds = parallel_map(looks * cameras.len(), threads, |i| {
@@ -91,7 +106,15 @@ pub fn generate(
     parallel_map(frames.len(), threads, |i| {
         let look = config.backdrop_index(i) * cameras.len();
         let backgrounds = &backgrounds[look..look + cameras.len()];
-        write_frame(&writer, scene, cameras, backgrounds, &frames[i], config)?;
+        write_frame(
+            &writer,
+            scene,
+            cameras,
+            backgrounds,
+            &responses,
+            &frames[i],
+            config,
+        )?;
         on_frame();
         Ok(())
     })?;
@@ -105,11 +128,14 @@ fn write_frame(
     scene: &SceneConfig,
     cameras: &[Camera],
     backgrounds: &[Background],
+    responses: &[Photometric],
     frame: &SynthFrame,
     config: &SynthConfig,
 ) -> Result<()> {
     let mut views = vec![Vec::with_capacity(cameras.len()); frame.people.len()];
-    for (index, (camera, background)) in cameras.iter().zip(backgrounds).enumerate() {
+    for (index, ((camera, background), response)) in
+        cameras.iter().zip(backgrounds).zip(responses).enumerate()
+    {
         let render = render_view(camera, background, &frame.people);
         for ((person, visibility), person_views) in
             frame.people.iter().zip(&render.visibility).zip(&mut views)
@@ -121,7 +147,13 @@ fn write_frame(
                 config.min_visible_silhouette,
             ));
         }
-        write_png(&writer.image_path(frame.frame, index), &render.image)?;
+        let image = if response.is_identity() {
+            render.image
+        } else {
+            // A response has no noise: the stream it would draw from is never used.
+            response.apply(&render.image, &mut ChaCha8Rng::seed_from_u64(0))?
+        };
+        write_png(&writer.image_path(frame.frame, index), &image)?;
     }
     let persons: Vec<PersonAnnotation> = frame
         .people

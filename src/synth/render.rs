@@ -2,6 +2,7 @@
 //! into the image and an id buffer, so that what survives in the id buffer is what is seen.
 use super::appearance::{Band, Colour};
 use super::background::{to_byte, Background};
+use super::domain::Light;
 use super::person::Person;
 use crate::geometry::{BBox, Camera, Cylinder};
 use nalgebra::{Point2, Point3};
@@ -12,6 +13,12 @@ const BAND_RIM_SAMPLES: usize = 16;
 /// Shadows: a dark disc of this many radii, this dark at its centre.
 const SHADOW_RADII: f64 = 1.6;
 const SHADOW_STRENGTH: f32 = 0.45;
+/// A fully sided light pushes the shadow this many body heights away from it, this dark.
+const SHADOW_REACH_PER_HEIGHT: f64 = 0.35;
+const SIDED_SHADOW_STRENGTH: f32 = 0.7;
+/// Sided shading: brightness of a surface turned away from the light, and of one facing it.
+const SIDED_DARK: f32 = 0.35;
+const SIDED_BRIGHT: f32 = 1.1;
 /// Cylinder shading: brightness at the silhouette edges relative to the middle.
 const EDGE_BRIGHTNESS: f32 = 0.6;
 /// Marks a pixel of the id buffer that shows no person.
@@ -46,14 +53,16 @@ pub struct ViewRender {
 pub fn render_view(camera: &Camera, background: &Background, people: &[Person]) -> ViewRender {
     let mut image = background.image.clone();
     let (width, height) = image.dimensions();
+    let light = background.light;
     for person in people {
-        draw_shadow(&mut image, camera, background, &person.cylinder);
+        draw_shadow(&mut image, camera, background, &person.cylinder, &light);
     }
     let mut ids = vec![NOBODY; (width * height) as usize];
     let mut visibility = vec![Visibility::default(); people.len()];
     for index in far_to_near(camera, people) {
         let person = &people[index];
         let me = index as u32;
+        let facing = LightFacing::new(camera, &person.cylinder, &light);
         for band in person.appearance.bands(&person.cylinder) {
             let Some(outline) = band_outline(camera, &person.cylinder, &band) else {
                 continue;
@@ -65,7 +74,7 @@ pub fn render_view(camera: &Camera, background: &Background, people: &[Person]) 
                     *slot = me;
                     visibility[index].silhouette += 1;
                 }
-                image.put_pixel(col, row, shaded(band.colour, across));
+                image.put_pixel(col, row, facing.shade(band.colour_at(across), across));
             });
         }
     }
@@ -118,19 +127,24 @@ fn band_outline(camera: &Camera, cylinder: &Cylinder, band: &Band) -> Option<Vec
     Some(super::raster::convex_hull(&points))
 }
 
-/// Darkens the ground around a person's feet.
+/// Darkens the ground around a person's feet, pushed away from a sided light.
 fn draw_shadow(
     image: &mut image::RgbImage,
     camera: &Camera,
     background: &Background,
     cylinder: &Cylinder,
+    light: &Light,
 ) {
     let reach = SHADOW_RADII * cylinder.radius;
+    let push = SHADOW_REACH_PER_HEIGHT * cylinder.height * light.strength as f64;
+    let [lx, ly] = light.direction();
     let disc = Cylinder {
         height: 0.0,
         radius: reach,
-        ..*cylinder
+        x: cylinder.x - lx * push,
+        y: cylinder.y - ly * push,
     };
+    let strength = SHADOW_STRENGTH + (SIDED_SHADOW_STRENGTH - SHADOW_STRENGTH) * light.strength;
     let Some(bbox) = disc.project(camera) else {
         return;
     };
@@ -140,9 +154,9 @@ fn draw_shadow(
             let Some([x, y]) = background.ground_at(col, row) else {
                 continue;
             };
-            let d = ((x as f64 - cylinder.x).hypot(y as f64 - cylinder.y) / reach) as f32;
+            let d = ((x as f64 - disc.x).hypot(y as f64 - disc.y) / reach) as f32;
             if d < 1.0 {
-                let darken = 1.0 - SHADOW_STRENGTH * (1.0 - d * d);
+                let darken = 1.0 - strength * (1.0 - d * d);
                 let pixel = image.get_pixel_mut(col, row);
                 pixel.0 = pixel.0.map(|c| (c as f32 * darken).round() as u8);
             }
@@ -150,9 +164,42 @@ fn draw_shadow(
     }
 }
 
-/// A band's colour lit from the front: brightest in the middle of its row, darker at the edges.
-fn shaded(colour: Colour, across: f32) -> image::Rgb<u8> {
-    let bulge = (std::f32::consts::PI * across.clamp(0.0, 1.0)).sin().sqrt();
-    let light = EDGE_BRIGHTNESS + (1.0 - EDGE_BRIGHTNESS) * bulge;
-    image::Rgb(colour.map(|c| to_byte(c * light)))
+/// Where the light falls on one person as one camera sees them.
+struct LightFacing {
+    strength: f32,
+    /// The light's direction in the person's view frame: towards the camera, and to its right.
+    towards_camera: f64,
+    rightwards: f64,
+}
+
+impl LightFacing {
+    fn new(camera: &Camera, cylinder: &Cylinder, light: &Light) -> Self {
+        let eye = camera.center();
+        let (dx, dy) = (eye.x - cylinder.x, eye.y - cylinder.y);
+        let norm = dx.hypot(dy).max(1e-9);
+        // Unit vectors from the person back to the camera, and to the camera's right.
+        let (back, right) = ([dx / norm, dy / norm], [-dy / norm, dx / norm]);
+        let [lx, ly] = light.direction();
+        Self {
+            strength: light.strength,
+            towards_camera: back[0] * lx + back[1] * ly,
+            rightwards: right[0] * lx + right[1] * ly,
+        }
+    }
+
+    /// A band's colour at `across` its silhouette: lit from the front (brightest in the
+    /// middle, darker at the edges), blended with the sided light by its strength.
+    fn shade(&self, colour: Colour, across: f32) -> image::Rgb<u8> {
+        let across = across.clamp(0.0, 1.0);
+        let bulge = (std::f32::consts::PI * across).sin().sqrt();
+        let mut light = EDGE_BRIGHTNESS + (1.0 - EDGE_BRIGHTNESS) * bulge;
+        if self.strength > 0.0 {
+            // The surface normal turns from the viewer's left (across 0) to right (across 1).
+            let angle = std::f64::consts::PI * (across as f64 - 0.5);
+            let lit = (angle.cos() * self.towards_camera + angle.sin() * self.rightwards).max(0.0);
+            let sided = SIDED_DARK + (SIDED_BRIGHT - SIDED_DARK) * lit as f32;
+            light = (1.0 - self.strength) * light + self.strength * sided;
+        }
+        image::Rgb(colour.map(|c| to_byte(c * light)))
+    }
 }
