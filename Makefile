@@ -7,6 +7,8 @@ TORCH_STAMP   := $(VENV)/.torch-$(TORCH_VERSION)
 BENCH_STAMP   := $(VENV)/.bench-requirements
 # What tests/deploy_manifests.rs runs to check deploy/ and the Dockerfiles offline.
 DEPLOY_STAMP  := $(VENV)/.deploy-requirements
+# What the Python client (clients/python) and tests/python_client.rs need: httpx, mypy.
+CLIENT_STAMP  := $(VENV)/.client-requirements
 # tch builds against the venv's torch; its python must come first on PATH.
 export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
@@ -31,10 +33,14 @@ $(DEPLOY_STAMP): $(TORCH_STAMP) scripts/requirements-deploy.txt
 	$(PYTHON) -m pip install --quiet -r scripts/requirements-deploy.txt
 	touch $@
 
+$(CLIENT_STAMP): $(TORCH_STAMP) scripts/requirements-client.txt
+	$(PYTHON) -m pip install --quiet -r scripts/requirements-client.txt
+	touch $@
+
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP)
+test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test

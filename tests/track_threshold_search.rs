@@ -1,22 +1,21 @@
 //! The one rule `mcmot tune` and the trainer choose thresholds by.
 use mcmot::track::threshold_search::best_config;
-use mcmot::track::TrackerConfig;
+use mcmot::track::{TrackerConfig, TrackerKind};
 
 fn with_det(det_thresh: f64) -> TrackerConfig {
-    TrackerConfig {
-        det_thresh,
-        ..TrackerConfig::default()
-    }
+    TrackerConfig::default_for(TrackerKind::Queries)
+        .with_overrides(Some(det_thresh), None, None)
+        .unwrap()
 }
 
 /// The chosen det_thresh when candidate i scores `scores[i]`.
 fn chosen(scores: &[(f64, f64)]) -> Option<f64> {
     let candidates = (0..scores.len()).map(|i| with_det(i as f64 / 10.0));
     best_config(candidates, |c| {
-        Ok(scores[(c.det_thresh * 10.0).round() as usize])
+        Ok(scores[(c.det_thresh() * 10.0).round() as usize])
     })
     .unwrap()
-    .map(|best| best.config.det_thresh)
+    .map(|best| best.config.det_thresh())
 }
 
 #[test]

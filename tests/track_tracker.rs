@@ -12,13 +12,25 @@ fn out(score: f64, x: f64, y: f64) -> QueryOutput {
             radius: 0.3,
         },
         embedding: vec![x as f32, y as f32],
-        look: None,
+    }
+}
+
+fn det(score: f64, x: f64, y: f64) -> Detection {
+    out(score, x, y).detection()
+}
+
+/// SORT as the tests below assume it unless they say otherwise: no second pass over weak
+/// detections, and tracks coast for 3 steps.
+fn sort_config() -> SortConfig {
+    SortConfig {
+        track_thresh: 1.0,
+        inactive_patience: 3,
+        ..SortConfig::default()
     }
 }
 
 fn ids(t: &Tracker, status: TrackStatus) -> Vec<u64> {
     t.tracks()
-        .iter()
         .filter(|t| t.status == status)
         .map(|t| t.id)
         .collect()
@@ -26,10 +38,13 @@ fn ids(t: &Tracker, status: TrackStatus) -> Vec<u64> {
 
 /// SORT with min_hits 1: every track is reported (and keeps its id) from its first detection.
 fn sort_reporting_at_once() -> SortTracker {
-    SortTracker::new(SortConfig {
-        min_hits: 1,
-        ..SortConfig::default()
-    })
+    SortTracker::new(
+        SortConfig {
+            min_hits: 1,
+            ..sort_config()
+        },
+        None,
+    )
 }
 
 fn ids_and_statuses(sort: &SortTracker) -> Vec<(u64, TrackStatus)> {
@@ -38,7 +53,7 @@ fn ids_and_statuses(sort: &SortTracker) -> Vec<(u64, TrackStatus)> {
 
 #[test]
 fn detections_start_tracks_and_duplicates_are_suppressed() {
-    let mut t = Tracker::new(TrackerConfig::default());
+    let mut t = Tracker::new(QueriesConfig::default());
     t.update(
         &[],
         &[
@@ -50,7 +65,7 @@ fn detections_start_tracks_and_duplicates_are_suppressed() {
     )
     .unwrap();
     assert_eq!(ids(&t, TrackStatus::Active), [1, 2]);
-    assert_eq!(t.tracks()[1].cylinder.x, 2.0);
+    assert_eq!(t.tracks().nth(1).unwrap().cylinder.x, 2.0);
     // A new detection on top of a kept track is a duplicate; one 1 m away is a new person.
     t.update(
         &[out(0.9, 0.05, 0.0), out(0.9, 2.0, 0.0)],
@@ -59,7 +74,7 @@ fn detections_start_tracks_and_duplicates_are_suppressed() {
     .unwrap();
     assert_eq!(ids(&t, TrackStatus::Active), [1, 2, 3]);
     assert_eq!(
-        t.tracks()[0].cylinder.x,
+        t.tracks().next().unwrap().cylinder.x,
         0.05,
         "the track follows its query's output"
     );
@@ -68,7 +83,7 @@ fn detections_start_tracks_and_duplicates_are_suppressed() {
 
 #[test]
 fn two_tracks_converging_on_one_person_keep_the_stronger() {
-    let mut t = Tracker::new(TrackerConfig::default());
+    let mut t = Tracker::new(QueriesConfig::default());
     t.update(&[], &[out(0.9, 0.0, 0.0), out(0.8, 1.0, 0.0)])
         .unwrap();
     assert_eq!(ids(&t, TrackStatus::Active), [1, 2]);
@@ -88,16 +103,16 @@ fn two_tracks_converging_on_one_person_keep_the_stronger() {
 
 #[test]
 fn tracks_sleep_wake_up_under_their_id_and_expire() {
-    let config = TrackerConfig {
+    let config = QueriesConfig {
         inactive_patience: 2,
-        ..TrackerConfig::default()
+        ..QueriesConfig::default()
     };
     let mut t = Tracker::new(config);
     t.update(&[], &[out(0.9, 0.0, 0.0)]).unwrap();
     t.update(&[out(0.2, 0.0, 0.0)], &[]).unwrap();
     assert_eq!(ids(&t, TrackStatus::Inactive), [1]);
     assert_eq!(
-        t.tracks()[0].cylinder.x,
+        t.tracks().next().unwrap().cylinder.x,
         0.0,
         "a sleeping track keeps its last confident cylinder"
     );
@@ -109,17 +124,17 @@ fn tracks_sleep_wake_up_under_their_id_and_expire() {
     );
     // Asleep for `inactive_patience` steps: gone, and its id is never given out again.
     for _ in 0..3 {
-        let outputs: Vec<_> = t.tracks().iter().map(|_| out(0.1, 0.4, 0.0)).collect();
+        let outputs: Vec<_> = t.tracks().map(|_| out(0.1, 0.4, 0.0)).collect();
         t.update(&outputs, &[]).unwrap();
     }
-    assert!(t.tracks().is_empty());
+    assert_eq!(t.tracks().len(), 0);
     t.update(&[], &[out(0.9, 0.4, 0.0)]).unwrap();
     assert_eq!(ids(&t, TrackStatus::Active), [2]);
 }
 
 #[test]
 fn a_mismatched_output_count_is_an_error_and_changes_nothing() {
-    let mut t = Tracker::new(TrackerConfig::default());
+    let mut t = Tracker::new(QueriesConfig::default());
     t.update(&[], &[out(0.9, 0.0, 0.0)]).unwrap();
     let before = t.clone();
     assert!(t.update(&[], &[out(0.9, 3.0, 0.0)]).is_err());
@@ -128,21 +143,30 @@ fn a_mismatched_output_count_is_an_error_and_changes_nothing() {
 
 #[test]
 fn bad_tracker_config_is_rejected() {
-    let defaults = TrackerConfig::default();
     for (bad, field) in [
         (
-            TrackerConfig {
+            TrackerConfig::Queries(QueriesConfig {
                 det_thresh: 1.5,
-                ..defaults
-            },
+                ..QueriesConfig::default()
+            }),
             "det_thresh",
         ),
         (
-            TrackerConfig {
+            TrackerConfig::Sort(SortConfig {
                 min_hits: 0,
-                ..defaults
-            },
+                ..SortConfig::default()
+            }),
             "min_hits",
+        ),
+        (
+            TrackerConfig::SortHeatmap(SortHeatmapConfig {
+                looks: LookConfig {
+                    reid_gate: 0.0,
+                    ..LookConfig::default()
+                },
+                ..SortHeatmapConfig::default()
+            }),
+            "reid_gate",
         ),
     ] {
         let message = bad.validate().unwrap_err().to_string();
@@ -151,12 +175,42 @@ fn bad_tracker_config_is_rejected() {
 }
 
 #[test]
+fn each_kind_has_exactly_its_knobs_and_an_override_of_another_kinds_is_refused() {
+    let queries = TrackerConfig::default_for(TrackerKind::Queries);
+    let heatmap = TrackerConfig::default_for(TrackerKind::SortHeatmap);
+    assert_eq!(queries.knob("reid_thresh"), Some(0.4));
+    assert_eq!(queries.knob("min_hits"), None);
+    assert_eq!(
+        TrackerConfig::default_for(TrackerKind::Sort).knob("look_gate"),
+        None
+    );
+    assert_eq!(heatmap.knob("look_gate"), Some(2.5));
+    let overridden = heatmap.with_overrides(Some(0.7), Some(0.2), None).unwrap();
+    assert_eq!(overridden.knob("det_thresh"), Some(0.7));
+    assert_eq!(overridden.knob("track_thresh"), Some(0.2));
+    let message = heatmap
+        .with_overrides(None, None, Some(0.3))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("`reid_thresh`") && message.contains("sort-heatmap"),
+        "{message}"
+    );
+    let mut config = heatmap;
+    let message = config.set_knob("min_hits", 1.5).unwrap_err().to_string();
+    assert!(
+        message.contains("min_hits") && message.contains("whole"),
+        "{message}"
+    );
+}
+
+#[test]
 fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
-    let mut sort = SortTracker::new(SortConfig::default());
+    let mut sort = SortTracker::new(sort_config(), None);
     let mut seen = Vec::new();
     for step in 0..12 {
         let s = step as f64 * 0.65; // 1.3 m/s at 0.5 s per step
-        let mut dets = vec![out(0.9, s, 0.0), out(0.9, 10.0 - s, 3.0)];
+        let mut dets = vec![det(0.9, s, 0.0), det(0.9, 10.0 - s, 3.0)];
         if step == 6 {
             dets.pop(); // the second walker is missed once
         }
@@ -187,15 +241,15 @@ fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
 
 #[test]
 fn sort_reports_no_one_frame_flicker_and_suppresses_duplicate_detections() {
-    let mut sort = SortTracker::new(SortConfig::default());
+    let mut sort = SortTracker::new(sort_config(), None);
     let mut ids_seen = std::collections::BTreeSet::new();
     for step in 0..6 {
         let s = step as f64 * 0.65;
         // A walker detected twice, 10 cm apart (two queries on one person) ...
-        let mut dets = vec![out(0.9, s, 0.0), out(0.8, s + 0.1, 0.0)];
+        let mut dets = vec![det(0.9, s, 0.0), det(0.8, s + 0.1, 0.0)];
         // ... and a false detection that appears once, far away.
         if step == 3 {
-            dets.push(out(0.95, 20.0, 5.0));
+            dets.push(det(0.95, 20.0, 5.0));
         }
         sort.update(&dets).unwrap();
         for t in sort.tracks().filter(|t| t.status == TrackStatus::Active) {
@@ -209,10 +263,10 @@ fn sort_reports_no_one_frame_flicker_and_suppresses_duplicate_detections() {
 fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
     let config = SortConfig {
         det_thresh: 0.5,
-        low_thresh: 0.2,
-        ..SortConfig::default()
+        track_thresh: 0.2,
+        ..sort_config()
     };
-    let mut sort = SortTracker::new(config);
+    let mut sort = SortTracker::new(config, None);
     let active_ids = |sort: &SortTracker| -> Vec<u64> {
         sort.tracks()
             .filter(|t| t.status == TrackStatus::Active)
@@ -222,12 +276,12 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
     for step in 0..8 {
         let s = step as f64 * 0.65;
         // The walker fades to a weak score from step 3 on; a weak ghost far away never
-        // becomes a track; a weak detection below `low_thresh` is ignored.
+        // becomes a track; a weak detection below `track_thresh` is ignored.
         let score = if step < 3 { 0.9 } else { 0.3 };
         let dets = vec![
-            out(score, s, 0.0),
-            out(0.3, 20.0, 5.0),
-            out(0.1, 10.0, 10.0),
+            det(score, s, 0.0),
+            det(0.3, 20.0, 5.0),
+            det(0.1, 10.0, 10.0),
         ];
         sort.update(&dets).unwrap();
         let expected: Vec<u64> = if step == 0 { vec![] } else { vec![1] };
@@ -242,14 +296,14 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
 
     // A track that missed a step is coasting: a weak detection does not revive it, a
     // strong one does.
-    let mut sort = SortTracker::new(config);
+    let mut sort = SortTracker::new(config, None);
     for step in 0..6 {
         let s = step as f64 * 0.65;
         let dets = match step {
-            0..=2 => vec![out(0.9, s, 0.0)],
+            0..=2 => vec![det(0.9, s, 0.0)],
             3 => vec![],
-            4 => vec![out(0.3, s, 0.0)],
-            _ => vec![out(0.9, s, 0.0)],
+            4 => vec![det(0.3, s, 0.0)],
+            _ => vec![det(0.9, s, 0.0)],
         };
         sort.update(&dets).unwrap();
         let expected: Vec<u64> = match step {
@@ -263,28 +317,28 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
 #[test]
 fn sort_with_min_hits_one_reports_a_track_at_its_first_detection() {
     let mut sort = sort_reporting_at_once();
-    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();
     assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Active)]);
     // Confirmed at once, so a miss lets it coast under its id instead of ending it.
     sort.update(&[]).unwrap();
     assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Inactive)]);
-    sort.update(&[out(0.9, 0.1, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 0.1, 0.0)]).unwrap();
     assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Active)]);
 }
 
 #[test]
 fn sort_coasts_for_the_configs_patience_and_gates_at_its_match_distance() {
-    let config = TrackerConfig {
+    let config = SortConfig {
         min_hits: 1,
         inactive_patience: 1,
         match_dist: 2.0,
-        ..TrackerConfig::default()
+        ..SortConfig::default()
     };
-    let mut sort = SortTracker::new(SortConfig::from(&config));
-    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
+    let mut sort = SortTracker::new(config, None);
+    sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();
     sort.update(&[]).unwrap();
     // 1.5 m from where it stood: inside the 2 m gate, so the coasting track takes it.
-    sort.update(&[out(0.9, 1.5, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 1.5, 0.0)]).unwrap();
     let ids: Vec<u64> = sort.tracks().map(|t| t.id).collect();
     assert_eq!(ids, [1]);
     // Two misses are more than a patience of one.
@@ -311,13 +365,13 @@ fn kalman_mahalanobis_distance_is_the_innovation_in_standard_deviations() {
 fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
     // Seen once, its velocity unknown: a detection 1.5 m on still continues it ...
     let mut sort = sort_reporting_at_once();
-    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
-    sort.update(&[out(0.9, 1.5, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 1.5, 0.0)]).unwrap();
     assert_eq!(ids_and_statuses(&sort), [(1, TrackStatus::Active)]);
     // ... but never one past the cap in metres.
     let mut sort = sort_reporting_at_once();
-    sort.update(&[out(0.9, 0.0, 0.0)]).unwrap();
-    sort.update(&[out(0.9, 2.1, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 2.1, 0.0)]).unwrap();
     assert_eq!(
         ids_and_statuses(&sort),
         [(1, TrackStatus::Inactive), (2, TrackStatus::Active)]
@@ -329,9 +383,9 @@ fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
     let steady_walker_then_aside = |aside: f64| -> Vec<(u64, TrackStatus)> {
         let mut sort = sort_reporting_at_once();
         for step in 0..8 {
-            sort.update(&[out(0.9, step as f64 * 0.65, 0.0)]).unwrap();
+            sort.update(&[det(0.9, step as f64 * 0.65, 0.0)]).unwrap();
         }
-        sort.update(&[out(0.9, 8.0 * 0.65, aside)]).unwrap();
+        sort.update(&[det(0.9, 8.0 * 0.65, aside)]).unwrap();
         ids_and_statuses(&sort)
     };
     assert_eq!(
@@ -341,13 +395,13 @@ fn sort_gate_is_wide_for_a_new_track_and_near_a_metre_for_a_steady_one() {
     assert_eq!(steady_walker_then_aside(0.4), [(1, TrackStatus::Active)]);
 }
 
-fn seen_in(score: f64, x: f64, y: f64, shirt: [f32; 3]) -> QueryOutput {
-    QueryOutput {
+fn seen_in(score: f64, x: f64, y: f64, shirt: [f32; 3]) -> Detection {
+    Detection {
         look: Some(mcmot::appearance::Look {
             torso: shirt,
             legs: [0.1; 3],
         }),
-        ..out(score, x, y)
+        ..det(score, x, y)
     }
 }
 
@@ -357,11 +411,16 @@ const BLUE: [f32; 3] = [0.1, 0.1, 0.8];
 /// Where the track that started at x = 0 is after two people 3 m apart (red at 0, blue at 3)
 /// are next seen 1.2 m and 1.8 m along, blue first: each nearer to the other's start.
 fn red_track_x_after_crossing(look_weight: f64) -> f64 {
-    let mut sort = SortTracker::new(SortConfig {
-        min_hits: 1,
-        look_weight,
-        ..SortConfig::default()
-    });
+    let mut sort = SortTracker::new(
+        SortConfig {
+            min_hits: 1,
+            ..sort_config()
+        },
+        Some(LookConfig {
+            look_weight,
+            ..LookConfig::default()
+        }),
+    );
     sort.update(&[seen_in(0.9, 0.0, 0.0, RED), seen_in(0.9, 3.0, 0.0, BLUE)])
         .unwrap();
     sort.update(&[seen_in(0.9, 1.2, 0.0, BLUE), seen_in(0.9, 1.8, 0.0, RED)])
@@ -386,13 +445,18 @@ fn sort_with_looks_keeps_ids_on_the_colours_where_distance_alone_swaps_them() {
 
 #[test]
 fn sort_look_gate_starts_a_new_id_for_other_colours_and_ignores_a_missing_look() {
-    let mut sort = SortTracker::new(SortConfig {
-        min_hits: 1,
-        look_gate: 0.35,
-        ..SortConfig::default()
-    });
+    let mut sort = SortTracker::new(
+        SortConfig {
+            min_hits: 1,
+            ..sort_config()
+        },
+        Some(LookConfig {
+            look_gate: 0.35,
+            ..LookConfig::default()
+        }),
+    );
     sort.update(&[seen_in(0.9, 0.0, 0.0, RED)]).unwrap();
-    sort.update(&[out(0.9, 0.2, 0.0)]).unwrap();
+    sort.update(&[det(0.9, 0.2, 0.0)]).unwrap();
     assert_eq!(
         ids_and_statuses(&sort),
         [(1, TrackStatus::Active)],
@@ -408,12 +472,17 @@ fn sort_look_gate_starts_a_new_id_for_other_colours_and_ignores_a_missing_look()
 /// A red walker seen at x = 0, 0.7 and 1.4, then unseen for `unseen` steps, then someone in
 /// `shirt` 4 m to the side of where it was last seen: the tracker after that step.
 fn after_a_return(reid_patience: u32, unseen: usize, shirt: [f32; 3]) -> SortTracker {
-    let mut sort = SortTracker::new(SortConfig {
-        min_hits: 1,
-        look_gate: 0.35,
-        reid_patience,
-        ..SortConfig::default()
-    });
+    let mut sort = SortTracker::new(
+        SortConfig {
+            min_hits: 1,
+            ..sort_config()
+        },
+        Some(LookConfig {
+            look_gate: 0.35,
+            reid_patience,
+            ..LookConfig::default()
+        }),
+    );
     for step in 0..3 {
         sort.update(&[seen_in(0.9, 0.7 * step as f64, 0.0, RED)])
             .unwrap();

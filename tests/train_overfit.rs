@@ -80,8 +80,7 @@ fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
         dataset: &dataset,
         split: Split::Train,
         cameras: vec![0, 1],
-        kind: TrackerKind::Queries,
-        config: read_tracker_config(&out.join(BEST)).unwrap(),
+        config: read_tracker_config(&out.join(BEST), Some(TrackerKind::Queries)).unwrap(),
         progress: false,
     };
     let rows = run.run().unwrap();

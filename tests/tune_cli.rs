@@ -6,6 +6,7 @@ mod common;
 
 use mcmot::model::checkpoint::read_tensors;
 use mcmot::track::stored_config::read_tracker_config;
+use mcmot::track::TrackerKind;
 use std::path::Path;
 use std::process::Command;
 
@@ -153,18 +154,20 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             best = row;
         }
     }
-    let stored = read_tracker_config(&tuned).unwrap();
+    let stored = read_tracker_config(&tuned, None).unwrap();
+    assert_eq!(stored.kind(), TrackerKind::SortHeatmap);
+    let knob = |name| stored.knob(name).unwrap();
     assert_eq!(
         [
-            stored.det_thresh,
-            stored.track_thresh,
-            f64::from(stored.min_hits),
-            f64::from(stored.inactive_patience),
-            stored.match_dist,
-            stored.look_weight,
-            stored.look_gate,
-            f64::from(stored.reid_patience),
-            stored.reid_gate
+            knob("det_thresh"),
+            knob("track_thresh"),
+            knob("min_hits"),
+            knob("inactive_patience"),
+            knob("match_dist"),
+            knob("look_weight"),
+            knob("look_gate"),
+            knob("reid_patience"),
+            knob("reid_gate")
         ],
         best.config,
         "{stdout}"

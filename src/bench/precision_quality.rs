@@ -4,7 +4,7 @@ use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::checkpoint;
 use crate::track::offline::OfflineRun;
-use crate::track::stored_config::{read_tracker_config, resolve_tracker_kind};
+use crate::track::stored_config::read_tracker_config;
 use anyhow::Result;
 use serde::Serialize;
 use std::path::Path;
@@ -31,8 +31,7 @@ impl PrecisionQuality {
 /// Tracks every frame of `dataset` with `model` (its stored tracker and config) in each
 /// precision.
 pub fn compare(model: &Path, dataset: &Dataset) -> Result<PrecisionQuality> {
-    let config = read_tracker_config(model)?;
-    let kind = resolve_tracker_kind(None, model)?;
+    let config = read_tracker_config(model, None)?;
     let truth = BevTruth::new(dataset, Split::All);
     let cameras: Vec<usize> = (0..dataset.cameras.len()).collect();
     let mut scores = Vec::with_capacity(2);
@@ -43,7 +42,6 @@ pub fn compare(model: &Path, dataset: &Dataset) -> Result<PrecisionQuality> {
             dataset,
             split: Split::All,
             cameras: cameras.clone(),
-            kind,
             config,
             progress: false,
         };

@@ -6,7 +6,7 @@ use crate::eval::dataset_eval::write_predictions;
 use crate::model::checkpoint;
 use crate::preprocess::camera_indices;
 use crate::track::offline::OfflineRun;
-use crate::track::stored_config::{read_tracker_config, resolve_tracker_kind};
+use crate::track::stored_config::read_tracker_config;
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -58,13 +58,14 @@ pub fn run(args: TrackArgs) -> Result<()> {
     let dataset = args.dataset.open()?;
     let model = checkpoint::load_for_inference(&args.model, device, kind)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
-    let config = args.thresholds.apply(read_tracker_config(&args.model)?)?;
+    let config = args
+        .thresholds
+        .apply(read_tracker_config(&args.model, args.tracker)?)?;
     let run = OfflineRun {
         model: &model,
         dataset: &dataset,
         split: args.dataset.split,
         cameras: camera_indices(&dataset, args.cameras.as_deref())?,
-        kind: resolve_tracker_kind(args.tracker, &args.model)?,
         config,
         progress: true,
     };

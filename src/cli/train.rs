@@ -64,7 +64,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let tracker = trainer.choose_det_thresh(&best)?;
         println!(
             "det_thresh chosen on validation: {} (stored in {})",
-            tracker.det_thresh,
+            tracker.det_thresh(),
             best.display()
         );
     }

@@ -207,9 +207,7 @@ impl TrackView {
             status: self.status,
             score: self.score,
             cylinder: self.cylinder,
-            embedding: Vec::new(),
             inactive_steps: 0,
-            last_active_step: 0,
         }
     }
 }

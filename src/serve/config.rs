@@ -196,7 +196,10 @@ impl ServeConfig {
         if self.session_idle_timeout_s == 0 {
             bail!("serve config field `session_idle_timeout_s`: must be at least 1 second");
         }
-        self.tracker(TrackerConfig::default()).map(|_| ())
+        self.tracker(TrackerConfig::default_for(
+            self.tracker_kind.unwrap_or_default(),
+        ))
+        .map(|_| ())
     }
 
     /// The tracker thresholds: this config's over `base` (the checkpoint's).

@@ -10,7 +10,7 @@ use crate::geometry::Camera;
 use crate::model::bev::BevGrid;
 use crate::model::{checkpoint, Architecture, Mcmot, SceneCache, SceneGeometry};
 use crate::track::online::observe_batch;
-use crate::track::stored_config::{read_tracker_config, resolve_tracker_kind};
+use crate::track::stored_config::read_tracker_config;
 use crate::track::{OnlineTracker, TrackerConfig, TrackerKind};
 use anyhow::{Context, Result};
 use axum::http::StatusCode;
@@ -198,9 +198,9 @@ fn load(
     let path = &settings.checkpoint;
     let model = checkpoint::load_for_inference(path, settings.device, settings.compute_kind)
         .with_context(|| format!("cannot load model {}", path.display()))?;
-    let tracker_kind = resolve_tracker_kind(settings.tracker_kind, path)?;
+    let tracker_config = (settings.tracker)(read_tracker_config(path, settings.tracker_kind)?)?;
+    let tracker_kind = tracker_config.kind();
     tracker_kind.check_model(model.config())?;
-    let tracker_config = (settings.tracker)(read_tracker_config(path)?)?;
     tracing::info!(
         model = %model.config().name,
         checkpoint = %path.display(),
@@ -395,11 +395,7 @@ impl Worker {
                 "no camera sees any part of the area: check the calibration and the area",
             ));
         }
-        let tracker = OnlineTracker::new(
-            self.tracker_kind,
-            self.tracker_config,
-            self.model.codec(&scene),
-        );
+        let tracker = OnlineTracker::new(self.tracker_config, self.model.codec(&scene));
         self.sessions.insert(
             record.id.clone(),
             WorkerSession {
@@ -499,7 +495,7 @@ mod tests {
             in_batch: Vec::new(),
             max_bev_cells: 40_000,
             tracker_kind: TrackerKind::Queries,
-            tracker_config: TrackerConfig::default(),
+            tracker_config: TrackerConfig::default_for(TrackerKind::Queries),
             sessions: HashMap::new(),
             registry,
             metrics,

@@ -1,5 +1,7 @@
 //! Online tracking in BEV (docs/design.md §9): the track-query state machine shared verbatim by
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
+pub mod config;
+pub mod detection;
 pub mod kalman;
 pub mod offline;
 pub mod online;
@@ -8,7 +10,10 @@ pub mod sort;
 pub mod stored_config;
 pub mod threshold_search;
 pub mod tracker;
+pub mod tune;
 
+pub use config::{SortHeatmapConfig, TrackerConfig};
+pub use detection::Detection;
 pub use online::{OnlineTracker, TrackerKind};
-pub use sort::{SortConfig, SortTracker};
-pub use tracker::{QueryOutput, Track, TrackQuery, TrackStatus, Tracker, TrackerConfig};
+pub use sort::{LookConfig, SortConfig, SortTracker};
+pub use tracker::{QueriesConfig, QueryOutput, Track, TrackQuery, TrackStatus, Tracker};

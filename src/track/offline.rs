@@ -17,7 +17,7 @@ pub struct OfflineRun<'a> {
     pub dataset: &'a Dataset,
     pub split: Split,
     pub cameras: Vec<usize>,
-    pub kind: TrackerKind,
+    /// The association and its knobs.
     pub config: TrackerConfig,
     pub progress: bool,
 }
@@ -25,7 +25,7 @@ pub struct OfflineRun<'a> {
 impl OfflineRun<'_> {
     /// Tracks every frame of the split in order; returns the active tracks of every frame.
     pub fn run(&self) -> Result<Vec<BevTrackRow>> {
-        let mut online = OnlineTracker::new(self.kind, self.config, self.codec()?);
+        let mut online = OnlineTracker::new(self.config, self.codec()?);
         let mut rows = Vec::new();
         self.for_each_frame(|frame, input, cache| {
             online.step(self.model, input, cache)?;
@@ -39,12 +39,12 @@ impl OfflineRun<'_> {
     /// the model (the SORT kinds): one model pass then serves any number of tracker configs.
     pub fn record(&self) -> Result<RecordedRun> {
         let codec = self.codec()?;
-        let online = OnlineTracker::new(self.kind, self.config, codec.clone());
+        let online = OnlineTracker::new(self.config, codec.clone());
         if online.feeds_back() {
             bail!(
-                "the {:?} association feeds its tracks back into the model, so its model outputs \
+                "the {} association feeds its tracks back into the model, so its model outputs \
                  cannot be recorded once and replayed",
-                self.kind
+                self.config.kind().name()
             );
         }
         let mut frames = Vec::new();
@@ -54,7 +54,7 @@ impl OfflineRun<'_> {
         })?;
         Ok(RecordedRun {
             frames,
-            kind: self.kind,
+            kind: self.config.kind(),
             codec,
         })
     }
@@ -70,7 +70,7 @@ impl OfflineRun<'_> {
         &self,
         mut visit: impl FnMut(u32, &Tensor, &SceneCache) -> Result<()>,
     ) -> Result<()> {
-        self.kind.check_model(self.model.config())?;
+        self.config.kind().check_model(self.model.config())?;
         let frames = self.dataset.split(self.split);
         if frames.is_empty() {
             bail!(
@@ -117,7 +117,14 @@ pub struct RecordedRun {
 impl RecordedRun {
     /// What `OfflineRun::run` with this tracker config would return, without the model.
     pub fn track(&self, config: TrackerConfig) -> Result<Vec<BevTrackRow>> {
-        let mut online = OnlineTracker::new(self.kind, config, self.codec.clone());
+        if config.kind() != self.kind {
+            bail!(
+                "outputs recorded for the {} tracker cannot be replayed by the {} tracker",
+                self.kind.name(),
+                config.kind().name()
+            );
+        }
+        let mut online = OnlineTracker::new(config, self.codec.clone());
         let mut rows = Vec::new();
         for (frame, output) in &self.frames {
             online.apply(output)?;

@@ -1,7 +1,7 @@
 //! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
-use super::{QueryOutput, SortConfig, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
+use super::{Detection, QueryOutput, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
 use crate::appearance::{looks, Frames};
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
@@ -30,6 +30,21 @@ pub enum TrackerKind {
 }
 
 impl TrackerKind {
+    /// The kind as the command line and the checkpoint spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackerKind::Queries => "queries",
+            TrackerKind::Sort => "sort",
+            TrackerKind::SortHeatmap => "sort-heatmap",
+        }
+    }
+
+    /// Whether the model's input depends on this association's state (its track queries),
+    /// so that the model's outputs cannot be recorded once for many configs.
+    pub fn feeds_back(self) -> bool {
+        self == TrackerKind::Queries
+    }
+
     /// Whether this association can track with a model of `config`, checked before any
     /// frame is run.
     pub fn check_model(self, config: &ModelConfig) -> Result<()> {
@@ -69,12 +84,14 @@ pub struct OnlineTracker {
 }
 
 impl OnlineTracker {
-    pub fn new(kind: TrackerKind, config: TrackerConfig, codec: CylinderCodec) -> Self {
-        let sort = || SortTracker::new(SortConfig::from(&config));
-        let association = match kind {
-            TrackerKind::Queries => Association::Queries(Tracker::new(config)),
-            TrackerKind::Sort => Association::Sort(sort()),
-            TrackerKind::SortHeatmap => Association::SortHeatmap(sort()),
+    /// A tracker of `config`'s kind, with no tracks yet.
+    pub fn new(config: TrackerConfig, codec: CylinderCodec) -> Self {
+        let association = match config {
+            TrackerConfig::Queries(config) => Association::Queries(Tracker::new(config)),
+            TrackerConfig::Sort(config) => Association::Sort(SortTracker::new(config, None)),
+            TrackerConfig::SortHeatmap(config) => {
+                Association::SortHeatmap(SortTracker::new(config.sort, Some(config.looks)))
+            }
         };
         Self { association, codec }
     }
@@ -92,7 +109,7 @@ impl OnlineTracker {
     /// Live tracks, active and inactive.
     pub fn tracks(&self) -> Vec<&Track> {
         match &self.association {
-            Association::Queries(t) => t.tracks().iter().collect(),
+            Association::Queries(t) => t.tracks().collect(),
             Association::Sort(t) | Association::SortHeatmap(t) => t.tracks().collect(),
         }
     }
@@ -177,7 +194,13 @@ impl OnlineTracker {
                 let (track_outputs, object_outputs) = outputs.split_at(tracks);
                 t.update(track_outputs, object_outputs)
             }
-            Association::Sort(t) => t.update(&query_outputs(output, &self.codec)[tracks..]),
+            Association::Sort(t) => {
+                let detections: Vec<Detection> = query_outputs(output, &self.codec)[tracks..]
+                    .iter()
+                    .map(|query| query.detection())
+                    .collect();
+                t.update(&detections)
+            }
             // The heatmap's peaks only: this observation has no decoder output.
             Association::SortHeatmap(t) => t.update(&observation.peaks),
         }
@@ -231,7 +254,7 @@ fn heatmap_peaks(
     codec: &CylinderCodec,
     images: &Tensor,
     cache: &SceneCache,
-) -> Result<Vec<QueryOutput>> {
+) -> Result<Vec<Detection>> {
     let mut peaks = proposal_outputs(output, codec)?;
     let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
     let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
@@ -250,33 +273,12 @@ fn heatmap_peaks(
 pub struct Observation {
     pub output: ModelOutput,
     /// `sort-heatmap`: the heatmap's peaks as detections, with their looks; empty otherwise.
-    pub peaks: Vec<QueryOutput>,
-}
-
-/// SORT takes what the checkpoint stores for detections, duplicates, confirmation, the gate,
-/// how long a track coasts, its looks and re-identification; `track_thresh`, what keeps a track going, is its
-/// weak-detection floor.
-impl From<&TrackerConfig> for SortConfig {
-    fn from(config: &TrackerConfig) -> Self {
-        Self {
-            det_thresh: config.det_thresh,
-            low_thresh: config.track_thresh,
-            nms_dist: config.nms_dist,
-            min_hits: config.min_hits,
-            max_dist: config.match_dist,
-            max_age: config.inactive_patience,
-            look_weight: config.look_weight,
-            look_gate: config.look_gate,
-            reid_patience: config.reid_patience,
-            reid_gate: config.reid_gate,
-            ..SortConfig::default()
-        }
-    }
+    pub peaks: Vec<Detection>,
 }
 
 /// The heatmap peaks as detections: the peak's probability as score, the dense head's
 /// cylinder (offset, height and radius maps at the peak).
-pub fn proposal_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Result<Vec<QueryOutput>> {
+pub fn proposal_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Result<Vec<Detection>> {
     let proposals = output
         .proposals
         .as_ref()
@@ -286,10 +288,9 @@ pub fn proposal_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Result<V
     Ok(scores
         .into_iter()
         .zip(codec.decode_rows(&proposals.cylinders))
-        .map(|(score, cylinder)| QueryOutput {
+        .map(|(score, cylinder)| Detection {
             score,
             cylinder,
-            embedding: Vec::new(),
             look: None,
         })
         .collect())
@@ -313,7 +314,6 @@ pub fn query_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Vec<QueryOu
             score,
             cylinder,
             embedding: embedding.to_vec(),
-            look: None,
         })
         .collect()
 }

@@ -4,48 +4,121 @@
 //! gated by the filter's own uncertainty (Mahalanobis) under a cap in metres. As in SORT, a
 //! new track is tentative (not reported, ended by its first miss) until it has been detected
 //! `min_hits` times in a row. As in ByteTrack, the tracks the confident detections leave
-//! unmatched get a second Hungarian pass over the weak ones (above `low_thresh`): a person
+//! unmatched get a second Hungarian pass over the weak ones (above `track_thresh`): a person
 //! the model half-sees keeps the track it has, but never starts one. As in DeepSORT, a
 //! detection that carries a look (its colours, `sort-heatmap`) is also compared with the
 //! track's: the colour distance adds to the cost and may gate the pair out. A track lost
 //! for longer than its prediction can be trusted (a person who walked out of the area, or
 //! stood hidden) may still be re-identified by its look alone, within `reid_patience` steps
 //! and as far as a person walks in that time.
+use super::config::Knob;
 use super::kalman::GroundKalman;
-use super::{QueryOutput, Track, TrackStatus};
+use super::tracker::{check_distance, check_probability};
+use super::{Detection, Track, TrackStatus};
 use crate::appearance::Look;
-use anyhow::Result;
+use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
+/// SORT's knobs, on any detections. The names of the thresholds, the patience and the gate
+/// are those `mcmot tune` and the checkpoint use for every kind.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SortConfig {
     /// A detection above this may start a track.
     pub det_thresh: f64,
     /// A detection above this (and not above `det_thresh`) may only continue a track that
-    /// was detected the step before; at or above `det_thresh` there is no second pass.
-    pub low_thresh: f64,
+    /// was detected the step before (ByteTrack's weak detections); at or above `det_thresh`
+    /// there is no second pass.
+    pub track_thresh: f64,
     /// Of two detections closer than this on the ground (metres), the weaker is dropped.
     pub nms_dist: f64,
-    /// Consecutive detections before a new track is reported.
+    /// Consecutive detections before a new track is reported (1: at once).
     pub min_hits: u32,
     /// Largest detection-to-prediction distance that may be associated, metres: the cap on
     /// the Mahalanobis gate, which alone would reach far for a track seen once.
-    pub max_dist: f64,
+    pub match_dist: f64,
+    /// Steps a track coasts on its prediction without a detection before it is dropped.
+    pub inactive_patience: u32,
     /// Largest squared Mahalanobis distance from the predicted position that may be
     /// associated (χ², 2 degrees of freedom: 9.21 is its 99 % quantile). A track whose
     /// filter is sure of it gates near 1 m; a new or coasting one, whose velocity is
-    /// uncertain, up to `max_dist`.
+    /// uncertain, up to `match_dist`.
     pub gate_chi2: f64,
-    /// Steps a track coasts on its prediction without a detection before it is dropped.
-    pub max_age: u32,
     /// Time between timesteps, seconds (WILDTRACK: 0.5).
     pub dt: f64,
+    /// The filter's process noise (m/s²) and detection noise (m).
     pub accel_std: f64,
     pub measure_std: f64,
-    /// Metres of cost per unit of colour distance between a track's look and a detection's.
+}
+
+impl Default for SortConfig {
+    fn default() -> Self {
+        Self {
+            det_thresh: 0.5,
+            track_thresh: 0.4,
+            nms_dist: 0.3,
+            min_hits: 2,
+            match_dist: 2.0,
+            inactive_patience: 5,
+            gate_chi2: 9.21,
+            dt: 0.5,
+            accel_std: 1.0,
+            measure_std: 0.15,
+        }
+    }
+}
+
+impl SortConfig {
+    pub fn validate(&self) -> Result<()> {
+        check_probability("det_thresh", self.det_thresh)?;
+        check_probability("track_thresh", self.track_thresh)?;
+        check_distance("nms_dist", self.nms_dist)?;
+        if self.min_hits == 0 {
+            bail!("tracker field `min_hits`: must be at least 1");
+        }
+        for (field, value) in [
+            ("match_dist", self.match_dist),
+            ("gate_chi2", self.gate_chi2),
+            ("dt", self.dt),
+            ("accel_std", self.accel_std),
+            ("measure_std", self.measure_std),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                bail!("tracker field `{field}`: must be a positive number, got {value}");
+            }
+        }
+        Ok(())
+    }
+
+    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
+        vec![
+            ("det_thresh", Knob::Number(&mut self.det_thresh)),
+            ("track_thresh", Knob::Number(&mut self.track_thresh)),
+            ("nms_dist", Knob::Number(&mut self.nms_dist)),
+            ("min_hits", Knob::Count(&mut self.min_hits)),
+            ("match_dist", Knob::Number(&mut self.match_dist)),
+            (
+                "inactive_patience",
+                Knob::Count(&mut self.inactive_patience),
+            ),
+            ("gate_chi2", Knob::Number(&mut self.gate_chi2)),
+            ("dt", Knob::Number(&mut self.dt)),
+            ("accel_std", Knob::Number(&mut self.accel_std)),
+            ("measure_std", Knob::Number(&mut self.measure_std)),
+        ]
+    }
+}
+
+/// How SORT uses detections' looks (`sort-heatmap`), as DeepSORT uses its appearance
+/// embeddings: in the association cost, as a gate, and to re-identify lost tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LookConfig {
+    /// Metres of cost per unit of colour distance between a track's look and a detection's
+    /// (0: position alone decides).
     pub look_weight: f64,
-    /// Largest colour distance that may be associated (2.5 or more never binds).
+    /// Largest colour distance that may be associated (colour distances never exceed
+    /// √6 ≈ 2.45, so 2.5 never binds).
     pub look_gate: f64,
     /// Steps after its last detection during which an unseen track may be re-identified by
     /// its look, wherever it went (0: never; only tracks and detections with looks).
@@ -58,25 +131,42 @@ pub struct SortConfig {
     pub reid_speed: f64,
 }
 
-impl Default for SortConfig {
+impl Default for LookConfig {
     fn default() -> Self {
         Self {
-            det_thresh: 0.5,
-            low_thresh: 1.0,
-            nms_dist: 0.3,
-            min_hits: 2,
-            max_dist: 2.0,
-            gate_chi2: 9.21,
-            max_age: 3,
-            dt: 0.5,
-            accel_std: 1.0,
-            measure_std: 0.15,
             look_weight: 0.0,
             look_gate: 2.5,
             reid_patience: 0,
             reid_gate: 0.15,
             reid_speed: 2.0,
         }
+    }
+}
+
+impl LookConfig {
+    pub fn validate(&self) -> Result<()> {
+        if !(self.look_weight.is_finite() && self.look_weight >= 0.0) {
+            bail!("tracker field `look_weight`: must be a non-negative cost in metres");
+        }
+        for (field, value) in [("look_gate", self.look_gate), ("reid_gate", self.reid_gate)] {
+            if !(value.is_finite() && value > 0.0) {
+                bail!("tracker field `{field}`: must be a positive colour distance");
+            }
+        }
+        if !(self.reid_speed.is_finite() && self.reid_speed > 0.0) {
+            bail!("tracker field `reid_speed`: must be a positive speed in m/s");
+        }
+        Ok(())
+    }
+
+    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
+        vec![
+            ("look_weight", Knob::Number(&mut self.look_weight)),
+            ("look_gate", Knob::Number(&mut self.look_gate)),
+            ("reid_patience", Knob::Count(&mut self.reid_patience)),
+            ("reid_gate", Knob::Number(&mut self.reid_gate)),
+            ("reid_speed", Knob::Number(&mut self.reid_speed)),
+        ]
     }
 }
 
@@ -93,9 +183,10 @@ struct SortTrack {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SortTracker {
     config: SortConfig,
+    /// `None`: detections carry no looks (the object queries), so none are compared.
+    looks: Option<LookConfig>,
     tracks: Vec<SortTrack>,
     next_id: u64,
-    steps: u64,
 }
 
 /// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
@@ -118,12 +209,12 @@ fn assign(tracks: &[usize], cols: usize, cost: Vec<f64>) -> Result<Vec<(usize, u
 }
 
 impl SortTracker {
-    pub fn new(config: SortConfig) -> Self {
+    pub fn new(config: SortConfig, looks: Option<LookConfig>) -> Self {
         Self {
             config,
+            looks,
             tracks: Vec::new(),
             next_id: 1,
-            steps: 0,
         }
     }
 
@@ -135,16 +226,16 @@ impl SortTracker {
             .map(|t| &t.track)
     }
 
-    /// The detections of one step: above `low_thresh` (or `det_thresh`, if lower), strongest
-    /// first, none within `nms_dist` of a stronger one.
-    fn detections<'a>(&self, object_outputs: &'a [QueryOutput]) -> Vec<&'a QueryOutput> {
-        let floor = self.config.low_thresh.min(self.config.det_thresh);
-        let mut candidates: Vec<&QueryOutput> = object_outputs
+    /// The detections of one step: above `track_thresh` (or `det_thresh`, if lower),
+    /// strongest first, none within `nms_dist` of a stronger one.
+    fn detections<'a>(&self, detections: &'a [Detection]) -> Vec<&'a Detection> {
+        let floor = self.config.track_thresh.min(self.config.det_thresh);
+        let mut candidates: Vec<&Detection> = detections
             .iter()
             .filter(|o| o.score > floor && o.cylinder.is_finite())
             .collect();
         candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
-        let mut kept: Vec<&QueryOutput> = Vec::with_capacity(candidates.len());
+        let mut kept: Vec<&Detection> = Vec::with_capacity(candidates.len());
         for candidate in candidates {
             let duplicate = kept
                 .iter()
@@ -157,12 +248,12 @@ impl SortTracker {
     }
 
     /// Hungarian assignment of `tracks` to `detections` on predicted ground distance plus
-    /// `look_weight` times the colour distance, gated by `gate_chi2`, `max_dist` and
+    /// `look_weight` times the colour distance, gated by `gate_chi2`, `match_dist` and
     /// `look_gate`: the matched (track, detection) index pairs.
     fn associate(
         &self,
         tracks: &[usize],
-        detections: &[&QueryOutput],
+        detections: &[&Detection],
     ) -> Result<Vec<(usize, usize)>> {
         let (rows, cols) = (tracks.len(), detections.len());
         if rows == 0 || cols == 0 {
@@ -176,15 +267,18 @@ impl SortTracker {
             for (j, d) in detections.iter().enumerate() {
                 let (x, y) = (d.cylinder.x, d.cylinder.y);
                 let dist = (px - x).hypot(py - y);
-                let colour = match (&track.look, &d.look) {
-                    (Some(mine), Some(seen)) => mine.distance(seen),
-                    _ => 0.0,
+                let (colour_cost, colour_gated) = match (&self.looks, &track.look, &d.look) {
+                    (Some(looks), Some(mine), Some(seen)) => {
+                        let colour = mine.distance(seen);
+                        (looks.look_weight * colour, colour > looks.look_gate)
+                    }
+                    _ => (0.0, false),
                 };
-                if dist <= self.config.max_dist
+                if dist <= self.config.match_dist
                     && mahalanobis_squared(x, y) <= self.config.gate_chi2
-                    && colour <= self.config.look_gate
+                    && !colour_gated
                 {
-                    cost[i * cols + j] = dist + self.config.look_weight * colour;
+                    cost[i * cols + j] = dist + colour_cost;
                 }
             }
         }
@@ -193,12 +287,13 @@ impl SortTracker {
 
     /// Re-identification: the unseen `tracks` against the confident `detections` no track
     /// took, by colour distance alone, gated by `reid_gate` and by how far a person walks at
-    /// `reid_speed` since the track was last seen (at least `max_dist`); the matched (track,
+    /// `reid_speed` since the track was last seen (at least `match_dist`); the matched (track,
     /// detection) index pairs. A track or detection without a look is never re-identified.
     fn reidentify(
         &self,
+        looks: &LookConfig,
         tracks: &[usize],
-        detections: &[&QueryOutput],
+        detections: &[&Detection],
     ) -> Result<Vec<(usize, usize)>> {
         let cols = detections.len();
         let mut cost = vec![GATED_COST; tracks.len() * cols];
@@ -206,14 +301,14 @@ impl SortTracker {
             let track = &self.tracks[t];
             let Some(mine) = &track.look else { continue };
             let unseen_steps = f64::from(track.track.inactive_steps + 1);
-            let walked = self.config.reid_speed * self.config.dt * unseen_steps;
-            let reach = self.config.max_dist.max(walked);
+            let walked = looks.reid_speed * self.config.dt * unseen_steps;
+            let reach = self.config.match_dist.max(walked);
             for (j, d) in detections.iter().enumerate() {
                 let Some(seen) = &d.look else { continue };
                 let colour = mine.distance(seen);
                 // The track's cylinder is where it was last seen: unseen tracks keep it.
                 let dist = track.track.cylinder.ground_distance(&d.cylinder);
-                if dist <= reach && colour <= self.config.reid_gate {
+                if dist <= reach && colour <= looks.reid_gate {
                     cost[i * cols + j] = colour;
                 }
             }
@@ -221,20 +316,19 @@ impl SortTracker {
         assign(tracks, cols, cost)
     }
 
-    pub fn update(&mut self, object_outputs: &[QueryOutput]) -> Result<()> {
-        let step = self.steps;
-        self.steps += 1;
-        let (strong, weak): (Vec<&QueryOutput>, Vec<&QueryOutput>) = self
-            .detections(object_outputs)
+    /// One step's detections: continues, re-identifies, starts and ends tracks.
+    pub fn update(&mut self, detections: &[Detection]) -> Result<()> {
+        let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
+            .detections(detections)
             .into_iter()
             .partition(|d| d.score > self.config.det_thresh);
         for t in &mut self.tracks {
             t.filter.predict(self.config.dt);
         }
         // Tracks unseen for longer than they coast are only re-identified, never predicted.
-        let max_age = self.config.max_age;
+        let patience = self.config.inactive_patience;
         let coasting: Vec<usize> = (0..self.tracks.len())
-            .filter(|&t| self.tracks[t].track.inactive_steps <= max_age)
+            .filter(|&t| self.tracks[t].track.inactive_steps <= patience)
             .collect();
         let first = self.associate(&coasting, &strong)?;
         let mut matched_track = vec![false; self.tracks.len()];
@@ -256,9 +350,10 @@ impl SortTracker {
             .chain(second.iter().map(|&(t, d)| (t, weak[d])))
         {
             matched_track[t] = true;
-            self.continue_track(t, d, step);
+            self.continue_track(t, d);
         }
-        if self.config.reid_patience > 0 {
+        let reid_patience = self.looks.map_or(0, |looks| looks.reid_patience);
+        if let Some(looks) = self.looks.filter(|_| reid_patience > 0) {
             // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
             let unseen: Vec<usize> = (0..self.tracks.len())
                 .filter(|&t| {
@@ -266,11 +361,11 @@ impl SortTracker {
                 })
                 .collect();
             let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched_strong[d]).collect();
-            let claims: Vec<&QueryOutput> = unclaimed.iter().map(|&d| strong[d]).collect();
-            for (t, c) in self.reidentify(&unseen, &claims)? {
+            let claims: Vec<&Detection> = unclaimed.iter().map(|&d| strong[d]).collect();
+            for (t, c) in self.reidentify(&looks, &unseen, &claims)? {
                 matched_track[t] = true;
                 matched_strong[unclaimed[c]] = true;
-                self.revive(t, claims[c], step);
+                self.revive(t, claims[c]);
             }
         }
         for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
@@ -279,14 +374,10 @@ impl SortTracker {
                 t.track.inactive_steps += 1;
             }
         }
-        let SortConfig {
-            min_hits,
-            reid_patience,
-            ..
-        } = self.config;
+        let min_hits = self.config.min_hits;
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
-            t.track.inactive_steps <= max_age.max(reid_patience) && !tentative_missed
+            t.track.inactive_steps <= patience.max(reid_patience) && !tentative_missed
         });
         for (d, _) in strong.iter().zip(&matched_strong).filter(|(_, m)| !**m) {
             let filter = self.filter_at(d);
@@ -298,9 +389,7 @@ impl SortTracker {
                     status: TrackStatus::Active,
                     score: d.score,
                     cylinder: d.cylinder,
-                    embedding: Vec::new(),
                     inactive_steps: 0,
-                    last_active_step: step,
                 },
                 filter,
                 hits: 1,
@@ -314,7 +403,7 @@ impl SortTracker {
     }
 
     /// A new filter at detection `d`, its velocity unknown.
-    fn filter_at(&self, d: &QueryOutput) -> GroundKalman {
+    fn filter_at(&self, d: &Detection) -> GroundKalman {
         GroundKalman::new(
             d.cylinder.x,
             d.cylinder.y,
@@ -323,22 +412,22 @@ impl SortTracker {
         )
     }
 
-    /// Track `t` takes detection `d` at `step` through its filter.
-    fn continue_track(&mut self, t: usize, d: &QueryOutput, step: u64) {
+    /// Track `t` takes detection `d` through its filter.
+    fn continue_track(&mut self, t: usize, d: &Detection) {
         self.tracks[t].filter.update(d.cylinder.x, d.cylinder.y);
-        self.take(t, d, step);
+        self.take(t, d);
     }
 
-    /// Re-identified track `t` takes detection `d` at `step` with a new filter: its old
-    /// velocity says nothing about where it went meanwhile.
-    fn revive(&mut self, t: usize, d: &QueryOutput, step: u64) {
+    /// Re-identified track `t` takes detection `d` with a new filter: its old velocity says
+    /// nothing about where it went meanwhile.
+    fn revive(&mut self, t: usize, d: &Detection) {
         self.tracks[t].filter = self.filter_at(d);
-        self.take(t, d, step);
+        self.take(t, d);
     }
 
-    /// Track `t` has taken detection `d` at `step`: the filter's position, the detection's
-    /// size and score; a tentative track counts a hit and gets its id on confirmation.
-    fn take(&mut self, t: usize, d: &QueryOutput, step: u64) {
+    /// Track `t` has taken detection `d`: the filter's position, the detection's size and
+    /// score; a tentative track counts a hit and gets its id on confirmation.
+    fn take(&mut self, t: usize, d: &Detection) {
         let min_hits = self.config.min_hits;
         let t = &mut self.tracks[t];
         let (x, y) = t.filter.position();
@@ -346,7 +435,6 @@ impl SortTracker {
         t.track.score = d.score;
         t.track.status = TrackStatus::Active;
         t.track.inactive_steps = 0;
-        t.track.last_active_step = step;
         match (&mut t.look, &d.look) {
             (Some(mine), Some(seen)) => mine.follow(seen),
             (mine @ None, seen) => *mine = *seen,

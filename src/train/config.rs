@@ -68,8 +68,10 @@ pub struct TrainConfig {
     /// Per-camera image augmentation of every training sample (off by default).
     #[serde(default)]
     pub augment: AugmentConfig,
+    /// The tracker config validation tracks with (its `kind` must be `validation_tracker`);
+    /// docs/design.md §9's defaults for that kind if absent.
     #[serde(default)]
-    pub tracker: TrackerConfig,
+    pub tracker: Option<TrackerConfig>,
     /// The association validation tracks with: pick the best checkpoint by the tracker that
     /// will serve it.
     #[serde(default)]
@@ -111,15 +113,30 @@ impl TrainConfig {
                 file.display()
             );
         }
-        config
-            .tracker
-            .validate()
-            .with_context(|| file.display().to_string())?;
+        if let Some(tracker) = &config.tracker {
+            if tracker.kind() != config.validation_tracker {
+                bail!(
+                    "{}: field `tracker`: its kind `{}` is not `validation_tracker` (`{}`)",
+                    file.display(),
+                    tracker.kind().name(),
+                    config.validation_tracker.name()
+                );
+            }
+            tracker
+                .validate()
+                .with_context(|| file.display().to_string())?;
+        }
         config
             .augment
             .validate()
             .with_context(|| format!("training config {}", file.display()))?;
         Ok(config)
+    }
+
+    /// The tracker config validation starts from.
+    pub fn tracker(&self) -> TrackerConfig {
+        self.tracker
+            .unwrap_or(TrackerConfig::default_for(self.validation_tracker))
     }
 
     /// A path the recipe names, relative to the recipe file.

@@ -238,7 +238,6 @@ impl Trainer {
             dataset: &self.dataset,
             split: truth.split(),
             cameras: self.cameras.clone(),
-            kind: self.config.validation_tracker,
             config: tracker,
             progress: false,
         };
@@ -253,12 +252,7 @@ impl Trainer {
     }
 
     fn save_state(&self, optimizer: &AdamW, state: &RunState) -> Result<()> {
-        save_with_tracker(
-            &self.model,
-            &state.tracker,
-            self.config.validation_tracker,
-            &self.out.join(LATEST),
-        )?;
+        save_with_tracker(&self.model, &state.tracker, &self.out.join(LATEST))?;
         write_tensors(
             &self.out.join(OPTIMIZER_STATE),
             &optimizer.state_tensors(),
@@ -295,7 +289,7 @@ impl Trainer {
         let mut state = RunState {
             step: 0,
             best_idf1: -1.0,
-            tracker: self.config.tracker,
+            tracker: self.config.tracker(),
         };
         if options.resume {
             state = self.restore(&mut optimizer)?;
@@ -360,7 +354,7 @@ impl Trainer {
                     step: state.step,
                     idf1,
                     mota,
-                    det_thresh: state.tracker.det_thresh,
+                    det_thresh: state.tracker.det_thresh(),
                 };
                 writeln!(log, "{}", serde_json::json!({ "validation": validation }))?;
                 log.flush()?;
@@ -371,12 +365,7 @@ impl Trainer {
                 ));
                 if idf1 > state.best_idf1 {
                     state.best_idf1 = idf1;
-                    save_with_tracker(
-                        &self.model,
-                        &state.tracker,
-                        self.config.validation_tracker,
-                        &self.out.join(BEST),
-                    )?;
+                    save_with_tracker(&self.model, &state.tracker, &self.out.join(BEST))?;
                 }
                 validations.push(validation);
                 self.save_state(&optimizer, &state)?;
@@ -396,20 +385,17 @@ impl Trainer {
     pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
         load_exact(&self.model, path)?;
         let truth = BevTruth::new(&self.dataset, self.validation_split());
-        let candidates =
-            self.config
-                .det_thresh_candidates
-                .iter()
-                .map(|&det_thresh| TrackerConfig {
-                    det_thresh,
-                    ..self.config.tracker
-                });
-        let chosen = best_config(candidates, |tracker| {
-            tracker.validate()?;
-            self.validate(tracker, &truth)
-        })?
-        .map_or(self.config.tracker, |best| best.config);
-        save_with_tracker(&self.model, &chosen, self.config.validation_tracker, path)?;
+        let base = self.config.tracker();
+        let candidates = self
+            .config
+            .det_thresh_candidates
+            .iter()
+            .map(|&det_thresh| base.with_overrides(Some(det_thresh), None, None))
+            .collect::<Result<Vec<_>>>()
+            .context("training config field `det_thresh_candidates`")?;
+        let chosen = best_config(candidates, |tracker| self.validate(tracker, &truth))?
+            .map_or(base, |best| best.config);
+        save_with_tracker(&self.model, &chosen, path)?;
         Ok(chosen)
     }
 }

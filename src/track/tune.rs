@@ -1,0 +1,152 @@
+//! `mcmot tune`'s search: a grid over a tracker's knobs, each candidate tracked on held-out
+//! sequences and scored in BEV, the best by `threshold_search::best_config`. The SORT kinds
+//! feed nothing back into the model, so its outputs are recorded once for the whole grid.
+use super::offline::OfflineRun;
+use super::threshold_search::{best_config, ScoredConfig};
+use super::TrackerConfig;
+use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
+use anyhow::{Context, Result};
+
+/// One axis of the grid: a knob of the tracker config and the command-line flag that gives
+/// its candidates.
+#[derive(Debug, Clone, Copy)]
+pub struct Axis {
+    /// The knob's name in the config (`TrackerConfig::knob`).
+    pub knob: &'static str,
+    /// The flag, without its dashes.
+    pub flag: &'static str,
+    pub help: &'static str,
+}
+
+/// Every axis `tune` searches, in the order the grid nests them and its table prints them.
+pub const AXES: [Axis; 9] = [
+    Axis {
+        knob: "det_thresh",
+        flag: "candidates",
+        help: "Detection thresholds to try.",
+    },
+    Axis {
+        knob: "track_thresh",
+        flag: "track-candidates",
+        help: "Track thresholds to try with each detection threshold (SORT kinds: the \
+               weak-detection floor; 1 turns the second pass off).",
+    },
+    Axis {
+        knob: "min_hits",
+        flag: "min-hits-candidates",
+        help: "SORT kinds: detections in a row before a new track is reported.",
+    },
+    Axis {
+        knob: "inactive_patience",
+        flag: "patience-candidates",
+        help: "Steps an unseen track is kept (SORT kinds: coasts on its prediction).",
+    },
+    Axis {
+        knob: "match_dist",
+        flag: "match-dist-candidates",
+        help: "SORT kinds: association gates, metres from the predicted position.",
+    },
+    Axis {
+        knob: "look_weight",
+        flag: "look-weight-candidates",
+        help: "`sort-heatmap`: metres of association cost per unit of colour distance.",
+    },
+    Axis {
+        knob: "look_gate",
+        flag: "look-gate-candidates",
+        help: "`sort-heatmap`: colour-distance gates (2.5 never binds).",
+    },
+    Axis {
+        knob: "reid_patience",
+        flag: "reid-patience-candidates",
+        help: "`sort-heatmap`: steps an unseen track may still be re-identified by its look \
+               (0: never).",
+    },
+    Axis {
+        knob: "reid_gate",
+        flag: "reid-gate-candidates",
+        help: "`sort-heatmap`: re-identification colour gates.",
+    },
+];
+
+/// Every combination of the candidates (`candidates[i]` for `AXES[i]`; an empty list keeps
+/// `base`'s own value), each validated. An axis the kind has no knob for may not be given.
+pub fn grid(
+    base: TrackerConfig,
+    candidates: &[Vec<f64>; AXES.len()],
+) -> Result<Vec<TrackerConfig>> {
+    let mut configs = vec![base];
+    for (axis, values) in AXES.iter().zip(candidates) {
+        if values.is_empty() {
+            continue;
+        }
+        // Each value alone on the valid base: a bad one is this flag's fault.
+        for &value in values {
+            let mut config = base;
+            config
+                .set_knob(axis.knob, value)
+                .and_then(|()| config.validate())
+                .with_context(|| format!("field `--{}`", axis.flag))?;
+        }
+        let mut expanded = Vec::with_capacity(configs.len() * values.len());
+        for config in &configs {
+            for &value in values {
+                let mut config = *config;
+                config.set_knob(axis.knob, value)?;
+                expanded.push(config);
+            }
+        }
+        configs = expanded;
+    }
+    for config in &configs {
+        config
+            .validate()
+            .with_context(|| format!("candidate {}", describe(config)))?;
+    }
+    Ok(configs)
+}
+
+/// The axes' knobs of `config` as `name value` pairs (those of its kind).
+pub fn describe(config: &TrackerConfig) -> String {
+    AXES.iter()
+        .filter_map(|axis| Some(format!("{} {}", axis.knob, config.knob(axis.knob)?)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Tracks every candidate on every run (all of one kind, each run's split with its truth)
+/// and returns the best by mean IDF1, then MOTA; `scored` sees each candidate's means.
+pub fn search(
+    runs: &mut [(OfflineRun<'_>, BevTruth)],
+    candidates: Vec<TrackerConfig>,
+    mut scored: impl FnMut(&TrackerConfig, f64, f64),
+) -> Result<Option<ScoredConfig>> {
+    let feeds_back = runs.iter().any(|(run, _)| run.config.kind().feeds_back());
+    let recorded = if feeds_back {
+        None
+    } else {
+        Some(
+            runs.iter()
+                .map(|(run, _)| run.record())
+                .collect::<Result<Vec<_>>>()?,
+        )
+    };
+    let count = runs.len() as f64;
+    best_config(candidates, |config| {
+        let (mut idf1, mut mota) = (0.0, 0.0);
+        for (i, (run, truth)) in runs.iter_mut().enumerate() {
+            let rows = match &recorded {
+                Some(recorded) => recorded[i].track(config)?,
+                None => {
+                    run.config = config;
+                    run.run()?
+                }
+            };
+            let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
+            idf1 += metrics.idf1 / count;
+            mota += metrics.mota / count;
+        }
+        scored(&config, idf1, mota);
+        Ok((idf1, mota))
+    })
+}

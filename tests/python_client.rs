@@ -1,0 +1,185 @@
+//! The Python client (clients/python) against the real `mcmot serve` with the bundled model:
+//! its tests stream a synthetic dataset and must get the tracks `mcmot replay` got, and
+//! `mypy --strict` passes on the package and its tests.
+use mcmot::dataset::Dataset;
+use mcmot::serve::api::CreateSession;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
+const SCENE: &str = "synth-trio";
+const LISTENING_PREFIX: &str = "mcmot serve listening on ";
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn checked(what: &str, output: Output) -> String {
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{what} failed ({}):\n{stdout}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
+
+fn mcmot(args: &[&str]) -> String {
+    let output = Command::new(BIN)
+        .args(args)
+        .current_dir(repo())
+        .env("MCMOT_THREADS", "1")
+        .output()
+        .unwrap();
+    checked(&format!("mcmot {args:?}"), output)
+}
+
+/// The venv's python, with the client's dependencies (the Makefile's client stamp).
+fn python() -> Command {
+    let python = repo().join(".venv/bin/python");
+    let probe = Command::new(&python)
+        .args(["-c", "import httpx, mypy"])
+        .output();
+    assert!(
+        probe.is_ok_and(|o| o.status.success()),
+        "{} lacks httpx or mypy: run `make test`, which installs scripts/requirements-client.txt",
+        python.display()
+    );
+    let mut command = Command::new(python);
+    command
+        .current_dir(repo())
+        .env("PYTHONPATH", repo().join("clients/python/src"))
+        .env("PYTHONDONTWRITEBYTECODE", "1");
+    command
+}
+
+/// `mcmot serve` on 127.0.0.1 with a free port, the bundled model and its stored tracker.
+struct Server {
+    child: Child,
+    url: String,
+}
+
+impl Server {
+    fn start(scenes: &Path) -> Self {
+        let mut child = Command::new(BIN)
+            .args(["serve", "--config", "configs/serve.toml"])
+            .args(["--model", "models/default.safetensors"])
+            .args(["--listen", "127.0.0.1:0"])
+            .current_dir(repo())
+            .env("MCMOT_THREADS", "1")
+            .env("MCMOT_SERVE_SCENES_DIR", scenes)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let url = line
+            .trim()
+            .strip_prefix(LISTENING_PREFIX)
+            .unwrap_or_else(|| panic!("mcmot serve did not start (said {line:?})"))
+            .to_owned();
+        assert!(url.starts_with("http://127.0.0.1:"), "{url}");
+        Self { child, url }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    mcmot(&[
+        "synth",
+        "--out",
+        path(&data),
+        "--frames",
+        "8",
+        "--people",
+        "8",
+        "--seed",
+        "31",
+        "--cameras",
+        "C1,C3,C5",
+    ]);
+    // A configured scene with the dataset's own calibration, for sessions opened by name.
+    let scenes = dir.path().join("scenes");
+    std::fs::create_dir_all(&scenes).unwrap();
+    let own = std::fs::read_to_string(data.join("scene.toml")).unwrap();
+    let own = own.replacen("name = \"wildtrack\"", &format!("name = \"{SCENE}\""), 1);
+    let calibrations = data.join("calibrations").display().to_string();
+    std::fs::write(
+        scenes.join(format!("{SCENE}.toml")),
+        format!("calibrations = {calibrations:?}\n{own}"),
+    )
+    .unwrap();
+    let inline = dir.path().join("inline_session.json");
+    let dataset = Dataset::open(&data, None).unwrap();
+    std::fs::write(
+        &inline,
+        serde_json::to_string(&CreateSession::inline(&dataset)).unwrap(),
+    )
+    .unwrap();
+
+    let server = Server::start(&scenes);
+    let replayed = dir.path().join("replayed");
+    mcmot(&[
+        "replay",
+        "--server",
+        &server.url,
+        "--data",
+        path(&data),
+        "--split",
+        "all",
+        "--out",
+        path(&replayed),
+    ]);
+
+    let output = python()
+        .args([
+            "-m",
+            "unittest",
+            "discover",
+            "-v",
+            "-s",
+            "clients/python/tests",
+        ])
+        .env("MCMOT_URL", &server.url)
+        .env("MCMOT_DATASET", &data)
+        .env("MCMOT_SCENE", SCENE)
+        .env("MCMOT_REPLAY_CSV", replayed.join("tracks_bev.csv"))
+        .env("MCMOT_INLINE_SESSION", &inline)
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&output.stderr).into_owned();
+    checked("the client's tests", output);
+    assert!(
+        report.trim_end().ends_with("OK") && !report.contains("skipped"),
+        "every client test ran and passed:\n{report}"
+    );
+    assert!(report.contains("test_live_server."), "{report}");
+    drop(server);
+
+    let mypy = python()
+        .args(["-m", "mypy", "--strict", "--cache-dir"])
+        .arg(dir.path().join("mypy-cache"))
+        .args(["clients/python/src", "clients/python/tests"])
+        .output()
+        .unwrap();
+    checked("mypy --strict on the client", mypy);
+}
