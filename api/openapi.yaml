@@ -29,7 +29,12 @@ paths:
           application/json:
             schema:
               $ref: '#/components/schemas/CreateSession'
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '408': { $ref: '#/components/responses/BodyTimeout' }
         '201':
           description: The session is open.
           content:
@@ -46,7 +51,11 @@ paths:
     get:
       operationId: listSessions
       summary: Every open session.
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The open sessions, oldest first.
           content:
@@ -59,7 +68,11 @@ paths:
     get:
       operationId: getSession
       summary: A session's cameras and progress.
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The session.
           content:
@@ -70,7 +83,11 @@ paths:
     delete:
       operationId: deleteSession
       summary: Close a session and drop its state.
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '204':
           description: Closed.
         '404': { $ref: '#/components/responses/NotFound' }
@@ -103,7 +120,12 @@ paths:
                 type: string
                 contentMediaType: image/*
                 description: One image per camera id.
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '408': { $ref: '#/components/responses/BodyTimeout' }
         '200':
           description: The tracks after this timestep.
           content:
@@ -129,7 +151,11 @@ paths:
     get:
       operationId: getTracks
       summary: The session's live tracks (active and inactive) as of its last timestep.
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The current track state.
           content:
@@ -137,11 +163,121 @@ paths:
               schema:
                 $ref: '#/components/schemas/TrackState'
         '404': { $ref: '#/components/responses/NotFound' }
+  /v1/sessions/{id}/events:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      operationId: streamEvents
+      summary: The session live, as Server-Sent Events (what `/viewer` shows).
+      description: |
+        A `text/event-stream` that stays open: first one `timestep` event with the session's
+        state at connecting (`timestep` null before the first), then one per answered
+        timestep, each `data` a `TimestepEvent` as one line of JSON; comment lines (`:`)
+        keep the connection alive between them. Camera frames ride along only for sessions
+        opened with `viewer_frames` on a server that allows them. A client that falls more
+        than a few events behind skips to the newest. The stream ends when the session
+        closes or the server drains. With auth on it needs the session's bearer token like
+        every `/v1` route, so a browser reads it with `fetch()` (EventSource sends no
+        headers).
+      security:
+        - bearerAuth: []
+        - {}
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '200':
+          description: The event stream; each event's `data` is a `TimestepEvent`.
+          content:
+            text/event-stream:
+              schema:
+                type: string
+        '404': { $ref: '#/components/responses/NotFound' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/sessions/{id}/snapshot:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      operationId: getSnapshot
+      summary: The session's whole state, as one opaque snapshot to restore elsewhere.
+      description: |
+        Everything the session is (its cameras and area, its tracks and the tracker's state,
+        its last timestep, its owner) after every timestep answered before this request, as
+        one versioned and checksummed binary body, bound to the served model. The bytes are
+        those the server keeps in its `state_dir`, if it has one. Pass them unchanged to
+        `POST /v1/sessions/restore` on any server of the same model.
+      security:
+        - bearerAuth: []
+        - {}
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '200':
+          description: The snapshot.
+          content:
+            application/octet-stream:
+              schema:
+                type: string
+                contentMediaType: application/octet-stream
+        '404': { $ref: '#/components/responses/NotFound' }
+        '500': { $ref: '#/components/responses/WorkerFailed' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/sessions/restore:
+    post:
+      operationId: restoreSession
+      summary: Recreate a session from its snapshot, under the same id.
+      description: |
+        The body is a snapshot from `GET /v1/sessions/{id}/snapshot` (or a `state_dir` file).
+        The session goes on from its last timestep exactly as it would have on the server it
+        came from: its next timestep gets the same tracks. With auth on, it belongs to the
+        token that restores it. This is how a session moves between replicas.
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema:
+              type: string
+              contentMediaType: application/octet-stream
+      security:
+        - bearerAuth: []
+        - {}
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '408': { $ref: '#/components/responses/BodyTimeout' }
+        '201':
+          description: The session is open again, under its own id.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionInfo'
+        '409':
+          description: A session of that id is open here already (`session_exists`); nothing changed.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413': { $ref: '#/components/responses/PayloadTooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422':
+          description: |
+            The snapshot is refused, with `field` `body` and no session created:
+            `snapshot_truncated`, `snapshot_corrupt` (checksum mismatch), `snapshot_version`
+            (another format version), `snapshot_foreign_model` (taken with another model),
+            `snapshot_foreign_tracker` (another `tracker_kind`), `snapshot_invalid` (not a
+            snapshot, or a state that does not decode), or a scene this server cannot take.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '429': { $ref: '#/components/responses/TooManySessions' }
+        '500': { $ref: '#/components/responses/WorkerFailed' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /v1/scenes:
     get:
       operationId: listScenes
       summary: The configured scenes a session may name.
+      security:
+        - bearerAuth: []
+        - {}
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
         '200':
           description: The scenes.
           content:
@@ -197,6 +333,25 @@ paths:
             application/yaml:
               schema:
                 type: string
+  /viewer:
+    get:
+      operationId: viewer
+      summary: A page that shows one session live, picked from the open sessions.
+      description: |
+        A bird's-eye map of the session's area with every track's cylinder, id and recent
+        path, and each camera's latest frame with its boxes and ids, updated from
+        `GET /v1/sessions/{id}/events`. Plain HTML, CSS and JS served by this binary
+        (`/viewer/viewer.js`, `/viewer/viewer.css`), nothing loaded from elsewhere. The page
+        needs no token; the data does, typed into the page (kept in the tab's
+        sessionStorage, sent as a header, never in a URL). `/viewer#session=ID` opens a
+        session directly.
+      responses:
+        '200':
+          description: The page.
+          content:
+            text/html:
+              schema:
+                type: string
 components:
   parameters:
     SessionId:
@@ -206,7 +361,35 @@ components:
       description: The unguessable id `POST /v1/sessions` answered.
       schema:
         type: string
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: |
+        Only when the server has `auth_tokens` (`MCMOT_SERVE_AUTH_TOKENS`): then every `/v1`
+        route needs `Authorization: Bearer <token>`, and a session is reachable only with the
+        token that opened it (any other gets 404). The other routes are always open.
   responses:
+    Unauthorized:
+      description: |
+        No bearer token, or not one this server accepts (`unauthorized`, `field`
+        `authorization`). The `WWW-Authenticate` header holds the challenge.
+      headers:
+        WWW-Authenticate:
+          schema:
+            type: string
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+    BodyTimeout:
+      description: |
+        The body did not arrive within `body_read_timeout_s` of the headers (`body_timeout`);
+        the connection closes.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
     BadRequest:
       description: The body is not what its content type claims (bad JSON or multipart, empty).
       content:
@@ -241,7 +424,7 @@ components:
         application/json:
           schema: { $ref: '#/components/schemas/Error' }
     WorkerFailed:
-      description: The model worker failed on this request (`worker_failed`); the sessions in it were closed.
+      description: The model worker failed on this request (`worker_failed`; the sessions in it were closed), or the session's state could not be saved to `state_dir` (`state_not_saved`; the request was not taken).
       content:
         application/json:
           schema: { $ref: '#/components/schemas/Error' }
@@ -292,6 +475,13 @@ components:
           type: boolean
           default: false
           description: The calibration's world frame is left-handed (e.g. MultiviewX).
+        viewer_frames:
+          type: boolean
+          default: false
+          description: |
+            Send each timestep's camera frames, downscaled (at most 480 px a side, JPEG), to
+            the session's event stream for `/viewer`. Refused (422 `viewer_frames_disabled`)
+            unless the server's `viewer_frames` config allows it.
       oneOf:
         - required: [scene]
         - required: [cameras, area]
@@ -367,7 +557,7 @@ components:
     SessionInfo:
       type: object
       additionalProperties: false
-      required: [session_id, scene, cameras, created_at, last_timestep, frames_processed, idle_timeout_s]
+      required: [session_id, scene, cameras, created_at, last_timestep, frames_processed, idle_timeout_s, area, viewer_frames, viewers]
       properties:
         session_id:
           type: string
@@ -389,6 +579,14 @@ components:
         idle_timeout_s:
           type: integer
           description: The session closes after this long without a request.
+        area: { $ref: '#/components/schemas/Area' }
+        viewer_frames:
+          type: boolean
+          description: Its events carry camera frames.
+        viewers:
+          type: integer
+          minimum: 0
+          description: Clients streaming its events now.
     SessionList:
       type: object
       additionalProperties: false
@@ -473,6 +671,37 @@ components:
         tracks:
           type: array
           items: { $ref: '#/components/schemas/Track' }
+    TimestepEvent:
+      type: object
+      additionalProperties: false
+      description: The `data` of a `timestep` event of `GET /v1/sessions/{id}/events`.
+      required: [session_id, timestep, tracks, frames]
+      properties:
+        session_id: { type: string }
+        timestep:
+          type: [integer, 'null']
+          description: Null only in the first event of a session that has answered no timestep.
+        timestamp: { type: number }
+        tracks:
+          type: array
+          items: { $ref: '#/components/schemas/Track' }
+        frames:
+          type: array
+          description: One per camera, in session order; empty unless the session has `viewer_frames`.
+          items: { $ref: '#/components/schemas/CameraFrame' }
+    CameraFrame:
+      type: object
+      additionalProperties: false
+      description: A camera's image of the timestep, downscaled; boxes stay in calibration pixels.
+      required: [camera, width, height, jpeg_base64]
+      properties:
+        camera: { type: string }
+        width: { type: integer, minimum: 1 }
+        height: { type: integer, minimum: 1 }
+        jpeg_base64:
+          type: string
+          contentEncoding: base64
+          contentMediaType: image/jpeg
     SceneInfo:
       type: object
       additionalProperties: false

@@ -1,4 +1,5 @@
 //! The router, built in one function, and the state every handler gets explicitly.
+use super::auth::{self, Authenticator};
 use super::config::ServeConfig;
 use super::error::{ApiError, RejectionReason};
 use super::metrics::Metrics;
@@ -6,7 +7,7 @@ use super::queue::JobQueue;
 use super::scenes::SceneCatalog;
 use super::session::Sessions;
 use super::worker::{Job, WorkerStatus};
-use super::{frames_api, ops_api, sessions_api};
+use super::{body_deadline, events_api, frames_api, ops_api, sessions_api, snapshot_api, viewer};
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
 use axum::http::StatusCode;
 use axum::middleware::{self, Next};
@@ -28,6 +29,8 @@ pub struct Shared {
     pub decodes: Arc<tokio::sync::Semaphore>,
     /// Set on SIGINT/SIGTERM: `/readyz` answers 503 so that no new traffic is routed here.
     pub draining: Arc<std::sync::atomic::AtomicBool>,
+    /// The digests of `auth_tokens`.
+    pub auth: Authenticator,
 }
 
 pub type AppState = Arc<Shared>;
@@ -45,14 +48,28 @@ pub fn router(state: AppState) -> Router {
         )
         .route("/v1/sessions/{id}/frames", post(frames_api::post_frames))
         .route("/v1/sessions/{id}/tracks", get(sessions_api::tracks))
+        .route("/v1/sessions/{id}/events", get(events_api::events))
+        .route("/v1/sessions/{id}/snapshot", get(snapshot_api::snapshot))
+        .route("/v1/sessions/restore", post(snapshot_api::restore))
         .route("/v1/scenes", get(ops_api::scenes))
         .route("/healthz", get(ops_api::healthz))
         .route("/readyz", get(ops_api::readyz))
         .route("/metrics", get(ops_api::metrics))
         .route("/openapi.yaml", get(ops_api::openapi))
+        .route("/viewer", get(viewer::page))
+        .route("/viewer/viewer.js", get(viewer::script))
+        .route("/viewer/viewer.css", get(viewer::style))
         .fallback(unknown_route)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            body_deadline::enforce,
+        ))
         .layer(middleware::from_fn_with_state(state.clone(), observe))
         .with_state(state)
 }
@@ -112,7 +129,7 @@ async fn observe(State(state): State<AppState>, request: Request, next: Next) ->
     response.into_response()
 }
 
-fn session_id_in(path: &str) -> Option<&str> {
+pub fn session_id_in(path: &str) -> Option<&str> {
     path.strip_prefix("/v1/sessions/")?
         .split('/')
         .next()

@@ -1,5 +1,6 @@
 //! `configs/serve.toml`: where to listen, which model and scenes to serve, and the limits that
 //! keep the service bounded. Every key can be overridden by an `MCMOT_SERVE_<KEY>` variable.
+use super::auth::AuthTokens;
 use crate::model::{DeviceSpec, Precision};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
@@ -67,8 +68,30 @@ pub struct ServeConfig {
     /// After SIGINT/SIGTERM, how long requests in flight may take before the server exits
     /// without them (non-zero status).
     pub shutdown_timeout_s: u64,
+    /// Where every session's state is saved after each answered timestep, and restored from
+    /// on start (unset: sessions live in memory only). Created if missing.
+    pub state_dir: Option<PathBuf>,
+    /// A request's headers must arrive within this, counted from when its connection is ready
+    /// for it (also while a kept-alive connection waits for its next request).
+    pub header_read_timeout_s: u64,
+    /// A request's body must have arrived this long after its headers: 408 and the connection
+    /// closes otherwise.
+    pub body_read_timeout_s: u64,
+    /// A connection with no request in flight and no bytes moving for this long is closed.
+    pub keep_alive_timeout_s: u64,
+    /// Open connections at once; beyond this, new ones wait in the listen backlog unaccepted.
+    pub max_connections: usize,
+    /// Bearer tokens; when any is set, every `/v1/...` route needs one (401 otherwise) and a
+    /// session belongs to the token that opened it. Env: comma-separated.
+    pub auth_tokens: AuthTokens,
+    /// Whether sessions may ask (`viewer_frames` at creation) for downscaled camera frames in
+    /// their `/v1/sessions/{id}/events`, which `/viewer` shows. Off: viewers get tracks only.
+    pub viewer_frames: bool,
 }
 
+const AUTH_TOKENS_KEY: &str = "auth_tokens";
+/// Every connection holds a file descriptor; far beyond this the process runs out of them.
+pub const MAX_CONNECTIONS_LIMIT: usize = 65_536;
 /// Batches beyond this gain nothing on a CPU and hold every session in them back.
 pub const MAX_BATCH_LIMIT: usize = 64;
 /// A longer wait would cost more latency than any batch could save.
@@ -101,6 +124,13 @@ impl Default for ServeConfig {
             max_request_pixels: 8 * 1920 * 1080,
             max_concurrent_decodes: 2,
             shutdown_timeout_s: 30,
+            state_dir: None,
+            header_read_timeout_s: 30,
+            body_read_timeout_s: 60,
+            keep_alive_timeout_s: 15,
+            max_connections: 128,
+            auth_tokens: AuthTokens::default(),
+            viewer_frames: false,
         }
     }
 }
@@ -136,7 +166,12 @@ impl ServeConfig {
                 );
                 continue;
             }
-            table.insert(key, env_value(&raw));
+            let value = if key == AUTH_TOKENS_KEY {
+                comma_separated(&raw)
+            } else {
+                env_value(&raw)
+            };
+            table.insert(key, value);
         }
         let config: ServeConfig = table
             .try_into()
@@ -160,6 +195,7 @@ impl ServeConfig {
             ("max_body_bytes", self.max_body_bytes),
             ("max_cameras", self.max_cameras),
             ("max_concurrent_decodes", self.max_concurrent_decodes),
+            ("max_connections", self.max_connections),
             ("max_bev_cells", self.max_bev_cells.max(0) as usize),
             ("max_image_pixels", self.max_image_pixels as usize),
             ("max_request_pixels", self.max_request_pixels as usize),
@@ -193,6 +229,25 @@ impl ServeConfig {
                 self.shutdown_timeout_s
             );
         }
+        for (field, seconds) in [
+            ("header_read_timeout_s", self.header_read_timeout_s),
+            ("body_read_timeout_s", self.body_read_timeout_s),
+            ("keep_alive_timeout_s", self.keep_alive_timeout_s),
+        ] {
+            if !(1..=86_400).contains(&seconds) {
+                bail!("serve config field `{field}`: must be 1 to 86400 seconds, got {seconds}");
+            }
+        }
+        if self.max_connections > MAX_CONNECTIONS_LIMIT {
+            bail!(
+                "serve config field `max_connections`: must be at most {MAX_CONNECTIONS_LIMIT}, \
+                 got {}",
+                self.max_connections
+            );
+        }
+        self.auth_tokens
+            .validate()
+            .with_context(|| format!("serve config field `{AUTH_TOKENS_KEY}`"))?;
         if self.session_idle_timeout_s == 0 {
             bail!("serve config field `session_idle_timeout_s`: must be at least 1 second");
         }
@@ -207,6 +262,19 @@ impl ServeConfig {
         base.with_overrides(self.det_thresh, self.track_thresh, self.reid_thresh)
             .context("serve config")
     }
+}
+
+/// `MCMOT_SERVE_AUTH_TOKENS=a,b`: tokens hold no commas, and a list needs no TOML quoting;
+/// an empty value is no tokens (auth off).
+fn comma_separated(raw: &str) -> toml::Value {
+    if raw.trim().is_empty() {
+        return toml::Value::Array(Vec::new());
+    }
+    toml::Value::Array(
+        raw.split(',')
+            .map(|token| toml::Value::String(token.trim().to_owned()))
+            .collect(),
+    )
 }
 
 /// A variable's value as TOML (numbers, booleans) or, failing that, as a plain string

@@ -70,6 +70,21 @@ impl ApiError {
         .with_field("session_id")
     }
 
+    /// 401: a `/v1` route without a bearer token this server accepts (src/serve/auth.rs adds
+    /// the WWW-Authenticate challenge).
+    pub fn unauthorized(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::UNAUTHORIZED, "unauthorized", message).with_field("authorization")
+    }
+
+    /// 408: the body did not arrive within `body_read_timeout_s`; the connection closes.
+    pub fn body_timeout(seconds: u64) -> Self {
+        Self::new(
+            StatusCode::REQUEST_TIMEOUT,
+            "body_timeout",
+            format!("the request body did not arrive within {seconds} s of its headers"),
+        )
+    }
+
     pub fn payload_too_large(limit: usize) -> Self {
         Self::new(
             StatusCode::PAYLOAD_TOO_LARGE,

@@ -1,7 +1,7 @@
 //! `POST /v1/sessions/{id}/frames`: one synchronized timestep, as multipart with one image
 //! part per camera id and a `timestep` field. Everything about the request is checked before
 //! the worker sees it; the worker checks the order of timesteps.
-use super::api::FrameAnswer;
+use super::api::{FrameAnswer, TimestepEvent};
 use super::app::AppState;
 use super::body::read_limited;
 use super::decode::{decode_timestep, DecodeLimits};
@@ -22,10 +22,11 @@ pub const TIMESTAMP_FIELD: &str = "timestamp";
 /// Part names that can never be camera ids.
 pub const RESERVED_PARTS: [&str; 2] = [TIMESTEP_FIELD, TIMESTAMP_FIELD];
 
-struct Timestep {
-    timestep: i64,
-    timestamp: Option<f64>,
-    images: HashMap<String, Bytes>,
+/// One timestep's parts, as read from the form; public for tests/parsers_proptest.rs.
+pub struct Timestep {
+    pub timestep: i64,
+    pub timestamp: Option<f64>,
+    pub images: HashMap<String, Bytes>,
 }
 
 pub async fn post_frames(
@@ -86,10 +87,18 @@ pub async fn post_frames(
         max_request_pixels: state.config.max_request_pixels,
     };
     let decode_cameras = cameras.clone();
+    let with_frames = state.sessions.frames_wanted(&id);
     let start = Instant::now();
-    let images = tokio::task::spawn_blocking(move || {
+    let decoded = tokio::task::spawn_blocking(move || {
         let _permit = decode_permit;
-        decode_timestep(&decode_cameras, &ordered, policy, model_size, limits)
+        decode_timestep(
+            &decode_cameras,
+            &ordered,
+            policy,
+            model_size,
+            limits,
+            with_frames,
+        )
     })
     .await
     .map_err(|e| ApiError::internal(format!("image decoding stopped: {e}")))??;
@@ -101,20 +110,28 @@ pub async fn post_frames(
 
     let (reply, answer) = oneshot::channel();
     let job = Job::Step(StepJob {
-        session_id: id,
+        session_id: id.clone(),
         timestep,
         timestamp,
-        images,
+        images: decoded.input,
         decode_ms: decode_elapsed.as_secs_f64() * 1e3,
         reply,
     });
     if state.queue.try_push(job).is_err() {
         return Err(ApiError::queue_full(state.config.retry_after_s));
     }
-    Ok(Json(answer.await.map_err(|_| ApiError::worker_failed())??))
+    let answer = answer.await.map_err(|_| ApiError::worker_failed())??;
+    state.sessions.broadcast(&TimestepEvent {
+        session_id: id,
+        timestep: Some(answer.timestep),
+        timestamp: answer.timestamp,
+        tracks: answer.tracks.clone(),
+        frames: decoded.frames,
+    });
+    Ok(Json(answer))
 }
 
-async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Timestep, ApiError> {
+pub async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Timestep, ApiError> {
     let mut timestep = None;
     let mut timestamp = None;
     let mut images: HashMap<String, Bytes> = HashMap::new();

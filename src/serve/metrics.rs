@@ -1,4 +1,5 @@
 //! The service's Prometheus metrics, on a registry of its own (served at `GET /metrics`).
+use prometheus::process_collector::ProcessCollector;
 use prometheus::{
     Encoder, Histogram, HistogramOpts, HistogramVec, IntCounter, IntCounterVec, IntGauge,
     IntGaugeVec, Opts, Registry, TextEncoder,
@@ -11,6 +12,9 @@ const LATENCY_BUCKETS: [f64; 14] = [
 
 pub struct Metrics {
     registry: Registry,
+    /// The process's own (resident memory, CPU seconds, open file descriptors), under their
+    /// standard unprefixed names, so dashboards made for any process read them.
+    process: Registry,
     /// By matched route, method and status.
     pub request_seconds: HistogramVec,
     pub model_step_seconds: Histogram,
@@ -80,7 +84,12 @@ impl Metrics {
             )
             .expect("valid counter options"),
             registry,
+            process: Registry::new(),
         };
+        metrics
+            .process
+            .register(Box::new(ProcessCollector::for_self()))
+            .expect("the process collector registers once");
         for collector in [
             Box::new(metrics.request_seconds.clone()) as Box<dyn prometheus::core::Collector>,
             Box::new(metrics.model_step_seconds.clone()),
@@ -110,6 +119,7 @@ impl Metrics {
         let mut buffer = Vec::new();
         TextEncoder::new()
             .encode(&self.registry.gather(), &mut buffer)
+            .and_then(|()| TextEncoder::new().encode(&self.process.gather(), &mut buffer))
             .expect("encoding to memory cannot fail");
         String::from_utf8(buffer).expect("the text format is UTF-8")
     }

@@ -1,8 +1,12 @@
 //! Start-up and shutdown: load the scenes and the model, listen, expire idle sessions, and on
 //! SIGINT/SIGTERM stop accepting, answer what is in flight, drain the worker and exit.
 use super::app::{router, Shared};
+use super::auth::Authenticator;
 use super::config::ServeConfig;
+use super::listener::{self, ConnectionLimits};
 use super::metrics::Metrics;
+use super::persist::restore::restore_saved_sessions;
+use super::persist::state_dir::StateDir;
 use super::queue::JobQueue;
 use super::scenes::SceneCatalog;
 use super::session::Sessions;
@@ -40,6 +44,11 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         .resolve(device)
         .context("serve config field `precision`")?;
     let tracker_overrides = config.clone();
+    let state_dir = config
+        .state_dir
+        .as_deref()
+        .map(StateDir::open)
+        .transpose()?;
     let worker = worker::spawn(
         WorkerSettings {
             checkpoint,
@@ -53,11 +62,15 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
                 max_delay: Duration::from_millis(config.max_batch_delay_ms),
             },
             max_bev_cells: config.max_bev_cells,
+            state_dir: state_dir.clone(),
         },
         Arc::clone(&queue),
         Arc::clone(&sessions),
         Arc::clone(&metrics),
     )?;
+    if let Some(dir) = &state_dir {
+        restore_saved_sessions(dir, worker.status.model_identity, &queue, &sessions)?;
+    }
     let state = Arc::new(Shared {
         config: config.clone(),
         catalog,
@@ -67,7 +80,13 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         metrics,
         decodes: Arc::new(tokio::sync::Semaphore::new(config.max_concurrent_decodes)),
         draining: Arc::clone(&draining),
+        auth: Authenticator::new(&config.auth_tokens),
     });
+    let connection_limits = ConnectionLimits {
+        header_read_timeout: Duration::from_secs(config.header_read_timeout_s),
+        keep_alive_timeout: Duration::from_secs(config.keep_alive_timeout_s),
+        max_connections: config.max_connections,
+    };
     let worker_queue = Arc::clone(&queue);
     let shutdown_deadline = Duration::from_secs(config.shutdown_timeout_s);
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
@@ -85,14 +104,21 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
             idle_timeout,
         ));
         let signalled = Arc::new(tokio::sync::Notify::new());
-        let server = axum::serve(listener, router(state))
-            .with_graceful_shutdown(shutdown_signal(draining, Arc::clone(&signalled)));
+        let server = listener::serve(
+            listener,
+            router(state),
+            connection_limits,
+            shutdown_signal(draining, Arc::clone(&signalled)),
+        );
+        let viewed = Arc::clone(&sessions);
         let deadline = async {
             signalled.notified().await;
+            // Event streams never finish by themselves; they must not hold the drain up.
+            viewed.end_viewing();
             tokio::time::sleep(shutdown_deadline).await;
         };
         let result = tokio::select! {
-            served = server => served.context("the HTTP server failed"),
+            () = server => Ok(()),
             _ = deadline => Err(anyhow::anyhow!(
                 "requests still in flight {}s after the shutdown signal \
                  (`shutdown_timeout_s`): exiting without them",

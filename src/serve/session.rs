@@ -1,16 +1,26 @@
 //! The public record of every open session: what the HTTP side validates requests against
 //! and answers reads from. The model state of a session (scene cache, track queries) lives
 //! with the worker; the worker publishes each step's tracks here.
-use super::api::{CameraInfo, SessionInfo, TrackState, TrackView};
+use super::api::{CameraInfo, SessionInfo, TimestepEvent, TrackState, TrackView};
 use super::error::ApiError;
 use super::metrics::Metrics;
+use crate::dataset::Area;
 use crate::geometry::Camera;
 use crate::track::TrackStatus;
 use axum::http::StatusCode;
 use rand::RngCore;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
+use tokio::sync::broadcast;
+
+/// Events a viewer may fall behind by before it skips to the newest: a slow client costs at
+/// most this many events of memory, never more.
+const VIEWER_BACKLOG: usize = 4;
+
+/// A session's event stream for viewers, each event its JSON text (serialized once).
+pub type EventSender = broadcast::Sender<Arc<str>>;
 
 /// 128 random bits from the OS-seeded CSPRNG, as hex: unguessable, so the id is the capability.
 pub fn new_session_id() -> String {
@@ -19,20 +29,39 @@ pub fn new_session_id() -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-#[derive(Debug, Clone)]
+/// Serialized whole into a session snapshot (src/serve/persist), all but the idle clock,
+/// which a restored session starts afresh.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SessionRecord {
     pub id: String,
     pub scene: Option<String>,
+    #[serde(with = "super::persist::cameras")]
     pub cameras: Arc<Vec<Camera>>,
     pub created_at: String,
     pub last_timestep: Option<i64>,
     pub frames_processed: u64,
     pub tracks: Vec<TrackView>,
+    /// The hex SHA-256 of the bearer token that opened it (src/serve/auth.rs); `None` when
+    /// auth is off. Only that token reaches the session.
+    #[serde(default)]
+    pub owner: Option<String>,
+    pub area: Area,
+    /// Its events carry camera frames (asked for at creation, allowed by the server).
+    #[serde(default)]
+    pub viewer_frames: bool,
+    #[serde(skip, default = "Instant::now")]
     last_activity: Instant,
+    /// Dropped with the record, which ends every viewer's stream.
+    #[serde(skip, default = "viewer_channel")]
+    events: EventSender,
+}
+
+fn viewer_channel() -> EventSender {
+    broadcast::channel(VIEWER_BACKLOG).0
 }
 
 impl SessionRecord {
-    pub fn new(id: String, scene: Option<String>, cameras: Vec<Camera>) -> Self {
+    pub fn new(id: String, scene: Option<String>, cameras: Vec<Camera>, area: Area) -> Self {
         let created_at = time::OffsetDateTime::now_utc()
             .format(&time::format_description::well_known::Rfc3339)
             .expect("the current time formats as RFC 3339");
@@ -44,8 +73,20 @@ impl SessionRecord {
             last_timestep: None,
             frames_processed: 0,
             tracks: Vec::new(),
+            owner: None,
+            area,
+            viewer_frames: false,
             last_activity: Instant::now(),
+            events: viewer_channel(),
         }
+    }
+
+    /// One answered timestep: what `publish` records, and what a snapshot of the step holds.
+    pub fn advance(&mut self, timestep: i64, tracks: Vec<TrackView>) {
+        self.last_timestep = Some(timestep);
+        self.frames_processed += 1;
+        self.tracks = tracks;
+        self.last_activity = Instant::now();
     }
 
     fn active_tracks(&self) -> usize {
@@ -61,6 +102,8 @@ struct Table {
     records: HashMap<String, SessionRecord>,
     /// Slots promised to sessions the worker is still opening.
     reserved: usize,
+    /// Set when the server drains: event streams have ended and no new one starts.
+    viewing_ended: bool,
 }
 
 pub struct Sessions {
@@ -149,6 +192,11 @@ impl Sessions {
         Ok(read(record))
     }
 
+    /// A copy of the session's record, without counting as activity (snapshots read it).
+    pub fn record(&self, id: &str) -> Option<SessionRecord> {
+        self.lock().records.get(id).cloned()
+    }
+
     pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
         self.read_active(id, |record| Arc::clone(&record.cameras))
     }
@@ -166,12 +214,30 @@ impl Sessions {
             last_timestep: record.last_timestep,
             frames_processed: record.frames_processed,
             idle_timeout_s: self.idle_timeout.as_secs(),
+            area: record.area,
+            viewer_frames: record.viewer_frames,
+            viewers: record.events.receiver_count(),
         }
     }
 
-    pub fn list(&self) -> Vec<SessionInfo> {
+    /// Whether `owner` may reach session `id`: true when there is no such session, so that
+    /// the handler answers its own 404.
+    pub fn reachable_by(&self, id: &str, owner: Option<&str>) -> bool {
+        self.lock()
+            .records
+            .get(id)
+            .is_none_or(|record| record.owner.as_deref() == owner)
+    }
+
+    /// The sessions `owner` opened (every session when auth is off).
+    pub fn list(&self, owner: Option<&str>) -> Vec<SessionInfo> {
         let table = self.lock();
-        let mut infos: Vec<_> = table.records.values().map(|r| self.info_of(r)).collect();
+        let mut infos: Vec<_> = table
+            .records
+            .values()
+            .filter(|r| r.owner.as_deref() == owner)
+            .map(|r| self.info_of(r))
+            .collect();
         infos.sort_by(|a, b| (&a.created_at, &a.session_id).cmp(&(&b.created_at, &b.session_id)));
         infos
     }
@@ -188,12 +254,78 @@ impl Sessions {
     pub fn publish(&self, id: &str, timestep: i64, tracks: Vec<TrackView>) {
         let mut table = self.lock();
         if let Some(record) = table.records.get_mut(id) {
-            record.last_timestep = Some(timestep);
-            record.frames_processed += 1;
-            record.tracks = tracks;
-            record.last_activity = Instant::now();
+            record.advance(timestep, tracks);
         }
         self.update_track_gauge(&table);
+    }
+
+    /// The session's state now, as an event, and a subscription to the events after it; taken
+    /// together, so no timestep falls between them.
+    pub fn watch(
+        &self,
+        id: &str,
+    ) -> Result<(TimestepEvent, broadcast::Receiver<Arc<str>>), ApiError> {
+        let mut table = self.lock();
+        if table.viewing_ended {
+            return Err(ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "draining",
+                "the server is shutting down; connect to another replica",
+            ));
+        }
+        let record = table
+            .records
+            .get_mut(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
+        record.last_activity = Instant::now();
+        let now = TimestepEvent {
+            session_id: record.id.clone(),
+            timestep: record.last_timestep,
+            timestamp: None,
+            tracks: record.tracks.clone(),
+            frames: Vec::new(),
+        };
+        Ok((now, record.events.subscribe()))
+    }
+
+    /// Whether the session's next event should carry camera frames: it asked for them and
+    /// someone is watching (frames nobody sees are not encoded).
+    pub fn frames_wanted(&self, id: &str) -> bool {
+        self.lock()
+            .records
+            .get(id)
+            .is_some_and(|r| r.viewer_frames && r.events.receiver_count() > 0)
+    }
+
+    /// Sends an answered timestep to the session's viewers, if it has any.
+    pub fn broadcast(&self, event: &TimestepEvent) {
+        let Some(sender) = self
+            .lock()
+            .records
+            .get(&event.session_id)
+            .filter(|r| r.events.receiver_count() > 0)
+            .map(|r| r.events.clone())
+        else {
+            return;
+        };
+        // Serialized outside the lock: with frames, an event is tens of kilobytes.
+        match serde_json::to_string(event) {
+            // A send fails only when the last viewer left meanwhile.
+            Ok(json) => {
+                let _ = sender.send(json.into());
+            }
+            Err(e) => tracing::error!(error = %e, "cannot serialize a viewer event"),
+        }
+    }
+
+    /// Ends every event stream (their sessions stay) and refuses new ones: the server is
+    /// draining, and an open stream would hold its shutdown up.
+    pub fn end_viewing(&self) {
+        let mut table = self.lock();
+        table.viewing_ended = true;
+        for record in table.records.values_mut() {
+            record.events = viewer_channel();
+        }
     }
 
     pub fn remove(&self, id: &str) -> bool {

@@ -1,27 +1,44 @@
 //! `/v1/sessions`: open, list, read, close sessions, and read a session's tracks.
 use super::api::{CreateSession, SessionInfo, SessionList, TrackState};
 use super::app::AppState;
+use super::auth::Caller;
 use super::body::read_limited;
 use super::error::ApiError;
 use super::session::{new_session_id, SessionRecord};
 use super::session_request::resolve;
 use super::worker::Job;
 use axum::body::Body;
-use axum::extract::{Path, State};
+use axum::extract::{Extension, Path, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
 use tokio::sync::oneshot;
 
 pub async fn create(
     State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
     headers: HeaderMap,
     body: Body,
 ) -> Result<(StatusCode, Json<SessionInfo>), ApiError> {
     let body = read_limited(body, state.config.max_body_bytes).await?;
     let request = parse_json_body(&headers, &body)?;
+    let viewer_frames = request.viewer_frames;
+    if viewer_frames && !state.config.viewer_frames {
+        return Err(ApiError::invalid(
+            "viewer_frames_disabled",
+            "viewer_frames",
+            "this server sends no camera frames to viewers (serve config `viewer_frames`)",
+        ));
+    }
     let geometry = resolve(request, &state.catalog, &state.config)?;
     let reservation = state.sessions.reserve()?;
-    let record = SessionRecord::new(new_session_id(), geometry.scene, geometry.cameras);
+    let mut record = SessionRecord::new(
+        new_session_id(),
+        geometry.scene,
+        geometry.cameras,
+        geometry.area,
+    );
+    record.viewer_frames = viewer_frames;
+    record.owner = caller.owner;
     let id = record.id.clone();
     let a = geometry.area;
     let (reply, answer) = oneshot::channel();
@@ -40,7 +57,7 @@ pub async fn create(
 
 /// A JSON body, with 415 for another content type, 400 for bad syntax and 422 naming the path
 /// of a field with a wrong value.
-fn parse_json_body(headers: &HeaderMap, body: &[u8]) -> Result<CreateSession, ApiError> {
+pub fn parse_json_body(headers: &HeaderMap, body: &[u8]) -> Result<CreateSession, ApiError> {
     let content_type = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok());
@@ -81,9 +98,12 @@ fn invalid_json(error: &serde_json::Error) -> ApiError {
     )
 }
 
-pub async fn list(State(state): State<AppState>) -> Json<SessionList> {
+pub async fn list(
+    State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
+) -> Json<SessionList> {
     Json(SessionList {
-        sessions: state.sessions.list(),
+        sessions: state.sessions.list(caller.owner.as_deref()),
     })
 }
 

@@ -1,0 +1,194 @@
+//! Bearer tokens (`auth_tokens`): with any configured, every `/v1/...` request needs one, and
+//! a session belongs to the token that opened it. A token is only ever held as its SHA-256
+//! digest past start-up, compared in constant time, and never logged; a session's owner is the
+//! digest in hex, so a persisted session record holds no secret.
+use super::app::AppState;
+use super::body::read_limited;
+use super::error::ApiError;
+use anyhow::{bail, Result};
+use axum::extract::{Request, State};
+use axum::http::{header, HeaderValue};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+/// The configured tokens. Its `Debug` shows how many there are, never what they are.
+#[derive(Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct AuthTokens(pub Vec<String>);
+
+impl std::fmt::Debug for AuthTokens {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "AuthTokens({} redacted)", self.0.len())
+    }
+}
+
+impl AuthTokens {
+    /// A token must be sendable as `Authorization: Bearer <token>` and listable comma-separated.
+    pub fn validate(&self) -> Result<()> {
+        for (index, token) in self.0.iter().enumerate() {
+            if token.is_empty() {
+                bail!("token {index} is empty");
+            }
+            if let Some(bad) = token.chars().find(|c| !c.is_ascii_graphic() || *c == ',') {
+                bail!("token {index} holds {bad:?}: tokens are visible ASCII without commas");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Who sent a request: the owner of the sessions it may reach. `None` when auth is off.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Caller {
+    pub owner: Option<String>,
+}
+
+/// The digests of the configured tokens.
+pub struct Authenticator {
+    digests: Vec<[u8; 32]>,
+}
+
+fn digest(token: &[u8]) -> [u8; 32] {
+    Sha256::digest(token).into()
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Why a `/v1` request is refused; the `error` attribute of its WWW-Authenticate (RFC 6750).
+enum Refusal {
+    Missing,
+    Invalid,
+}
+
+impl Authenticator {
+    pub fn new(tokens: &AuthTokens) -> Self {
+        Self {
+            digests: tokens.0.iter().map(|t| digest(t.as_bytes())).collect(),
+        }
+    }
+
+    pub fn enabled(&self) -> bool {
+        !self.digests.is_empty()
+    }
+
+    /// Compares against every configured digest, with no early exit, so the time taken says
+    /// nothing about which token (or how much of one) matched.
+    fn caller(&self, authorization: Option<&HeaderValue>) -> Result<Caller, Refusal> {
+        let presented = authorization
+            .and_then(|value| value.to_str().ok())
+            .and_then(|value| {
+                let (scheme, token) = value.trim().split_once(' ')?;
+                scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
+            })
+            .ok_or(Refusal::Missing)?;
+        let presented = digest(presented.as_bytes());
+        let mut matched = false;
+        for known in &self.digests {
+            matched |= constant_time_eq::constant_time_eq(known, &presented);
+        }
+        if matched {
+            Ok(Caller {
+                owner: Some(hex(&presented)),
+            })
+        } else {
+            Err(Refusal::Invalid)
+        }
+    }
+}
+
+/// The middleware: `/v1/...` needs a valid token when auth is on, and a session of another
+/// token is answered as if it did not exist (404, so ids of others' sessions leak nothing).
+/// Every request gets its [`Caller`] as an extension.
+pub async fn require_token(
+    State(state): State<AppState>,
+    mut request: Request,
+    next: Next,
+) -> Response {
+    let path = request.uri().path();
+    let guarded = path == "/v1" || path.starts_with("/v1/");
+    let caller = if state.auth.enabled() && guarded {
+        match state
+            .auth
+            .caller(request.headers().get(header::AUTHORIZATION))
+        {
+            Ok(caller) => caller,
+            Err(refusal) => return refuse(&state, request, unauthorized(refusal)).await,
+        }
+    } else {
+        Caller { owner: None }
+    };
+    if let Some(id) = super::app::session_id_in(path) {
+        if !state.sessions.reachable_by(id, caller.owner.as_deref()) {
+            let answer = ApiError::session_not_found(id).into_response();
+            return refuse(&state, request, answer).await;
+        }
+    }
+    request.extensions_mut().insert(caller);
+    next.run(request).await
+}
+
+/// Reads the body first (within the size limit), as the handlers do, so a client still
+/// sending gets the answer rather than a reset connection.
+async fn refuse(state: &AppState, request: Request, answer: Response) -> Response {
+    let _ = read_limited(request.into_body(), state.config.max_body_bytes).await;
+    answer
+}
+
+fn unauthorized(refusal: Refusal) -> Response {
+    let (message, challenge) = match refusal {
+        Refusal::Missing => (
+            "this endpoint needs an `Authorization: Bearer <token>` header",
+            r#"Bearer realm="mcmot""#,
+        ),
+        Refusal::Invalid => (
+            "the bearer token is not one this server accepts",
+            r#"Bearer realm="mcmot", error="invalid_token""#,
+        ),
+    };
+    let mut response = ApiError::unauthorized(message).into_response();
+    response.headers_mut().insert(
+        header::WWW_AUTHENTICATE,
+        HeaderValue::from_static(challenge),
+    );
+    response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bearer(token: &str) -> HeaderValue {
+        HeaderValue::from_str(&format!("Bearer {token}")).unwrap()
+    }
+
+    #[test]
+    fn only_configured_tokens_pass_and_each_has_its_own_owner() {
+        let auth = Authenticator::new(&AuthTokens(vec!["alpha".into(), "beta".into()]));
+        let a = auth.caller(Some(&bearer("alpha"))).ok().unwrap();
+        let b = auth.caller(Some(&bearer("beta"))).ok().unwrap();
+        assert_ne!(a, b);
+        assert_eq!(a.owner.as_deref().unwrap().len(), 64);
+        assert!(!a.owner.as_deref().unwrap().contains("alpha"));
+        assert!(auth.caller(Some(&bearer("alph"))).is_err());
+        assert!(auth.caller(Some(&bearer(""))).is_err());
+        assert!(auth
+            .caller(Some(&HeaderValue::from_static("Basic alpha")))
+            .is_err());
+        assert!(auth.caller(None).is_err());
+    }
+
+    #[test]
+    fn empty_or_unsendable_tokens_are_named_and_debug_hides_them() {
+        let err = AuthTokens(vec!["ok".into(), String::new()])
+            .validate()
+            .unwrap_err();
+        assert!(err.to_string().contains("token 1 is empty"), "{err}");
+        assert!(AuthTokens(vec!["a b".into()]).validate().is_err());
+        let tokens = AuthTokens(vec!["secret-value".into()]);
+        assert!(!format!("{tokens:?}").contains("secret"));
+    }
+}
