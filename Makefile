@@ -9,6 +9,13 @@ BENCH_STAMP   := $(VENV)/.bench-requirements
 DEPLOY_STAMP  := $(VENV)/.deploy-requirements
 # What the Python client (clients/python) and tests/python_client.rs need: httpx, mypy.
 CLIENT_STAMP  := $(VENV)/.client-requirements
+# torchvision for tests/train_init_backbone.rs, --no-deps on top of the pinned torch.
+TORCHVISION_STAMP := $(VENV)/.torchvision-requirements
+# TrackEval for tests/export_trackeval.rs, in a venv of its own: it needs numpy < 2.
+EVAL_VENV       := .venv-eval
+TRACKEVAL_STAMP := $(EVAL_VENV)/.trackeval-requirements
+# What tests/viewer_browser.rs drives: Debian's Chromium, headless (a system package: root).
+CHROMIUM      := /usr/bin/chromium
 # tch builds against the venv's torch; its python must come first on PATH.
 export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
@@ -37,10 +44,23 @@ $(CLIENT_STAMP): $(TORCH_STAMP) scripts/requirements-client.txt
 	$(PYTHON) -m pip install --quiet -r scripts/requirements-client.txt
 	touch $@
 
+$(TORCHVISION_STAMP): $(TORCH_STAMP) $(BENCH_STAMP) scripts/requirements-torchvision.txt
+	$(PYTHON) -m pip install --quiet --no-deps -r scripts/requirements-torchvision.txt
+	touch $@
+
+$(TRACKEVAL_STAMP): scripts/requirements-trackeval.txt
+	python3 -m venv $(EVAL_VENV)
+	$(EVAL_VENV)/bin/python -m pip install --quiet --no-deps -r scripts/requirements-trackeval.txt
+	touch $@
+
+$(CHROMIUM):
+	DEBIAN_FRONTEND=noninteractive apt-get update --quiet
+	DEBIAN_FRONTEND=noninteractive apt-get install --quiet --yes chromium
+
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP)
+test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test
@@ -60,4 +80,4 @@ fmt:
 	cargo fmt
 
 clean-venv:
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(EVAL_VENV)

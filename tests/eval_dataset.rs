@@ -218,9 +218,17 @@ fn written_prediction_directories_read_back_and_score() {
     assert_eq!(read.bev, tracks);
     assert_eq!(read.cameras, project_tracks(&dataset, &tracks).unwrap());
     assert!(read.cameras.iter().all(|rows| !rows.is_empty()));
-    let scores = score_dataset(&BevTruth::new(&dataset, Split::Test), &read).unwrap();
+    let scores = score_dataset(
+        &BevTruth::new(&dataset, Split::Test),
+        &read,
+        mcmot::eval::Mode::Motmetrics,
+    )
+    .unwrap();
     for (_, s) in &scores.bev {
         assert_eq!(s.metrics().mota, 1.0);
+    }
+    for (_, counts) in &scores.bev_detection {
+        assert_eq!((counts.moda(), counts.modp()), (1.0, 1.0));
     }
     // Without mot/, the camera boxes are the same projection of the tracks.
     std::fs::remove_dir_all(pred.join("mot")).unwrap();

@@ -5,6 +5,7 @@ pub mod dataset_args;
 pub mod draw;
 pub mod draw_bev;
 pub mod eval;
+pub mod export_trackeval;
 pub mod init;
 pub mod inspect;
 pub mod metrics;
@@ -59,6 +60,9 @@ pub enum Command {
     /// Score a prediction directory on a dataset split: the WILDTRACK protocol in BEV at 1 m
     /// and 0.5 m, and per camera in 2D at IoU 0.5.
     Eval(eval::EvalArgs),
+    /// Write a dataset split and a prediction directory as TrackEval's MOTChallenge folders
+    /// (2D boxes, one sequence per camera).
+    ExportTrackeval(export_trackeval::ExportTrackevalArgs),
     /// Time the model against PyTorch eager and the matmul peak, and the service end to end.
     Bench(bench::BenchArgs),
     /// Run the HTTP tracking service: sessions, one timestep of frames per request.
@@ -83,6 +87,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::DrawBev(args) => draw_bev::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::ExportTrackeval(args) => export_trackeval::run(args),
         Command::Serve(args) => serve::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Bench(args) => bench::run(args),

@@ -8,6 +8,7 @@
 //! dataset's own numbering (WILDTRACK's is 0, 5, 10, …). Without `mot/`, the camera boxes are
 //! the BEV tracks projected into each camera under the visibility rule.
 use super::bev_tracks::{points_by_frame, read_bev_tracks, write_bev_tracks, BevTrackRow};
+use super::clear_mod::{mod_counts, ModCounts};
 use super::motchallenge::{read_motchallenge, write_motchallenge, MotRow};
 use super::{evaluate, Detection, Euclidean, Frame, Iou, Mode, Point, Scores, Sequence, XywhBox};
 use crate::dataset::{Dataset, Split};
@@ -43,10 +44,20 @@ pub struct Predictions {
 pub struct DatasetScores {
     /// One per [`BEV_THRESHOLDS`] entry.
     pub bev: Vec<(f64, Scores)>,
+    /// MVDet's detection scores (MODA, MODP) of the BEV tracks, one per [`BEV_THRESHOLDS`]
+    /// entry; the papers report them at 0.5 m.
+    pub bev_detection: Vec<(f64, ModCounts)>,
     /// Per camera, in scene order, with its id.
     pub cameras: Vec<(String, Scores)>,
     /// The camera counts summed (thesis §2.1.2).
     pub cameras_combined: Scores,
+}
+
+impl DatasetScores {
+    /// Whose semantics the tracking metrics follow.
+    pub fn mode(&self) -> Mode {
+        self.cameras_combined.mode
+    }
 }
 
 /// Projects BEV tracks into every camera: a box wherever the visibility rule holds (in front,
@@ -120,21 +131,33 @@ pub fn read_predictions(dir: &Path, dataset: &Dataset) -> Result<Predictions> {
     Ok(Predictions { bev, cameras })
 }
 
-/// Scores predictions on the split of `truth`: BEV at each protocol threshold, then every
-/// camera.
-pub fn score_dataset(truth: &BevTruth, predictions: &Predictions) -> Result<DatasetScores> {
+/// Scores predictions on the split of `truth` in `mode`'s semantics: BEV tracking and
+/// detection at each protocol threshold, then every camera.
+pub fn score_dataset(
+    truth: &BevTruth,
+    predictions: &Predictions,
+    mode: Mode,
+) -> Result<DatasetScores> {
     let (dataset, split) = (truth.dataset(), truth.split());
     let bev = BEV_THRESHOLDS
         .iter()
-        .map(|&t| Ok((t, truth.score(&predictions.bev, t)?)))
+        .map(|&t| Ok((t, truth.score_in(&predictions.bev, t, mode)?)))
         .collect::<Result<Vec<_>>>()?;
+    let bev_sequence = truth.sequence(&predictions.bev)?;
+    let bev_detection = BEV_THRESHOLDS
+        .iter()
+        .map(|&t| (t, mod_counts(&bev_sequence, t)))
+        .collect();
     let cameras = dataset
         .cameras
         .iter()
         .zip(&predictions.cameras)
         .enumerate()
         .map(|(k, (camera, rows))| {
-            Ok((camera.name.clone(), score_camera(dataset, split, k, rows)?))
+            Ok((
+                camera.name.clone(),
+                score_camera(dataset, split, k, rows, mode)?,
+            ))
         })
         .collect::<Result<Vec<_>>>()?;
     if cameras.is_empty() {
@@ -144,6 +167,7 @@ pub fn score_dataset(truth: &BevTruth, predictions: &Predictions) -> Result<Data
         Scores::combine(&cameras.iter().map(|(_, s)| s.clone()).collect::<Vec<_>>());
     Ok(DatasetScores {
         bev,
+        bev_detection,
         cameras,
         cameras_combined,
     })
@@ -206,10 +230,15 @@ impl<'a> BevTruth<'a> {
 
     /// [`score_bev`] of `tracks`.
     pub fn score(&self, tracks: &[BevTrackRow], threshold: f64) -> Result<Scores> {
+        self.score_in(tracks, threshold, Mode::Motmetrics)
+    }
+
+    /// [`Self::score`] in `mode`'s semantics.
+    pub fn score_in(&self, tracks: &[BevTrackRow], threshold: f64, mode: Mode) -> Result<Scores> {
         Ok(evaluate(
             &self.sequence(tracks)?,
             &Euclidean { threshold },
-            Mode::Motmetrics,
+            mode,
         )?)
     }
 
@@ -236,13 +265,31 @@ impl<'a> BevTruth<'a> {
 }
 
 /// One camera's predicted boxes against its annotated boxes on each frame of the split, in
-/// py-motmetrics' semantics at IoU 0.5. `rows` are numbered by [`mot_frame_number`].
+/// `mode`'s semantics at IoU 0.5. `rows` are numbered by [`mot_frame_number`].
 pub fn score_camera(
     dataset: &Dataset,
     split: Split,
     camera: usize,
     rows: &[MotRow],
+    mode: Mode,
 ) -> Result<Scores> {
+    Ok(evaluate(
+        &camera_sequence(dataset, split, camera, rows)?,
+        &Iou {
+            min_iou: CAMERA_MIN_IOU,
+        },
+        mode,
+    )?)
+}
+
+/// The sequence [`score_camera`] scores: one frame per frame of the split, numbered by
+/// [`mot_frame_number`], with the camera's annotated boxes (ids are person ids) and `rows`.
+pub fn camera_sequence(
+    dataset: &Dataset,
+    split: Split,
+    camera: usize,
+    rows: &[MotRow],
+) -> Result<Sequence<XywhBox>> {
     let range = split.range(dataset.frames.len());
     let valid = 1..=dataset.frames.len() as i64;
     if let Some(row) = rows.iter().find(|r| !valid.contains(&r.frame)) {
@@ -283,13 +330,7 @@ pub fn score_camera(
             }
         })
         .collect();
-    Ok(evaluate(
-        &Sequence { frames },
-        &Iou {
-            min_iou: CAMERA_MIN_IOU,
-        },
-        Mode::Motmetrics,
-    )?)
+    Ok(Sequence { frames })
 }
 
 /// The MOTChallenge form of a corner box.

@@ -3,6 +3,7 @@
 //! with MOTChallenge and BEV track file I/O.
 pub mod assignment;
 pub mod bev_tracks;
+pub mod clear_mod;
 pub mod dataset_eval;
 pub mod distance;
 pub mod error;
@@ -16,6 +17,7 @@ pub mod pairwise;
 pub mod report;
 pub mod scores;
 pub mod trackeval;
+pub mod trackeval_export;
 
 pub use distance::{Distance, Euclidean, Iou, Point, XywhBox};
 pub use error::EvalError;

@@ -33,8 +33,9 @@ fn is_count(name: &str) -> bool {
 pub enum MotpColumn {
     /// The tool's own value (mean distance or mean IoU).
     Raw,
-    /// (1 − d̄ / threshold)·100, as the WILDTRACK papers print MOTP on the ground plane.
-    PercentOfThreshold(f64),
+    /// A fraction printed in percent: the caller has put the papers' MOTP (e.g. 1 − d̄ /
+    /// threshold on the ground plane) in place of the tool's own.
+    Percent,
 }
 
 const COLUMNS: [(&str, &str); 18] = [
@@ -72,7 +73,7 @@ pub fn render_table(rows: &[(String, Metrics, MotpColumn)]) -> String {
             let value = metrics.value(name).expect("every column is a metric");
             let cell = match (name, motp) {
                 ("motp", MotpColumn::Raw) => format!("{value:.3}"),
-                ("motp", MotpColumn::PercentOfThreshold(t)) => percent(1.0 - value / t),
+                ("motp", MotpColumn::Percent) => percent(value),
                 _ if is_count(name) => format!("{value}"),
                 _ => percent(value),
             };
@@ -83,7 +84,8 @@ pub fn render_table(rows: &[(String, Metrics, MotpColumn)]) -> String {
     out
 }
 
-fn percent(fraction: f64) -> String {
+/// A fraction in percent with one decimal; `-` where it is undefined.
+pub fn percent(fraction: f64) -> String {
     if fraction.is_finite() {
         format!("{:.1}%", fraction * 100.0)
     } else {
