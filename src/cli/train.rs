@@ -1,9 +1,10 @@
 //! `mcmot train`: run a training recipe on a WILDTRACK-format dataset.
 use crate::cli::track::num_threads;
 use crate::model::DeviceSpec;
+use crate::train::init_backbone::init_backbone;
 use crate::train::trainer::{BEST, LATEST, LOG};
 use crate::train::{TrainConfig, TrainOptions, Trainer};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -26,6 +27,10 @@ pub struct TrainArgs {
     /// Start from this checkpoint's weights (fine-tuning), in place of the recipe's `init`.
     #[arg(long, conflicts_with = "resume")]
     pub init: Option<PathBuf>,
+    /// Start the backbone from these pretrained weights (e.g. torchvision's, converted by
+    /// scripts/convert_torchvision.py) and the rest of the model from its initialization.
+    #[arg(long, conflicts_with_all = ["resume", "init"])]
+    pub init_backbone: Option<PathBuf>,
     /// Stop after this many steps (resume later with --resume).
     #[arg(long)]
     pub stop_at: Option<u64>,
@@ -44,6 +49,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if let Some(init) = &args.init {
         config.init = Some(std::path::absolute(init)?);
     }
+    if let (Some(_), Some(init)) = (&args.init_backbone, &config.init) {
+        bail!(
+            "--init-backbone: the recipe {} already starts from the checkpoint {} (field \
+             `init`); use one or the other",
+            args.config.display(),
+            init.display()
+        );
+    }
     let steps = config.steps;
     let options = TrainOptions {
         data: args.data,
@@ -56,6 +69,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
         device: args.device.resolve().context("field `--device`")?,
     };
     let mut trainer = Trainer::new(config, &options)?;
+    if let Some(file) = &args.init_backbone {
+        let init = init_backbone(trainer.model(), file)?;
+        print!("--init-backbone {}:\n{init}", file.display());
+    }
     let started = std::time::Instant::now();
     let validations = trainer.train(&options)?;
     let reached = args.stop_at.unwrap_or(steps).min(steps);

@@ -4,6 +4,7 @@ pub mod augment;
 pub mod config;
 pub mod criterion;
 pub mod curves;
+pub mod init_backbone;
 pub mod matcher;
 pub mod optimizer;
 pub mod track_queries;
