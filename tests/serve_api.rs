@@ -192,6 +192,33 @@ fn a_session_lives_through_every_endpoint_and_every_answer_matches_the_spec() {
         (200, 1)
     );
 
+    // A snapshot restores on another server (tests/serve_durable.rs); here its session is open.
+    let snapshot = client
+        .get(format!("{url}/v1/sessions/{}/snapshot", ids[1]))
+        .send()
+        .unwrap();
+    assert_eq!(snapshot.status(), 200);
+    assert_eq!(content_type(&snapshot), "application/octet-stream");
+    spec.check_status(
+        "GET",
+        "/v1/sessions/{id}/snapshot",
+        200,
+        Some("application/octet-stream"),
+    );
+    let response = client
+        .post(format!("{url}/v1/sessions/restore"))
+        .header("content-type", "application/octet-stream")
+        .body(snapshot.bytes().unwrap())
+        .send()
+        .unwrap();
+    let status = response.status().as_u16();
+    let body: Value = response.json().unwrap();
+    spec.check_json("POST", "/v1/sessions/restore", status, &body);
+    assert_eq!(
+        (status, error_of(&body).0.as_str()),
+        (409, "session_exists")
+    );
+
     let (status, body) = get_json(&client, &format!("{url}/v2/nothing"));
     assert_eq!((status, error_of(&body).0.as_str()), (404, "not_found"));
     let response = client.put(format!("{url}/v1/sessions")).send().unwrap();

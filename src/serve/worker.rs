@@ -1,13 +1,19 @@
 //! The one thread that owns the model and every session's model state (scene cache, track
 //! queries). tch tensors are Send but not Sync, so all model work happens here, one job at a
 //! time, in queue order; that order is also what makes each session's timesteps sequential.
+//! With a `state_dir`, each answered timestep's session state is saved here too, before its
+//! answer is sent (src/serve/persist).
 use super::api::{FrameAnswer, Timings, TrackView};
 use super::error::ApiError;
 use super::metrics::Metrics;
+use super::persist::snapshot::{self, ModelIdentity, SessionState};
+use super::persist::state_dir::StateDir;
 use super::queue::JobQueue;
 use super::session::{Reservation, SessionRecord, Sessions};
+use super::snapshot_api::session_exists;
 use crate::geometry::Camera;
 use crate::model::bev::BevGrid;
+use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::{checkpoint, Architecture, Mcmot, SceneCache, SceneGeometry};
 use crate::track::online::observe_batch;
 use crate::track::stored_config::read_tracker_config;
@@ -34,6 +40,17 @@ pub enum Job {
     Close {
         session_id: String,
     },
+    /// The session's state as snapshot bytes (`snapshot::encode`).
+    Snapshot {
+        session_id: String,
+        reply: oneshot::Sender<Result<Vec<u8>, ApiError>>,
+    },
+    /// Recreates a session from a decoded snapshot, under its own id.
+    Restore {
+        state: Box<SessionState>,
+        reservation: Reservation,
+        reply: oneshot::Sender<Result<(), ApiError>>,
+    },
 }
 
 /// Where the worker's settings come from.
@@ -50,6 +67,8 @@ pub struct WorkerSettings {
     pub batching: Batching,
     /// A session's BEV grid may have at most this many cells (`max_bev_cells`).
     pub max_bev_cells: i64,
+    /// Where each session's state is saved after every answered timestep (`state_dir`).
+    pub state_dir: Option<StateDir>,
 }
 
 /// Dynamic batching: up to `max_batch` queued timesteps of different sessions run as one
@@ -87,6 +106,8 @@ pub struct WorkerStatus {
     pub model_name: String,
     /// [width, height] of the model's input images.
     pub model_image_size: [u32; 2],
+    /// What snapshots are bound to: only a server of this model takes them.
+    pub model_identity: ModelIdentity,
     alive: Arc<AtomicBool>,
 }
 
@@ -119,6 +140,8 @@ struct WorkerSession {
 
 struct Worker {
     model: Mcmot,
+    model_identity: ModelIdentity,
+    state_dir: Option<StateDir>,
     batching: Batching,
     /// The sessions of the batch being run: closed if it panics.
     in_batch: Vec<String>,
@@ -134,8 +157,18 @@ struct Worker {
 fn job_sessions(job: &Job) -> Vec<String> {
     match job {
         Job::Open { record, .. } => vec![record.id.clone()],
-        Job::Step(StepJob { session_id, .. }) | Job::Close { session_id } => {
-            vec![session_id.clone()]
+        Job::Restore { state, .. } => vec![state.record.id.clone()],
+        Job::Step(StepJob { session_id, .. })
+        | Job::Close { session_id }
+        | Job::Snapshot { session_id, .. } => vec![session_id.clone()],
+    }
+}
+
+impl WorkerSession {
+    fn state(&self, record: SessionRecord) -> SessionState {
+        SessionState {
+            record,
+            tracker: self.tracker.association().clone(),
         }
     }
 }
@@ -157,14 +190,15 @@ pub fn spawn(
     metrics: Arc<Metrics>,
 ) -> Result<WorkerHandle> {
     let alive = Arc::new(AtomicBool::new(false));
-    let (loaded_tx, loaded_rx) = std::sync::mpsc::sync_channel::<Result<(String, [u32; 2])>>(1);
+    let (loaded_tx, loaded_rx) =
+        std::sync::mpsc::sync_channel::<Result<(String, [u32; 2], ModelIdentity)>>(1);
     let thread_alive = Arc::clone(&alive);
     let thread = std::thread::Builder::new()
         .name("model-worker".into())
         .spawn(move || {
             let _guard = AliveGuard(Arc::clone(&thread_alive));
             tch::set_num_threads(settings.torch_threads);
-            let worker = match load(&settings, registry, metrics) {
+            let worker = match load(settings, registry, metrics) {
                 Ok(worker) => worker,
                 Err(err) => {
                     let _ = loaded_tx.send(Err(err));
@@ -173,17 +207,22 @@ pub fn spawn(
             };
             thread_alive.store(true, Ordering::SeqCst);
             let config = worker.model.config();
-            let _ = loaded_tx.send(Ok((config.name.clone(), config.image_size)));
+            let _ = loaded_tx.send(Ok((
+                config.name.clone(),
+                config.image_size,
+                worker.model_identity,
+            )));
             worker.run(&queue);
         })
         .context("cannot start the model worker thread")?;
-    let (model_name, model_image_size) = loaded_rx
+    let (model_name, model_image_size, model_identity) = loaded_rx
         .recv()
         .context("the model worker stopped while loading")??;
     Ok(WorkerHandle {
         status: WorkerStatus {
             model_name,
             model_image_size,
+            model_identity,
             alive,
         },
         thread,
@@ -191,7 +230,7 @@ pub fn spawn(
 }
 
 fn load(
-    settings: &WorkerSettings,
+    settings: WorkerSettings,
     registry: Arc<Sessions>,
     metrics: Arc<Metrics>,
 ) -> Result<Worker> {
@@ -201,6 +240,7 @@ fn load(
     let tracker_config = (settings.tracker)(read_tracker_config(path, settings.tracker_kind)?)?;
     let tracker_kind = tracker_config.kind();
     tracker_kind.check_model(model.config())?;
+    let model_identity = ModelIdentity::of_checkpoint(path)?;
     tracing::info!(
         model = %model.config().name,
         checkpoint = %path.display(),
@@ -211,6 +251,8 @@ fn load(
     );
     Ok(Worker {
         model,
+        model_identity,
+        state_dir: settings.state_dir,
         batching: settings.batching,
         in_batch: Vec::new(),
         max_bev_cells: settings.max_bev_cells,
@@ -242,7 +284,7 @@ impl Worker {
                     .with_label_values(&["worker_failed"])
                     .inc();
                 for id in &sessions {
-                    self.sessions.remove(id);
+                    self.close(id);
                     self.registry.remove(id);
                 }
             }
@@ -268,10 +310,83 @@ impl Worker {
                 let batch = self.gather_batch(first, queue);
                 self.run_batch(batch);
             }
-            Job::Close { session_id } => {
-                self.sessions.remove(&session_id);
+            Job::Close { session_id } => self.close(&session_id),
+            Job::Snapshot { session_id, reply } => {
+                let _ = reply.send(self.snapshot(&session_id));
+            }
+            Job::Restore {
+                state,
+                reservation,
+                reply,
+            } => {
+                if reply.is_closed() {
+                    self.skip_for_gone_client();
+                    return;
+                }
+                let _ = reply.send(self.restore(*state, reservation));
             }
         }
+    }
+
+    /// Forgets the session, and its saved state with it.
+    fn close(&mut self, id: &str) {
+        self.sessions.remove(id);
+        if let Some(dir) = &self.state_dir {
+            if let Err(err) = dir.remove(id) {
+                tracing::error!(session_id = %id, "{err:#}");
+            }
+        }
+    }
+
+    fn snapshot(&self, id: &str) -> Result<Vec<u8>, ApiError> {
+        let session = self
+            .sessions
+            .get(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
+        let record = self
+            .registry
+            .record(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
+        Ok(snapshot::encode(
+            &session.state(record),
+            self.model_identity,
+        ))
+    }
+
+    /// A session from a snapshot (already checked against this model): the scene cache is
+    /// built again from its record's cameras and area, the association goes on from its state.
+    fn restore(&mut self, state: SessionState, reservation: Reservation) -> Result<(), ApiError> {
+        let id = state.record.id.clone();
+        if self.sessions.contains_key(&id) || self.registry.record(&id).is_some() {
+            return Err(session_exists(&id));
+        }
+        let kind = state.tracker.kind();
+        if kind != self.tracker_kind {
+            return Err(ApiError::invalid(
+                "snapshot_foreign_tracker",
+                "body",
+                format!(
+                    "the snapshot's session tracks with `{kind:?}`, this server with `{:?}` \
+                     (`tracker_kind`)",
+                    self.tracker_kind
+                ),
+            ));
+        }
+        let a = state.record.area;
+        let area = [a.xmin, a.xmax, a.ymin, a.ymax];
+        let (cache, codec) = self.prepare_scene(&state.record.cameras, area)?;
+        let session = WorkerSession {
+            cache,
+            tracker: OnlineTracker::resume(state.tracker, codec),
+            cameras: Arc::clone(&state.record.cameras),
+            last_timestep: state.record.last_timestep,
+        };
+        // A session restored over HTTP must survive a restart from here on too.
+        self.save(&session, state.record.clone())?;
+        self.sessions.insert(id.clone(), session);
+        tracing::info!(session_id = %id, last_timestep = ?state.record.last_timestep, "session restored");
+        reservation.commit(state.record);
+        Ok(())
     }
 
     /// `first` and the timesteps queued right behind it, one per session, in queue order.
@@ -358,7 +473,62 @@ impl Worker {
         area: [f64; 4],
         reservation: Reservation,
     ) -> Result<(), ApiError> {
-        let scene = SceneGeometry::new(record.cameras.to_vec(), area)
+        let (cache, codec) = self.prepare_scene(&record.cameras, area)?;
+        let tracker = OnlineTracker::new(self.tracker_config, codec);
+        let session = WorkerSession {
+            cache,
+            tracker,
+            cameras: Arc::clone(&record.cameras),
+            last_timestep: None,
+        };
+        self.save(&session, record.clone())?;
+        self.sessions.insert(record.id.clone(), session);
+        tracing::info!(session_id = %record.id, cameras = record.cameras.len(), "session opened");
+        reservation.commit(record);
+        Ok(())
+    }
+
+    /// Saves the session's state to `state_dir`, if there is one; `record` is its public
+    /// record as it is to be published.
+    fn save(&self, session: &WorkerSession, record: SessionRecord) -> Result<(), ApiError> {
+        let Some(dir) = &self.state_dir else {
+            return Ok(());
+        };
+        let id = record.id.clone();
+        let bytes = snapshot::encode(&session.state(record), self.model_identity);
+        dir.save(&id, &bytes).map_err(|err| {
+            tracing::error!(session_id = %id, "{err:#}");
+            ApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "state_not_saved",
+                format!(
+                    "the session's state could not be saved, so the request was not taken: {err:#}"
+                ),
+            )
+        })
+    }
+
+    /// Saves a session after its timestep `timestep` gave `tracks` (not yet published).
+    /// A session deleted meanwhile is not saved: its Close job is queued.
+    fn save_step(&self, id: &str, timestep: i64, tracks: &[TrackView]) -> Result<(), ApiError> {
+        if self.state_dir.is_none() {
+            return Ok(());
+        }
+        let Some(mut record) = self.registry.record(id) else {
+            return Ok(());
+        };
+        record.advance(timestep, tracks.to_vec());
+        self.save(&self.sessions[id], record)
+    }
+
+    /// The model's cache and codec for a session's scene, refused (before anything large is
+    /// allocated) where this service or model cannot take it.
+    fn prepare_scene(
+        &self,
+        cameras: &[Camera],
+        area: [f64; 4],
+    ) -> Result<(SceneCache, CylinderCodec), ApiError> {
+        let scene = SceneGeometry::new(cameras.to_vec(), area)
             .map_err(|e| ApiError::invalid("invalid_calibration", "cameras", e.to_string()))?;
         // Before anything is allocated for it: the grid's memory grows with its cells.
         if self.model.config().architecture == Architecture::Bev {
@@ -395,19 +565,7 @@ impl Worker {
                 "no camera sees any part of the area: check the calibration and the area",
             ));
         }
-        let tracker = OnlineTracker::new(self.tracker_config, self.model.codec(&scene));
-        self.sessions.insert(
-            record.id.clone(),
-            WorkerSession {
-                cache,
-                tracker,
-                cameras: Arc::clone(&record.cameras),
-                last_timestep: None,
-            },
-        );
-        tracing::info!(session_id = %record.id, cameras = record.cameras.len(), "session opened");
-        reservation.commit(record);
-        Ok(())
+        Ok((cache, self.model.codec(&scene)))
     }
 
     /// Whether `timestep` may run for session `id` now.
@@ -452,6 +610,11 @@ impl Worker {
                 .sessions
                 .get_mut(&job.session_id)
                 .expect("checked sessions stay open within a batch");
+            // What a timestep whose state cannot be saved reverts to.
+            let before = self
+                .state_dir
+                .is_some()
+                .then(|| (session.tracker.clone(), session.last_timestep));
             if let Err(e) = session.tracker.apply(observation) {
                 answers.push(Err(ApiError::internal(format!(
                     "tracker update failed: {e:#}"
@@ -465,6 +628,18 @@ impl Worker {
                 .into_iter()
                 .map(|t| TrackView::new(t, &session.cameras))
                 .collect();
+            if let Err(err) = self.save_step(&job.session_id, job.timestep, &tracks) {
+                let session = self
+                    .sessions
+                    .get_mut(&job.session_id)
+                    .expect("checked sessions stay open within a batch");
+                if let Some((tracker, last_timestep)) = before {
+                    session.tracker = tracker;
+                    session.last_timestep = last_timestep;
+                }
+                answers.push(Err(err));
+                continue;
+            }
             let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
             self.metrics
                 .model_step_seconds
@@ -491,6 +666,8 @@ mod tests {
         let config = ModelConfig::from_file(&root.join("configs/model/tiny-bev.toml")).unwrap();
         Worker {
             model: Mcmot::new(config, tch::Device::Cpu).unwrap(),
+            model_identity: ModelIdentity([0; 32]),
+            state_dir: None,
             batching: Batching::OFF,
             in_batch: Vec::new(),
             max_bev_cells: 40_000,
@@ -535,7 +712,7 @@ mod tests {
         let a = scene.area;
         let (reply, opened) = oneshot::channel();
         queue.push_control(Job::Open {
-            record: SessionRecord::new(id.into(), None, cameras),
+            record: SessionRecord::new(id.into(), None, cameras, a),
             area: [a.xmin, a.xmax, a.ymin, a.ymax],
             reservation: registry.reserve().unwrap(),
             reply,

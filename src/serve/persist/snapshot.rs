@@ -1,0 +1,267 @@
+//! The snapshot format: one session's state, bound to the model it was tracked with.
+//!
+//! ```text
+//! magic "MCMOTSES" | version u32 LE | model SHA-256 (32) | payload length u64 LE
+//! | payload (CBOR of `SessionState`) | SHA-256 of everything before it (32)
+//! ```
+//!
+//! The version comes first because a later version may lay out the rest differently; the
+//! checksum is checked before the model, so a flipped byte is called corrupt, not foreign.
+use super::super::error::ApiError;
+use super::super::session::SessionRecord;
+use crate::track::online::Association;
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::io::Read;
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"MCMOTSES";
+/// Bumped whenever `SessionState` or anything in it changes shape.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER_LEN: usize = 8 + 4 + 32 + 8;
+const CHECKSUM_LEN: usize = 32;
+pub const MEDIA_TYPE: &str = "application/octet-stream";
+
+/// What a snapshot is bound to: the SHA-256 of the checkpoint file served.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelIdentity(pub [u8; 32]);
+
+impl ModelIdentity {
+    pub fn of_checkpoint(path: &Path) -> Result<Self> {
+        let mut file = std::fs::File::open(path)
+            .with_context(|| format!("cannot read model {}", path.display()))?;
+        let mut hasher = Sha256::new();
+        let mut buffer = vec![0u8; 1 << 20];
+        loop {
+            let read = file
+                .read(&mut buffer)
+                .with_context(|| format!("cannot read model {}", path.display()))?;
+            if read == 0 {
+                break;
+            }
+            hasher.update(&buffer[..read]);
+        }
+        Ok(Self(hasher.finalize().into()))
+    }
+
+    pub fn hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+}
+
+/// Everything a session is: its public record (id, owner, cameras, area, last timestep and
+/// tracks) and its association's state. The scene cache is not in it: the worker rebuilds
+/// it from the cameras and the area.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SessionState {
+    pub record: SessionRecord,
+    pub tracker: Association,
+}
+
+/// Why a snapshot is refused; each is a 422 with its own code.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SnapshotError {
+    Truncated { expected: usize, got: usize },
+    NotASnapshot,
+    Version(u32),
+    Corrupt,
+    ForeignModel { snapshot: String, served: String },
+    Undecodable(String),
+    BadSessionId(String),
+}
+
+impl std::fmt::Display for SnapshotError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Truncated { expected, got } => write!(
+                f,
+                "the snapshot is truncated: {got} bytes of the {expected} its header announces"
+            ),
+            Self::NotASnapshot => write!(
+                f,
+                "not a session snapshot: it does not start with the snapshot magic"
+            ),
+            Self::Version(version) => write!(
+                f,
+                "snapshot format version {version}; this server reads version {FORMAT_VERSION}"
+            ),
+            Self::Corrupt => write!(f, "the snapshot's checksum does not match: it is corrupt"),
+            Self::ForeignModel { snapshot, served } => write!(
+                f,
+                "the snapshot was tracked with model sha256 {snapshot}; this server serves \
+                 {served}"
+            ),
+            Self::Undecodable(why) => write!(f, "the snapshot's session state is invalid: {why}"),
+            Self::BadSessionId(id) => write!(
+                f,
+                "the snapshot's session id {id:?} is not 1 to 64 letters, digits, '-' or '_'"
+            ),
+        }
+    }
+}
+
+impl From<SnapshotError> for ApiError {
+    fn from(error: SnapshotError) -> Self {
+        let code = match error {
+            SnapshotError::Truncated { .. } => "snapshot_truncated",
+            SnapshotError::NotASnapshot | SnapshotError::Undecodable(_) => "snapshot_invalid",
+            SnapshotError::Version(_) => "snapshot_version",
+            SnapshotError::Corrupt => "snapshot_corrupt",
+            SnapshotError::ForeignModel { .. } => "snapshot_foreign_model",
+            SnapshotError::BadSessionId(_) => "snapshot_invalid",
+        };
+        ApiError::invalid(code, "body", error.to_string())
+    }
+}
+
+/// Session ids name files in `state_dir`, so one read from a snapshot must be a plain name.
+fn is_plain_id(id: &str) -> bool {
+    (1..=64).contains(&id.len())
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+}
+
+pub fn encode(state: &SessionState, model: ModelIdentity) -> Vec<u8> {
+    let mut payload = Vec::new();
+    ciborium::into_writer(state, &mut payload)
+        .expect("a session state serializes to memory (no map has non-string keys)");
+    let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len() + CHECKSUM_LEN);
+    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&model.0);
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    let checksum: [u8; 32] = Sha256::digest(&bytes).into();
+    bytes.extend_from_slice(&checksum);
+    bytes
+}
+
+pub fn decode(bytes: &[u8], model: ModelIdentity) -> Result<SessionState, SnapshotError> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(if MAGIC.starts_with(bytes) {
+            SnapshotError::Truncated {
+                expected: HEADER_LEN + CHECKSUM_LEN,
+                got: bytes.len(),
+            }
+        } else {
+            SnapshotError::NotASnapshot
+        });
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(SnapshotError::Truncated {
+            expected: HEADER_LEN + CHECKSUM_LEN,
+            got: bytes.len(),
+        });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != FORMAT_VERSION {
+        return Err(SnapshotError::Version(version));
+    }
+    let snapshot_model: [u8; 32] = bytes[12..44].try_into().expect("32 bytes");
+    let payload_len = u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes"));
+    let expected = usize::try_from(payload_len)
+        .ok()
+        .and_then(|n| n.checked_add(HEADER_LEN + CHECKSUM_LEN));
+    match expected {
+        Some(expected) if expected == bytes.len() => {}
+        Some(expected) if expected > bytes.len() => {
+            return Err(SnapshotError::Truncated {
+                expected,
+                got: bytes.len(),
+            })
+        }
+        // A length past any memory, or bytes after the checksum: the header was altered.
+        _ => return Err(SnapshotError::Corrupt),
+    }
+    let (body, checksum) = bytes.split_at(bytes.len() - CHECKSUM_LEN);
+    if Sha256::digest(body).as_slice() != checksum {
+        return Err(SnapshotError::Corrupt);
+    }
+    if snapshot_model != model.0 {
+        return Err(SnapshotError::ForeignModel {
+            snapshot: ModelIdentity(snapshot_model).hex(),
+            served: model.hex(),
+        });
+    }
+    let state: SessionState = ciborium::from_reader(&body[HEADER_LEN..])
+        .map_err(|e| SnapshotError::Undecodable(e.to_string()))?;
+    if !is_plain_id(&state.record.id) {
+        return Err(SnapshotError::BadSessionId(state.record.id));
+    }
+    Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::SceneConfig;
+    use crate::track::{QueriesConfig, Tracker};
+
+    const MODEL: ModelIdentity = ModelIdentity([7; 32]);
+
+    fn state() -> SessionState {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let scene = SceneConfig::read(&root.join("configs/scenes/wildtrack.toml")).unwrap();
+        let cameras = scene
+            .load_cameras(&scene.calibration_root().unwrap())
+            .unwrap();
+        let mut record = SessionRecord::new("00ff".into(), None, cameras[..2].to_vec(), scene.area);
+        record.owner = Some("ab".repeat(32));
+        SessionState {
+            record,
+            tracker: Association::Queries(Tracker::new(QueriesConfig::default())),
+        }
+    }
+
+    #[test]
+    fn a_snapshot_reads_back_to_the_same_bytes() {
+        let bytes = encode(&state(), MODEL);
+        let back = decode(&bytes, MODEL).unwrap();
+        assert_eq!(back.record.owner, state().record.owner);
+        assert_eq!(*back.record.cameras, *state().record.cameras);
+        assert_eq!(encode(&back, MODEL), bytes);
+    }
+
+    #[test]
+    fn every_flipped_byte_and_every_truncation_is_refused() {
+        let bytes = encode(&state(), MODEL);
+        for at in 0..bytes.len() {
+            let mut flipped = bytes.clone();
+            flipped[at] ^= 0x20;
+            assert!(decode(&flipped, MODEL).is_err(), "byte {at} flipped");
+        }
+        for len in 0..bytes.len() {
+            let error = decode(&bytes[..len], MODEL).unwrap_err();
+            if len >= MAGIC.len() {
+                assert!(
+                    matches!(error, SnapshotError::Truncated { .. }),
+                    "{len} bytes: {error}"
+                );
+            }
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert_eq!(decode(&longer, MODEL).unwrap_err(), SnapshotError::Corrupt);
+    }
+
+    #[test]
+    fn version_model_and_ids_are_checked_and_named() {
+        let mut future = encode(&state(), MODEL);
+        future[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
+        assert_eq!(
+            decode(&future, MODEL).unwrap_err(),
+            SnapshotError::Version(FORMAT_VERSION + 1)
+        );
+        let error = decode(&encode(&state(), MODEL), ModelIdentity([8; 32])).unwrap_err();
+        assert!(error.to_string().contains(&"07".repeat(32)), "{error}");
+        assert_eq!(ApiError::from(error).code, "snapshot_foreign_model");
+        let mut escaping = state();
+        escaping.record.id = "../../etc/passwd".into();
+        assert!(matches!(
+            decode(&encode(&escaping, MODEL), MODEL).unwrap_err(),
+            SnapshotError::BadSessionId(_)
+        ));
+    }
+}

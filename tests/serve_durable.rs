@@ -1,0 +1,252 @@
+//! Durable sessions on the real binary: a server killed (SIGKILL) mid-sequence and started
+//! again on its `state_dir`, and a session snapshot moved to a second server, both go on
+//! with tracks equal to those of an uninterrupted run; bad snapshots are refused with 422 and
+//! create nothing; a session's file goes when the session does.
+mod serve_support;
+
+use reqwest::blocking::Client;
+use serde_json::Value;
+use serve_support::spec::Spec;
+use serve_support::*;
+use sha2::{Digest, Sha256};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Timesteps each run posts: enough for tracks to start, stay and go inactive.
+const STEPS: usize = 10;
+/// Where a run is interrupted.
+const SPLIT: usize = 5;
+const OCTET_STREAM: &str = "application/octet-stream";
+
+/// The answer of every timestep in `range` of the dataset: its timestep and tracks (the
+/// timings differ from run to run).
+fn post_steps(
+    client: &Client,
+    url: &str,
+    session: &str,
+    fixture: &Fixture,
+    range: std::ops::Range<usize>,
+) -> Vec<Value> {
+    let dataset = fixture.dataset();
+    dataset.frames[range]
+        .iter()
+        .map(|frame| {
+            let images = frame_images(&dataset, frame.frame);
+            let response = post_frame(
+                client,
+                url,
+                session,
+                form(&frame.frame.to_string(), &images),
+            );
+            let status = response.status();
+            let answer: Value = response.json().unwrap();
+            assert_eq!(status, 200, "{answer}");
+            serde_json::json!({ "timestep": answer["timestep"], "tracks": answer["tracks"] })
+        })
+        .collect()
+}
+
+/// The answers of one uninterrupted run of the first `STEPS` timesteps, on a server without
+/// a `state_dir`.
+fn uninterrupted(fixture: &Fixture) -> Vec<Value> {
+    let server = fixture.serve(&[]);
+    let client = client();
+    let session = open_session(&client, &server.url, &inline_session(&fixture.dataset()));
+    let answers = post_steps(&client, &server.url, &session, fixture, 0..STEPS);
+    let tracks: usize = answers
+        .iter()
+        .map(|a| a["tracks"].as_array().unwrap().len())
+        .sum();
+    assert!(
+        tracks > STEPS,
+        "a comparison worth making needs tracks: {tracks} in {STEPS} timesteps"
+    );
+    answers
+}
+
+fn session_files(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.ends_with(".session"))
+        .collect();
+    names.sort();
+    names
+}
+
+fn snapshot_of(client: &Client, url: &str, session: &str) -> Vec<u8> {
+    let response = client
+        .get(format!("{url}/v1/sessions/{session}/snapshot"))
+        .send()
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    assert_eq!(response.headers()["content-type"], OCTET_STREAM);
+    response.bytes().unwrap().to_vec()
+}
+
+/// The status and body of a `POST /v1/sessions/restore`.
+fn restore(client: &Client, url: &str, snapshot: &[u8]) -> (u16, Value) {
+    let response = client
+        .post(format!("{url}/v1/sessions/restore"))
+        .header("content-type", OCTET_STREAM)
+        .body(snapshot.to_vec())
+        .send()
+        .unwrap();
+    let status = response.status().as_u16();
+    (status, response.json().unwrap())
+}
+
+#[test]
+fn a_server_killed_mid_sequence_goes_on_from_its_state_dir_with_the_same_tracks() {
+    let fixture = Fixture::new();
+    let expected = uninterrupted(&fixture);
+    let state_dir = fixture.dir.path().join("state");
+    let settings = [("state_dir", state_dir.to_str().unwrap())];
+    let client = client();
+
+    let first = fixture.serve(&settings);
+    let session = open_session(&client, &first.url, &inline_session(&fixture.dataset()));
+    let mut answers = post_steps(&client, &first.url, &session, &fixture, 0..SPLIT);
+    assert_eq!(session_files(&state_dir), [format!("{session}.session")]);
+    drop(first); // SIGKILL: no shutdown, no last write.
+
+    // A file that is no snapshot is named in the log and skipped; the start goes on.
+    std::fs::write(state_dir.join("garbage.session"), b"not a snapshot").unwrap();
+    let second = fixture.serve(&settings);
+    let (status, info) = get_json(&client, &format!("{}/v1/sessions/{session}", second.url));
+    assert_eq!(status, 200, "{info}");
+    assert_eq!(info["frames_processed"].as_u64(), Some(SPLIT as u64));
+    assert_eq!(info["last_timestep"], expected[SPLIT - 1]["timestep"]);
+    let (_, tracks) = get_json(
+        &client,
+        &format!("{}/v1/sessions/{session}/tracks", second.url),
+    );
+    assert_eq!(tracks["tracks"], expected[SPLIT - 1]["tracks"]);
+    answers.extend(post_steps(
+        &client,
+        &second.url,
+        &session,
+        &fixture,
+        SPLIT..STEPS,
+    ));
+    assert_eq!(answers, expected);
+
+    let response = client
+        .delete(format!("{}/v1/sessions/{session}", second.url))
+        .send()
+        .unwrap();
+    assert_eq!(response.status(), 204);
+    // The worker closes the session after the answer: its file goes then.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while session_files(&state_dir) != ["garbage.session"] {
+        assert!(Instant::now() < deadline, "{:?}", session_files(&state_dir));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing() {
+    let fixture = Fixture::new();
+    let expected = uninterrupted(&fixture);
+    let spec = Spec::load();
+    let client = client();
+
+    let first = fixture.serve(&[]);
+    let session = open_session(&client, &first.url, &inline_session(&fixture.dataset()));
+    let mut answers = post_steps(&client, &first.url, &session, &fixture, 0..SPLIT);
+    let snapshot = snapshot_of(&client, &first.url, &session);
+    spec.check_status("GET", "/v1/sessions/{id}/snapshot", 200, Some(OCTET_STREAM));
+    let (status, body) = get_json(
+        &client,
+        &format!("{}/v1/sessions/nothing/snapshot", first.url),
+    );
+    spec.check_json("GET", "/v1/sessions/{id}/snapshot", status, &body);
+    assert_eq!(
+        (status, error_of(&body).0.as_str()),
+        (404, "session_not_found")
+    );
+    drop(first);
+
+    let second = fixture.serve(&[]);
+    let url = second.url.as_str();
+    let mut flipped = snapshot.clone();
+    flipped[snapshot.len() / 2] ^= 0x01;
+    let mut future = snapshot.clone();
+    future[8..12].copy_from_slice(&2u32.to_le_bytes());
+    // Another model's snapshot, checksummed as that server would have.
+    let mut foreign = snapshot[..snapshot.len() - 32].to_vec();
+    foreign[12] ^= 0xff;
+    let checksum = Sha256::digest(&foreign);
+    foreign.extend_from_slice(&checksum);
+    for (name, bytes, code) in [
+        ("one byte flipped", flipped, "snapshot_corrupt"),
+        (
+            "truncated",
+            snapshot[..snapshot.len() / 2].to_vec(),
+            "snapshot_truncated",
+        ),
+        ("empty", Vec::new(), "snapshot_truncated"),
+        ("another version", future, "snapshot_version"),
+        ("another model", foreign, "snapshot_foreign_model"),
+        (
+            "not a snapshot",
+            b"{\"session_id\": 1}".to_vec(),
+            "snapshot_invalid",
+        ),
+    ] {
+        let (status, body) = restore(&client, url, &bytes);
+        spec.check_json("POST", "/v1/sessions/restore", status, &body);
+        assert_eq!(
+            (status, error_of(&body)),
+            (422, (code.to_owned(), Some("body".to_owned()))),
+            "{name}: {body}"
+        );
+    }
+    let (_, list) = get_json(&client, &format!("{url}/v1/sessions"));
+    assert_eq!(
+        list["sessions"],
+        serde_json::json!([]),
+        "no session was created"
+    );
+
+    let (status, info) = restore(&client, url, &snapshot);
+    spec.check_json("POST", "/v1/sessions/restore", status, &info);
+    assert_eq!(status, 201, "{info}");
+    assert_eq!(info["session_id"].as_str(), Some(session.as_str()));
+    assert_eq!(info["frames_processed"].as_u64(), Some(SPLIT as u64));
+    let (status, body) = restore(&client, url, &snapshot);
+    spec.check_json("POST", "/v1/sessions/restore", status, &body);
+    assert_eq!(
+        (status, error_of(&body).0.as_str()),
+        (409, "session_exists")
+    );
+    answers.extend(post_steps(&client, url, &session, &fixture, SPLIT..STEPS));
+    assert_eq!(answers, expected);
+}
+
+#[test]
+fn a_session_file_goes_when_its_session_expires() {
+    let fixture = Fixture::new();
+    let state_dir = fixture.dir.path().join("state");
+    let server = fixture.serve(&[
+        ("state_dir", state_dir.to_str().unwrap()),
+        ("session_idle_timeout_s", "1"),
+    ]);
+    let client = client();
+    let session = open_session(&client, &server.url, &inline_session(&fixture.dataset()));
+    assert_eq!(
+        session_files(&state_dir),
+        [format!("{session}.session")],
+        "an opened session is saved before its first timestep"
+    );
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !session_files(&state_dir).is_empty() {
+        assert!(
+            Instant::now() < deadline,
+            "the expired session's file stayed"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let (status, _) = get_json(&client, &format!("{}/v1/sessions/{session}", server.url));
+    assert_eq!(status, 404);
+}
