@@ -11,14 +11,14 @@ pub mod report;
 pub mod server_process;
 pub mod timing;
 
-use crate::cli::synth::SynthArgs;
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, SceneConfig};
 use crate::model::checkpoint;
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::mcmot::Mcmot;
 use crate::model::precision::bf16_is_native;
 use crate::preprocess::scene_geometry;
 use crate::preprocess::to_model_input;
+use crate::synth::{rendered_cameras, write_dataset, SynthConfig};
 use anyhow::{bail, Context, Result};
 use model_step::StepInputs;
 use pytorch_reference::{PytorchStep, ReferenceProcess};
@@ -49,8 +49,8 @@ pub struct BenchPlan {
     /// The big model, measured for latency only.
     pub large_config: Option<PathBuf>,
     pub scene: PathBuf,
-    /// Real full-HD JPEGs (`<camera>/<frame>.jpg`) for the decode cost; rendered when absent.
-    pub jpeg_dir: PathBuf,
+    /// Real full-HD JPEGs (`<camera>/<frame>.jpg`) for the decode cost; rendered if `None`.
+    pub jpeg_dir: Option<PathBuf>,
     pub serve_config: PathBuf,
     pub python: PathBuf,
     pub threads: i32,
@@ -282,30 +282,29 @@ fn synth_seeded(
     if out.exists() {
         std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
     }
-    crate::cli::synth::run(SynthArgs {
-        scene: plan.scene.clone(),
-        out: out.clone(),
+    let scene = SceneConfig::read(&plan.scene)?;
+    let config = SynthConfig {
         frames,
         seed,
         width: size[0],
         height: size[1],
         people: 20,
         frame_interval: 0.5,
-        backdrop_every: None,
-        cameras: None,
-        random_rig: None,
-        randomize: Vec::new(),
-        rig_cameras: None,
-        rig_area: None,
-    })?;
+        ..SynthConfig::default()
+    };
+    let cameras = rendered_cameras(&scene, config.width, config.height)?;
+    write_dataset(&scene, &cameras, &out, &config, &|| {})?;
     Dataset::open(&out, None)
 }
 
-/// The real frames of `jpeg_dir`, or one rendered full-HD timestep where it is missing.
+/// The real frames of `jpeg_dir`, or one rendered full-HD timestep where none is given.
 fn full_hd_jpegs(plan: &BenchPlan) -> Result<Vec<PathBuf>> {
-    if plan.jpeg_dir.is_dir() {
+    if let Some(dir) = &plan.jpeg_dir {
+        if !dir.is_dir() {
+            bail!("field `--jpeg-dir`: {} is not a directory", dir.display());
+        }
         let mut jpegs = Vec::new();
-        for camera in std::fs::read_dir(&plan.jpeg_dir)? {
+        for camera in std::fs::read_dir(dir)? {
             for file in std::fs::read_dir(camera?.path())? {
                 let path = file?.path();
                 if path.extension().is_some_and(|e| e == "jpg") {
@@ -314,9 +313,14 @@ fn full_hd_jpegs(plan: &BenchPlan) -> Result<Vec<PathBuf>> {
             }
         }
         jpegs.sort();
+        if jpegs.is_empty() {
+            bail!(
+                "field `--jpeg-dir`: no `<camera>/<frame>.jpg` under {}",
+                dir.display()
+            );
+        }
         return Ok(jpegs);
     }
-    tracing::warn!(dir = %plan.jpeg_dir.display(), "no real frames there; decoding rendered ones");
     let dataset = synth(plan, "data-1920x1080", [1920, 1080], 1)?;
     let frame = dataset
         .frames

@@ -22,9 +22,10 @@ pub struct BenchArgs {
     /// Scene whose cameras are rendered for the inputs.
     #[arg(long, default_value = "configs/scenes/wildtrack.toml")]
     pub scene: PathBuf,
-    /// Real 1920x1080 JPEGs (`<camera>/<frame>.jpg`) for the decode cost.
-    #[arg(long, default_value = "../shared/data/multiviewx-frames")]
-    pub jpeg_dir: PathBuf,
+    /// Real 1920x1080 JPEGs (`<camera>/<frame>.jpg`) for the decode cost; one rendered
+    /// full-HD timestep by default.
+    #[arg(long)]
+    pub jpeg_dir: Option<PathBuf>,
     #[arg(long, default_value = "configs/serve.toml")]
     pub serve_config: PathBuf,
     /// Python with torch for the PyTorch eager reference (scripts/bench_pytorch.py).

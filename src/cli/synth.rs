@@ -1,8 +1,8 @@
 //! `mcmot synth`: render a synthetic dataset in the WILDTRACK format (docs/design.md §6).
-use crate::dataset::output_dir::ensure_empty_output;
 use crate::dataset::SceneConfig;
 use crate::synth::{
-    generate, random_rig, DomainRandomization, Randomization, RigSpec, SynthConfig,
+    random_rig, rendered_cameras, write_dataset, DomainRandomization, Randomization, RigSpec,
+    SynthConfig,
 };
 use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -86,25 +86,17 @@ pub fn run(args: SynthArgs) -> Result<()> {
             if let Some(ids) = &args.cameras {
                 scene = keep_cameras(scene, ids)?;
             }
-            let cameras: Vec<_> = scene
-                .load_cameras(&scene.calibration_root()?)?
-                .iter()
-                .map(|c| c.scaled_to(config.width, config.height))
-                .collect();
+            let cameras = rendered_cameras(&scene, config.width, config.height)?;
             (scene, cameras)
         }
     };
-    ensure_empty_output(&args.out)?;
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let progress = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames, {elapsed} (eta {eta})")
             .expect("valid template")
             .progress_chars("=> "),
     );
     progress.set_message(format!("synth {} cameras", cameras.len()));
-    let frames = generate(&scene, &cameras, &args.out, &config, threads, &|| {
-        progress.inc(1)
-    })?;
+    let frames = write_dataset(&scene, &cameras, &args.out, &config, &|| progress.inc(1))?;
     progress.finish();
     let people: std::collections::BTreeSet<i64> = frames
         .iter()

@@ -9,6 +9,7 @@ pub mod person;
 pub mod random_rig;
 pub mod raster;
 pub mod render;
+pub mod scene_dataset;
 pub mod walkers;
 
 pub use appearance::{Appearance, Band, BodyShape, Fill, Pattern};
@@ -19,4 +20,5 @@ pub use generate::{backdrop, generate, simulate, SynthFrame};
 pub use person::Person;
 pub use random_rig::{random_rig, RandomRig, RigSpec};
 pub use render::{annotated_box, render_view, ViewRender, Visibility};
+pub use scene_dataset::{rendered_cameras, write_dataset};
 pub use walkers::Crowd;
