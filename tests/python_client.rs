@@ -1,6 +1,7 @@
 //! The Python client (clients/python) against the real `mcmot serve` with the bundled model:
-//! its tests stream a synthetic dataset and must get the tracks `mcmot replay` got, and
-//! `mypy --strict` passes on the package and its tests.
+//! its tests stream a synthetic dataset and must get the tracks `mcmot replay` got, send their
+//! bearer token to a second server with `auth_tokens`, and `mypy --strict` passes on the
+//! package and its tests.
 use mcmot::dataset::Dataset;
 use mcmot::serve::api::CreateSession;
 use std::io::{BufRead, BufReader};
@@ -9,6 +10,8 @@ use std::process::{Child, Command, Output, Stdio};
 
 const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
 const SCENE: &str = "synth-trio";
+/// The auth server's two tokens, comma-separated as MCMOT_SERVE_AUTH_TOKENS takes them.
+const AUTH_TOKENS: &str = "client-test-token-a,client-test-token-b";
 const LISTENING_PREFIX: &str = "mcmot serve listening on ";
 
 fn repo() -> PathBuf {
@@ -66,7 +69,8 @@ struct Server {
 }
 
 impl Server {
-    fn start(scenes: &Path) -> Self {
+    /// `auth_tokens`: the MCMOT_SERVE_AUTH_TOKENS value; empty is auth off.
+    fn start(scenes: &Path, auth_tokens: &str) -> Self {
         let mut child = Command::new(BIN)
             .args(["serve", "--config", "configs/serve.toml"])
             .args(["--model", "models/default.safetensors"])
@@ -74,6 +78,7 @@ impl Server {
             .current_dir(repo())
             .env("MCMOT_THREADS", "1")
             .env("MCMOT_SERVE_SCENES_DIR", scenes)
+            .env("MCMOT_SERVE_AUTH_TOKENS", auth_tokens)
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -136,7 +141,8 @@ fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
     )
     .unwrap();
 
-    let server = Server::start(&scenes);
+    let server = Server::start(&scenes, "");
+    let auth_server = Server::start(&scenes, AUTH_TOKENS);
     let replayed = dir.path().join("replayed");
     mcmot(&[
         "replay",
@@ -164,6 +170,8 @@ fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
         .env("MCMOT_SCENE", SCENE)
         .env("MCMOT_REPLAY_CSV", replayed.join("tracks_bev.csv"))
         .env("MCMOT_INLINE_SESSION", &inline)
+        .env("MCMOT_AUTH_URL", &auth_server.url)
+        .env("MCMOT_AUTH_TOKENS", AUTH_TOKENS)
         .output()
         .unwrap();
     let report = String::from_utf8_lossy(&output.stderr).into_owned();
@@ -172,8 +180,11 @@ fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
         report.trim_end().ends_with("OK") && !report.contains("skipped"),
         "every client test ran and passed:\n{report}"
     );
-    assert!(report.contains("test_live_server."), "{report}");
+    for module in ["test_live_server.", "test_live_auth.", "test_offline."] {
+        assert!(report.contains(module), "{module} ran:\n{report}");
+    }
     drop(server);
+    drop(auth_server);
 
     let mypy = python()
         .args(["-m", "mypy", "--strict", "--cache-dir"])
