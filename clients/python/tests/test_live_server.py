@@ -1,6 +1,7 @@
 """The client against a running `mcmot serve` (tests/python_client.rs starts one): streaming a
-dataset gives the tracks `mcmot replay` wrote for it, every endpoint answers in its types, and a
-refused request raises ApiError naming the field.
+dataset gives the tracks `mcmot replay` wrote for it (also across a snapshot and restore), the
+event stream follows the answers, every endpoint answers in its types, and a refused request
+raises ApiError naming the field.
 
 Environment: MCMOT_URL (the server), MCMOT_DATASET (a dataset made by `mcmot synth`),
 MCMOT_SCENE (a configured scene with that dataset's calibration), MCMOT_REPLAY_CSV (the
@@ -139,6 +140,53 @@ class LiveServerTest(unittest.TestCase):
         self.assertEqual(
             (gone.status, gone.code, gone.field), (404, "session_not_found", "session_id")
         )
+
+    def test_a_snapshot_restored_midway_goes_on_with_the_replayed_tracks(self) -> None:
+        session = self.client.create_session(self.scene)
+        steps = folder_timesteps(self.dataset, session.camera_ids)
+        half = len(steps) // 2
+        post = self.client.post_frames
+        answers = [post(session.session_id, s.timestep, s.read()) for s in steps[:half]]
+        snapshot = self.client.get_snapshot(session.session_id)
+        self.client.delete_session(session.session_id)
+        restored = self.client.restore_session(snapshot)
+        try:
+            self.assertEqual(restored.session_id, session.session_id)
+            self.assertEqual(restored.last_timestep, steps[half - 1].timestep)
+            with self.assertRaises(ApiError) as raised:
+                self.client.restore_session(snapshot)
+            open_already = raised.exception
+            self.assertEqual((open_already.status, open_already.code), (409, "session_exists"))
+            for step in steps[half:]:
+                answers.append(post(session.session_id, step.timestep, step.read()))
+            self.assertEqual(rows_of(answers), self.replayed)
+        finally:
+            self.client.delete_session(session.session_id)
+        with self.assertRaises(ApiError) as raised:
+            self.client.restore_session(snapshot[: len(snapshot) // 2])
+        self.assertEqual((raised.exception.status, raised.exception.field), (422, "body"))
+
+    def test_the_event_stream_says_each_answered_timestep(self) -> None:
+        session = self.client.create_session(self.scene)
+        try:
+            self.assertEqual((session.viewer_frames, session.viewers), (False, 0))
+            events = self.client.events(session.session_id)
+            first = next(events)
+            self.assertEqual(first.session_id, session.session_id)
+            self.assertEqual((first.timestep, first.tracks), (None, []))
+            self.assertEqual(self.client.get_session(session.session_id).viewers, 1)
+            for step in folder_timesteps(self.dataset, session.camera_ids)[:3]:
+                answer = self.client.post_frames(session.session_id, step.timestep, step.read())
+                event = next(events)
+                self.assertEqual(event.timestep, step.timestep)
+                self.assertEqual((event.tracks, event.frames), (answer.tracks, []))
+            events.close()
+        finally:
+            self.client.delete_session(session.session_id)
+        with self.assertRaises(ApiError) as raised:
+            next(self.client.events(session.session_id))
+        closed = raised.exception
+        self.assertEqual((closed.status, closed.code), (404, "session_not_found"))
 
     def test_refused_requests_raise_api_error_naming_the_field(self) -> None:
         with self.assertRaises(ApiError) as raised:

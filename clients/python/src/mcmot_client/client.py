@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Generator, Mapping, Sequence
 from types import TracebackType
 from typing import Any
 from urllib.parse import quote
@@ -20,6 +21,7 @@ from .models import (
     Readiness,
     SceneInfo,
     SessionInfo,
+    TimestepEvent,
     TrackState,
 )
 
@@ -28,6 +30,8 @@ from .models import (
 DEFAULT_BUSY_RETRIES = 100
 # A model step on a CPU takes a fraction of a second, but a loaded server queues many.
 DEFAULT_TIMEOUT_S = 120.0
+# The server's name of its event stream's events.
+TIMESTEP_EVENT = "timestep"
 
 
 def _image_type(data: bytes) -> tuple[str, str]:
@@ -101,9 +105,14 @@ class Client:
         cameras: Sequence[InlineCamera] | None = None,
         area: Area | None = None,
         left_handed_world: bool = False,
+        viewer_frames: bool = False,
     ) -> SessionInfo:
-        """Opens a session for a configured scene by name, or for inline `cameras` and `area`."""
-        body: JsonObject = {"left_handed_world": left_handed_world}
+        """Opens a session for a configured scene by name, or for inline `cameras` and `area`.
+
+        `viewer_frames` asks for each timestep's camera frames, downscaled, in its events
+        (422 `viewer_frames_disabled` unless the server allows it).
+        """
+        body: JsonObject = {"left_handed_world": left_handed_world, "viewer_frames": viewer_frames}
         if scene is not None:
             body["scene"] = scene
         if cameras is not None:
@@ -125,6 +134,45 @@ class Client:
     def get_tracks(self, session_id: str) -> TrackState:
         """The live tracks (active and inactive) as of the session's last timestep."""
         return TrackState.from_json(self._json("GET", _session_path(session_id) + "/tracks"))
+
+    def get_snapshot(self, session_id: str) -> bytes:
+        """The session's whole state, opaque, for `restore_session` on a server of this model."""
+        return self._send("GET", _session_path(session_id) + "/snapshot").content
+
+    def restore_session(self, snapshot: bytes) -> SessionInfo:
+        """Recreates a session from its snapshot, under its own id (409 if open here)."""
+        headers = {"Content-Type": "application/octet-stream"}
+        answer = self._json("POST", "/v1/sessions/restore", content=snapshot, headers=headers)
+        return SessionInfo.from_json(answer)
+
+    def events(self, session_id: str) -> Generator[TimestepEvent, None, None]:
+        """The session live (`GET .../events`, Server-Sent Events): first its state now, then
+        one event per answered timestep, until the session closes or the caller stops.
+
+        A refusal raises `ApiError` at the first `next()`; between events the read waits as
+        long as the stream stays open (the server sends keep-alives).
+        """
+        path = _session_path(session_id) + "/events"
+        timeout = httpx.Timeout(self._http.timeout.connect, read=None)
+        with self._http.stream("GET", path, timeout=timeout) as response:
+            if response.is_error:
+                response.read()
+                raise ApiError.from_response(response)
+            name, data = "", []
+            for line in response.iter_lines():
+                if line.startswith(":"):
+                    continue
+                if line:
+                    key, _, value = line.partition(":")
+                    value = value.removeprefix(" ")
+                    if key == "event":
+                        name = value
+                    elif key == "data":
+                        data.append(value)
+                    continue
+                if name == TIMESTEP_EVENT and data:
+                    yield TimestepEvent.from_json(json.loads("\n".join(data)))
+                name, data = "", []
 
     def post_frames(
         self,

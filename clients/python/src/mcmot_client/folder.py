@@ -7,7 +7,7 @@ frame number is the timestep posted.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,7 +78,9 @@ def folder_timesteps(folder: Path, cameras: Sequence[str]) -> list[FolderTimeste
     ]
 
 
-def stream_session(client: Client, session: SessionInfo, folder: Path) -> Iterator[FrameAnswer]:
+def stream_session(
+    client: Client, session: SessionInfo, folder: Path
+) -> Generator[FrameAnswer, None, None]:
     """Posts the folder's frames to an open session, one timestep at a time, yielding each
     answer. The folder is checked whole before the first post; the session stays open."""
     for step in folder_timesteps(folder, session.camera_ids):
@@ -93,7 +95,7 @@ def stream_folder(
     cameras: Sequence[InlineCamera] | None = None,
     area: Area | None = None,
     left_handed_world: bool = False,
-) -> Iterator[FrameAnswer]:
+) -> Generator[FrameAnswer, None, None]:
     """Opens a session, streams the folder through it yielding the tracks after each timestep,
     and closes it at the end, also when the caller stops early or a request fails.
 

@@ -6,6 +6,7 @@ Each answer type reads itself from the decoded JSON with `from_json`.
 
 from __future__ import annotations
 
+import base64
 import math
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -143,6 +144,11 @@ class SessionInfo:
     last_timestep: int | None
     frames_processed: int
     idle_timeout_s: int
+    area: Area
+    # Its events carry camera frames.
+    viewer_frames: bool
+    # Clients streaming its events now.
+    viewers: int
 
     @classmethod
     def from_json(cls, obj: JsonObject) -> SessionInfo:
@@ -156,6 +162,9 @@ class SessionInfo:
             last_timestep=None if last is None else int(last),
             frames_processed=int(obj["frames_processed"]),
             idle_timeout_s=int(obj["idle_timeout_s"]),
+            area=Area.from_json(obj["area"]),
+            viewer_frames=bool(obj["viewer_frames"]),
+            viewers=int(obj["viewers"]),
         )
 
     @property
@@ -277,6 +286,50 @@ class TrackState:
             session_id=str(obj["session_id"]),
             timestep=None if timestep is None else int(timestep),
             tracks=[Track.from_json(t) for t in obj["tracks"]],
+        )
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """A camera's image of the timestep, downscaled; boxes stay in calibration pixels."""
+
+    camera: str
+    width: int
+    height: int
+    jpeg: bytes
+
+    @classmethod
+    def from_json(cls, obj: JsonObject) -> CameraFrame:
+        return cls(
+            camera=str(obj["camera"]),
+            width=int(obj["width"]),
+            height=int(obj["height"]),
+            jpeg=base64.b64decode(str(obj["jpeg_base64"]), validate=True),
+        )
+
+
+@dataclass(frozen=True)
+class TimestepEvent:
+    """One event of a session's live stream: its tracks after a timestep (`timestep` None only
+    in the first event of a session that has answered none), and the camera frames of
+    sessions opened with `viewer_frames`."""
+
+    session_id: str
+    timestep: int | None
+    tracks: list[Track]
+    frames: list[CameraFrame]
+    timestamp: float | None = None
+
+    @classmethod
+    def from_json(cls, obj: JsonObject) -> TimestepEvent:
+        timestep = obj["timestep"]
+        timestamp = obj.get("timestamp")
+        return cls(
+            session_id=str(obj["session_id"]),
+            timestep=None if timestep is None else int(timestep),
+            tracks=[Track.from_json(t) for t in obj["tracks"]],
+            frames=[CameraFrame.from_json(f) for f in obj["frames"]],
+            timestamp=None if timestamp is None else float(timestamp),
         )
 
 
