@@ -3,6 +3,7 @@ pub mod annotation;
 pub mod grid;
 pub mod output_dir;
 pub mod scene;
+pub mod scene_check;
 pub mod split;
 pub mod targets;
 pub mod wildtrack;

@@ -1,5 +1,6 @@
 //! A scene config (`configs/scenes/*.toml`): camera names, calibration layout and units,
 //! the positionID grid and the ground area of one multi-camera site.
+use super::scene_check::check_calibration;
 use super::Grid;
 use crate::geometry::calibration::{read_extrinsics, read_intrinsics};
 use crate::geometry::Camera;
@@ -149,11 +150,13 @@ impl SceneConfig {
                     self.image_height,
                 )
                 .with_context(|| format!("camera from {}", extr_file.display()))?;
-                Ok(if self.left_handed_world {
+                let camera = if self.left_handed_world {
                     camera.in_left_handed_world()
                 } else {
                     camera
-                })
+                };
+                check_calibration(self, &camera, calibration_root)?;
+                Ok(camera)
             })
             .collect()
     }

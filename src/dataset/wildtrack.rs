@@ -3,6 +3,7 @@
 //! Annotations are read eagerly (small); images only when asked for.
 use super::annotation::read_annotation;
 use super::scene::DATASET_SCENE_FILE;
+use super::scene_check::{check_against_own, check_image_size};
 use super::targets::person_target;
 use super::{FrameAnnotation, SceneConfig, Split};
 use crate::geometry::{Camera, Cylinder};
@@ -35,7 +36,7 @@ impl Dataset {
         let own_scene = root.join(DATASET_SCENE_FILE);
         let scene_file = match scene {
             Some(file) => file.to_path_buf(),
-            None if own_scene.is_file() => own_scene,
+            None if own_scene.is_file() => own_scene.clone(),
             None => bail!(
                 "dataset {}: no {DATASET_SCENE_FILE} in it; pass a scene config with --scene \
                  (e.g. configs/scenes/wildtrack.toml)",
@@ -43,14 +44,33 @@ impl Dataset {
             ),
         };
         let scene = SceneConfig::read(&scene_file)?;
+        if scene_file != own_scene && own_scene.is_file() {
+            check_against_own(&scene, &SceneConfig::read(&own_scene)?)?;
+        }
         let cameras = scene.load_cameras(&root.join(CALIBRATION_DIR))?;
         let frames = read_frames(root, &scene)?;
-        Ok(Self {
+        let dataset = Self {
             root: root.to_path_buf(),
             scene,
             cameras,
             frames,
-        })
+        };
+        dataset.check_image_sizes()?;
+        Ok(dataset)
+    }
+
+    /// The first frame's images (where the dataset has them: scoring needs none) have the
+    /// size the scene is calibrated for.
+    fn check_image_sizes(&self) -> Result<()> {
+        let Some(first) = self.frames.first() else {
+            return Ok(());
+        };
+        for (index, camera) in self.cameras.iter().enumerate() {
+            if let Ok(image) = self.image_path(first.frame, index) {
+                check_image_size(&self.scene, &camera.name, &image)?;
+            }
+        }
+        Ok(())
     }
 
     pub fn split(&self, split: Split) -> &[FrameAnnotation] {
