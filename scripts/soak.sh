@@ -9,7 +9,8 @@
 #
 # Settings (environment): SESSIONS, STEPS, FRAMES (distinct frames, looped over), WIDTH and
 # HEIGHT (rendered frame size), CAMERAS (ids, comma-separated; all seven by default),
-# SAMPLE_S (seconds between memory samples), OUT (where the logs and the report go).
+# SAMPLE_S (seconds between memory samples), OUT (where the logs and the report go), BUILD=0
+# (use target/release/mcmot as it is).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -31,7 +32,7 @@ rm -rf "$OUT"
 mkdir -p "$OUT/scenes" "$OUT/latency"
 OUT=$(cd "$OUT" && pwd)
 
-cargo build --release --quiet --bin mcmot
+if [ "${BUILD:-1}" = 1 ]; then cargo build --release --quiet --bin mcmot; fi
 BIN=target/release/mcmot
 
 echo "soak: rendering $FRAMES frames of ${WIDTH}x${HEIGHT}" >&2
@@ -44,6 +45,8 @@ synth_args=(--out "$OUT/data" --frames "$FRAMES" --width "$WIDTH" --height "$HEI
     sed 's/^name = .*/name = "soak"/' "$OUT/data/scene.toml"
 } >"$OUT/scenes/soak.toml"
 mapfile -t camera_ids < <(ls "$OUT/data/Image_subsets")
+# Frame files are named by the dataset's own frame numbers (not 0, 1, 2, ...).
+mapfile -t frame_files < <(ls "$OUT/data/Image_subsets/${camera_ids[0]}")
 
 # Decoding slots for every session at once: the soak measures steady service, not the
 # overload answers (tests/serve_overload.rs covers those).
@@ -80,10 +83,10 @@ run_session() {
     id=$(curl -sS --fail -H 'content-type: application/json' -d '{"scene":"soak"}' \
         "$url/v1/sessions" | sed -E 's/.*"session_id":"([0-9a-f]+)".*/\1/')
     for ((t = 0; t < STEPS; t++)); do
-        f=$(printf '%08d' $((t % FRAMES)))
+        f=${frame_files[t % ${#frame_files[@]}]}
         args=(-F "timestep=$t")
         for camera in "${camera_ids[@]}"; do
-            args+=(-F "$camera=@$OUT/data/Image_subsets/$camera/$f.png")
+            args+=(-F "$camera=@$OUT/data/Image_subsets/$camera/$f")
         done
         while :; do
             answer=$(curl -sS -o /dev/null -w '%{http_code} %{time_total}' "${args[@]}" \
