@@ -1,7 +1,9 @@
 //! Training augmentation: each seeded transform changes a camera's image as specified, per
 //! camera, reproducibly; bad knobs name their field. (The transforms are photometric only,
 //! so a sample's targets, which come from the annotations, are untouched by construction.)
+use mcmot::perturb::calibration_noise::mean_shift;
 use mcmot::train::augment::AugmentConfig;
+use mcmot::train::sample_view::draw_view;
 use mcmot::train::TrainConfig;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -234,6 +236,27 @@ fn bad_knobs_name_their_field() {
             },
             "jpeg_quality",
         ),
+        (
+            AugmentConfig {
+                calibration_noise_px: [-1.0, 2.0],
+                ..Default::default()
+            },
+            "calibration_noise_px",
+        ),
+        (
+            AugmentConfig {
+                leave_out_probability: 1.5,
+                ..Default::default()
+            },
+            "leave_out_probability",
+        ),
+        (
+            AugmentConfig {
+                max_left_out: 0,
+                ..Default::default()
+            },
+            "max_left_out",
+        ),
     ] {
         let err = config.validate().unwrap_err().to_string();
         assert!(err.contains(field), "{err}");
@@ -272,4 +295,82 @@ fn the_augmented_recipe_loads() {
     let config =
         TrainConfig::read(&repo.join("configs/train/synth-small-480-augment.toml")).unwrap();
     assert!(config.augment.is_active());
+}
+
+fn wildtrack_view() -> (Vec<mcmot::geometry::Camera>, mcmot::dataset::Area) {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene =
+        mcmot::dataset::SceneConfig::read(&repo.join("configs/scenes/wildtrack.toml")).unwrap();
+    let cameras = scene
+        .load_cameras(&scene.calibration_root().unwrap())
+        .unwrap()
+        .iter()
+        .map(|c| c.scaled_to(480, 270))
+        .collect();
+    (cameras, scene.area)
+}
+
+#[test]
+fn geometric_knobs_are_off_by_default_and_draw_nothing() {
+    let config = AugmentConfig::default();
+    assert!(!config.is_geometric());
+    let (cameras, area) = wildtrack_view();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let view = draw_view(&config, &cameras, &area, &mut rng).unwrap();
+    assert_eq!(view.positions, (0..7).collect::<Vec<_>>());
+    assert_eq!(view.cameras, cameras);
+    // The image knobs alone decide whether images are touched.
+    let geometric = AugmentConfig {
+        leave_out_probability: 0.5,
+        ..Default::default()
+    };
+    assert!(geometric.is_geometric() && !geometric.is_active());
+}
+
+#[test]
+fn cameras_left_out_are_between_one_and_the_most_and_one_stays() {
+    let config = AugmentConfig {
+        leave_out_probability: 1.0,
+        max_left_out: 3,
+        ..Default::default()
+    };
+    let (cameras, area) = wildtrack_view();
+    let mut counts = std::collections::BTreeSet::new();
+    for seed in 0..60 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let view = draw_view(&config, &cameras, &area, &mut rng).unwrap();
+        let kept = view.positions.len();
+        assert!((4..=6).contains(&kept), "seed {seed}: {kept} kept");
+        assert!(view.positions.windows(2).all(|w| w[0] < w[1]), "in order");
+        for (&p, camera) in view.positions.iter().zip(&view.cameras) {
+            assert_eq!(
+                camera, &cameras[p],
+                "no noise asked: the calibration is the true one"
+            );
+        }
+        counts.insert(kept);
+    }
+    assert_eq!(counts.len(), 3, "every count drawn: {counts:?}");
+    // A one-camera run has nothing to leave out.
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let lone = draw_view(&config, &cameras[..1], &area, &mut rng).unwrap();
+    assert_eq!(lone.positions, [0]);
+}
+
+#[test]
+fn calibration_noise_moves_projections_by_the_drawn_pixels() {
+    let config = AugmentConfig {
+        calibration_noise_px: [2.0, 2.0],
+        ..Default::default()
+    };
+    let (cameras, area) = wildtrack_view();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let view = draw_view(&config, &cameras, &area, &mut rng).unwrap();
+    for (true_camera, given) in cameras.iter().zip(&view.cameras) {
+        let shift = mean_shift(true_camera, given, &area).unwrap();
+        assert!((shift - 2.0).abs() < 0.2, "{}: {shift} px", given.name);
+        assert_eq!(given.k, true_camera.k, "the pose moves, not the lens");
+    }
+    let again = draw_view(&config, &cameras, &area, &mut ChaCha8Rng::seed_from_u64(4)).unwrap();
+    assert_eq!(again.cameras, view.cameras, "the sample's seed decides");
 }

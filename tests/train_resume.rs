@@ -106,6 +106,27 @@ fn parameters(trainer: &Trainer) -> Vec<(String, Vec<f32>)> {
 }
 
 #[test]
+fn a_run_that_leaves_cameras_out_and_mis_calibrates_them_resumes_exactly() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    synth(&data, 6);
+    let recipe = short_recipe(dir.path(), 3);
+    let mut text = std::fs::read_to_string(&recipe).unwrap();
+    text.push_str("\n[augment]\nleave_out_probability = 0.7\ncalibration_noise_px = [1.0, 3.0]\n");
+    std::fs::write(&recipe, text).unwrap();
+
+    let uninterrupted = trained(&recipe, &data, &dir.path().join("whole"), false, None);
+    let parts = dir.path().join("parts");
+    drop(trained(&recipe, &data, &parts, false, Some(2)));
+    let resumed = trained(&recipe, &data, &parts, true, None);
+    for ((name, x), (_, y)) in parameters(&uninterrupted).iter().zip(&parameters(&resumed)) {
+        assert_eq!(x, y, "parameter {name} differs after resuming");
+    }
+}
+
+#[test]
 fn a_resumed_run_equals_an_uninterrupted_one() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     tch::set_num_threads(1);
@@ -226,7 +247,7 @@ fn bad_training_input_is_a_clear_error() {
     assert!(status.success());
     std::fs::write(
         out.join("state.json"),
-        r#"{"step": 1, "best_idf1": 0.0, "tracker": {}}"#,
+        r#"{"step": 1, "best_idf1": 0.0, "tracker": {"kind": "queries"}}"#,
     )
     .unwrap();
     let mut trainer = Trainer::new(

@@ -1,7 +1,8 @@
 //! Image augmentation in training, per camera and per sample: what two real cameras differ
 //! in (white balance, exposure, gamma, saturation, sensor noise, focus, compression) and a
-//! camera that drops out. Photometric only, so the targets stay exactly right. Every draw
-//! comes from the sample's own seeded RNG, so a resumed run repeats an uninterrupted one.
+//! camera that drops out. Photometric, so the targets stay exactly right; the geometric knobs
+//! (a calibration a few pixels off, cameras left out) are drawn by `sample_view.rs`. Every
+//! draw comes from the sample's own seeded RNG, so a resumed run repeats an uninterrupted one.
 use anyhow::{bail, Result};
 use image::codecs::jpeg::JpegEncoder;
 use image::RgbImage;
@@ -35,6 +36,15 @@ pub struct AugmentConfig {
     pub jpeg_quality: [u8; 2],
     /// Per camera, the chance its image is black for the sample (a dead or missing camera).
     pub camera_dropout: f64,
+    /// Per sample and camera, the calibration the model is given is off by a mean shift,
+    /// uniform in [lo, hi] pixels of the dataset's images, of the area's points from where the
+    /// image shows them (a small rotation and move of the pose).
+    pub calibration_noise_px: [f64; 2],
+    /// Per sample, the chance that some cameras are left out of it altogether (absent, not
+    /// black): the model sees rigs of fewer cameras.
+    pub leave_out_probability: f64,
+    /// How many cameras a sample leaves out at most (uniform in 1..=this; one always stays).
+    pub max_left_out: usize,
 }
 
 impl Default for AugmentConfig {
@@ -51,6 +61,9 @@ impl Default for AugmentConfig {
             jpeg_probability: 0.0,
             jpeg_quality: [60, 95],
             camera_dropout: 0.0,
+            calibration_noise_px: [0.0, 0.0],
+            leave_out_probability: 0.0,
+            max_left_out: 1,
         }
     }
 }
@@ -69,9 +82,20 @@ pub struct CameraAugment {
 }
 
 impl AugmentConfig {
-    /// Whether any knob differs from "change nothing".
+    /// Whether any image knob differs from "change nothing".
     pub fn is_active(&self) -> bool {
-        *self != AugmentConfig::default()
+        let geometric_only = AugmentConfig {
+            calibration_noise_px: self.calibration_noise_px,
+            leave_out_probability: self.leave_out_probability,
+            max_left_out: self.max_left_out,
+            ..AugmentConfig::default()
+        };
+        *self != geometric_only
+    }
+
+    /// Whether a sample's cameras or their calibrations are drawn (`sample_view.rs`).
+    pub fn is_geometric(&self) -> bool {
+        self.calibration_noise_px != [0.0, 0.0] || self.leave_out_probability > 0.0
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -98,6 +122,14 @@ impl AugmentConfig {
         at_most("blur_probability", self.blur_probability, 1.0)?;
         at_most("jpeg_probability", self.jpeg_probability, 1.0)?;
         at_most("camera_dropout", self.camera_dropout, 1.0)?;
+        range("calibration_noise_px", self.calibration_noise_px, 0.0, 50.0)?;
+        at_most("leave_out_probability", self.leave_out_probability, 1.0)?;
+        if !(1..=16).contains(&self.max_left_out) {
+            bail!(
+                "augment field `max_left_out`: needs 1 <= value <= 16, got {}",
+                self.max_left_out
+            );
+        }
         if !(self.blur_sigma.is_finite() && (0.3..=8.0).contains(&self.blur_sigma)) {
             bail!(
                 "augment field `blur_sigma`: needs 0.3 <= sigma <= 8, got {}",

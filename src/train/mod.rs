@@ -7,6 +7,7 @@ pub mod curves;
 pub mod init_backbone;
 pub mod matcher;
 pub mod optimizer;
+pub mod sample_view;
 pub mod track_queries;
 pub mod trainer;
 

@@ -6,6 +6,7 @@ use super::config::TrainConfig;
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
 use super::curves::{plot_curves, CURVES_FILE};
 use super::optimizer::AdamW;
+use super::sample_view::draw_view;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use crate::dataset::{Dataset, FrameAnnotation, Split};
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
@@ -15,7 +16,7 @@ use crate::model::config::Architecture;
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::Mcmot;
 use crate::model::queries::TrackQueries;
-use crate::model::scene::SceneCache;
+use crate::model::scene::{SceneCache, SceneGeometry};
 use crate::preprocess::{camera_indices, scene_geometry, to_model_bytes};
 use crate::track::offline::OfflineRun;
 use crate::track::stored_config::save_with_tracker;
@@ -65,6 +66,15 @@ pub struct Validation {
     pub idf1: f64,
     pub mota: f64,
     pub det_thresh: f64,
+}
+
+/// One sample's cameras when the recipe draws them (`sample_view.rs`).
+struct SampleCameras {
+    cache: SceneCache,
+    /// Positions of the kept cameras in the run's camera list, to pick their images.
+    positions: Tensor,
+    /// Their indices in the dataset.
+    indices: Vec<usize>,
 }
 
 pub struct Trainer {
@@ -143,13 +153,13 @@ impl Trainer {
         Ok(self.images[&frame].to_kind(Kind::Float) / 255.0)
     }
 
-    /// Normalized targets of the people the training cameras see: a model cannot learn to
-    /// find someone none of its cameras shows (the single-view ablation trains on one).
-    fn targets(&self, frame: &FrameAnnotation) -> Vec<(i64, [f64; 4])> {
+    /// Normalized targets of the people `cameras` see: a model cannot learn to find someone
+    /// none of its cameras shows (the single-view ablation trains on one).
+    fn targets(&self, frame: &FrameAnnotation, cameras: &[usize]) -> Vec<(i64, [f64; 4])> {
         let seen: Vec<i64> = frame
             .persons
             .iter()
-            .filter(|p| self.cameras.iter().any(|&c| p.views[c].is_some()))
+            .filter(|p| cameras.iter().any(|&c| p.views[c].is_some()))
             .map(|p| p.person_id)
             .collect();
         self.dataset
@@ -160,38 +170,79 @@ impl Trainer {
             .collect()
     }
 
+    /// The sample's own cameras and calibrations when the recipe augments them; `None` (the
+    /// run's cameras as calibrated) otherwise, drawing nothing.
+    fn draw_sample_cameras(&self, rng: &mut ChaCha8Rng) -> Result<Option<SampleCameras>> {
+        if !self.config.augment.is_geometric() {
+            return Ok(None);
+        }
+        let run_cameras: Vec<_> = self
+            .cameras
+            .iter()
+            .map(|&c| self.dataset.cameras[c].clone())
+            .collect();
+        let area = &self.dataset.scene.area;
+        let view = draw_view(&self.config.augment, &run_cameras, area, rng)?;
+        let indices: Vec<usize> = view.positions.iter().map(|&p| self.cameras[p]).collect();
+        let scene = SceneGeometry::with_camera_slots(
+            view.cameras,
+            [area.xmin, area.xmax, area.ymin, area.ymax],
+            indices.iter().map(|&i| i as i64).collect(),
+        )?;
+        let positions: Vec<i64> = view.positions.iter().map(|&p| p as i64).collect();
+        Ok(Some(SampleCameras {
+            cache: self.model.prepare(&scene)?,
+            positions: Tensor::from_slice(&positions).to_device(self.model.device()),
+            indices,
+        }))
+    }
+
     /// The loss of one timestep, with track queries from an earlier frame when sampled.
     fn sample_loss(&mut self, index: usize, rng: &mut ChaCha8Rng) -> Result<LossTerms> {
+        let sample_cameras = self.draw_sample_cameras(rng)?;
         let tq = self.config.track_queries.clone();
         let d = self.model.config().d_model;
-        let sampled = if index > 0 && rng.random::<f64>() < tq.probability {
+        let previous = if index > 0 && rng.random::<f64>() < tq.probability {
             let gap = rng.random_range(1..=tq.max_frame_gap.min(index).max(1));
-            // Copied because `frame_images` needs `&mut self`.
-            let previous = self.dataset.split(Split::Train)[index - gap].clone();
-            let images = self.frame_images(previous.frame)?;
-            let images = self.config.augment.apply(&images, rng)?;
-            let empty = TrackQueries::empty(d, self.model.device());
-            let output = tch::no_grad(|| self.model.forward(&images, &self.cache, &empty, false))?;
-            sample_track_queries(
-                &output,
-                &self.targets(&previous),
-                &self.config.matcher,
-                &tq,
-                rng,
-            )?
+            Some(self.dataset.split(Split::Train)[index - gap].clone())
         } else {
-            SampledTracks {
-                queries: TrackQueries::empty(d, self.model.device()),
-                ids: Vec::new(),
-            }
+            None
         };
         let current = self.dataset.split(Split::Train)[index].clone();
-        let images = self.frame_images(current.frame)?;
-        let images = self.config.augment.apply(&images, rng)?;
-        let output = self
-            .model
-            .forward(&images, &self.cache, &sampled.queries, true)?;
-        let targets = self.targets(&current);
+        let previous_images = match &previous {
+            Some(frame) => Some(self.frame_images(frame.frame)?),
+            None => None,
+        };
+        let current_images = self.frame_images(current.frame)?;
+        let (cache, cameras, seen) = match &sample_cameras {
+            Some(s) => (&s.cache, s.indices.clone(), Some(&s.positions)),
+            None => (&self.cache, self.cameras.clone(), None),
+        };
+        let kept = |images: Tensor| match seen {
+            Some(positions) => images.index_select(0, positions),
+            None => images,
+        };
+        let sampled = match (&previous, previous_images) {
+            (Some(frame), Some(images)) => {
+                let images = self.config.augment.apply(&kept(images), rng)?;
+                let empty = TrackQueries::empty(d, self.model.device());
+                let output = tch::no_grad(|| self.model.forward(&images, cache, &empty, false))?;
+                sample_track_queries(
+                    &output,
+                    &self.targets(frame, &cameras),
+                    &self.config.matcher,
+                    &tq,
+                    rng,
+                )?
+            }
+            _ => SampledTracks {
+                queries: TrackQueries::empty(d, self.model.device()),
+                ids: Vec::new(),
+            },
+        };
+        let images = self.config.augment.apply(&kept(current_images), rng)?;
+        let output = self.model.forward(&images, cache, &sampled.queries, true)?;
+        let targets = self.targets(&current, &cameras);
         let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
         let target_tensor = Tensor::from_slice(&target_rows)
             .view([targets.len() as i64, 4])
