@@ -61,6 +61,7 @@ pub fn measure(
             ImageSizePolicy::Resize,
             model_size,
             UNLIMITED,
+            false,
         )
         .map_err(|e| anyhow::anyhow!("{}", e.message))
     };

@@ -19,6 +19,10 @@ pub struct CreateSession {
     /// The calibration's world frame is left-handed (MultiviewX); see `Camera`.
     #[serde(default)]
     pub left_handed_world: bool,
+    /// Send downscaled camera frames to `/viewer` with this session's events; the server
+    /// must allow it (serve config `viewer_frames`).
+    #[serde(default)]
+    pub viewer_frames: bool,
 }
 
 impl CreateSession {
@@ -35,6 +39,7 @@ impl CreateSession {
             ),
             area: Some(dataset.scene.area),
             left_handed_world: dataset.scene.left_handed_world,
+            viewer_frames: false,
         }
     }
 }
@@ -153,6 +158,12 @@ pub struct SessionInfo {
     pub last_timestep: Option<i64>,
     pub frames_processed: u64,
     pub idle_timeout_s: u64,
+    /// The ground area people walk in, metres.
+    pub area: Area,
+    /// Its events carry downscaled camera frames for viewers.
+    pub viewer_frames: bool,
+    /// Clients streaming its events now (`GET /v1/sessions/{id}/events`).
+    pub viewers: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -235,6 +246,30 @@ pub struct TrackState {
     pub session_id: String,
     pub timestep: Option<i64>,
     pub tracks: Vec<TrackView>,
+}
+
+/// `GET /v1/sessions/{id}/events`: one per answered timestep (the first is the state at
+/// connecting), with every live track and, for sessions that asked, each camera's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TimestepEvent {
+    pub session_id: String,
+    pub timestep: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timestamp: Option<f64>,
+    pub tracks: Vec<TrackView>,
+    /// Empty unless the session has `viewer_frames`.
+    pub frames: Vec<CameraFrame>,
+}
+
+/// One camera's image of a timestep, downscaled for viewing; its boxes stay in calibration
+/// pixels (`CameraInfo` width and height).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraFrame {
+    pub camera: String,
+    pub width: u32,
+    pub height: u32,
+    /// The JPEG file, base64.
+    pub jpeg_base64: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
