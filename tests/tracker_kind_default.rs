@@ -92,7 +92,7 @@ fn track_and_tune_default_to_the_stored_kind() {
         "--out",
         tuned.to_str().unwrap(),
     ]));
-    assert!(stdout.contains("Sort"), "{stdout}");
+    assert!(stdout.contains(", sort)"), "{stdout}");
     assert_eq!(read_tracker_kind(&tuned).unwrap(), Some(TrackerKind::Sort));
     let tuned_default = track(&tuned, &data, &dir.path().join("tuned-default"), None);
     let tuned_sort = track(&tuned, &data, &dir.path().join("tuned-sort"), Some("sort"));
