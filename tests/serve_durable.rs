@@ -4,6 +4,7 @@
 //! create nothing; a session's file goes when the session does.
 mod serve_support;
 
+use mcmot::serve::persist::snapshot::{self as snapshot_format, ModelIdentity};
 use reqwest::blocking::Client;
 use serde_json::Value;
 use serve_support::spec::Spec;
@@ -178,6 +179,11 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
     foreign[12] ^= 0xff;
     let checksum = Sha256::digest(&foreign);
     foreign.extend_from_slice(&checksum);
+    // A well-formed snapshot is still a client's input: it gets a new session's limits.
+    let model = ModelIdentity(snapshot[12..44].try_into().unwrap());
+    let mut huge = snapshot_format::decode(&snapshot, model).unwrap();
+    huge.record.area.xmax += 1e6;
+    let huge = snapshot_format::encode(&huge, model);
     for (name, bytes, code) in [
         ("one byte flipped", flipped, "snapshot_corrupt"),
         (
@@ -193,6 +199,7 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
             b"{\"session_id\": 1}".to_vec(),
             "snapshot_invalid",
         ),
+        ("an area over max_area_m", huge, "area_too_large"),
     ] {
         let (status, body) = restore(&client, url, &bytes);
         spec.check_json("POST", "/v1/sessions/restore", status, &body);

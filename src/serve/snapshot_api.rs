@@ -6,8 +6,10 @@ use super::api::SessionInfo;
 use super::app::AppState;
 use super::auth::Caller;
 use super::body::read_limited;
+use super::config::ServeConfig;
 use super::error::ApiError;
 use super::persist::snapshot::{self, MEDIA_TYPE};
+use super::session::SessionRecord;
 use super::worker::Job;
 use axum::body::Body;
 use axum::extract::{Extension, Path, State};
@@ -51,6 +53,7 @@ pub async fn restore(
         return Err(ApiError::unsupported_media_type(MEDIA_TYPE, content_type));
     }
     let mut session = snapshot::decode(&body, state.worker.model_identity)?;
+    within_limits(&session.record, &state.config)?;
     // With auth on, whoever holds the snapshot and restores it owns the session from now on.
     session.record.owner = caller.owner;
     let id = session.record.id.clone();
@@ -69,6 +72,49 @@ pub async fn restore(
     }
     answer.await.map_err(|_| ApiError::worker_failed())??;
     Ok((StatusCode::CREATED, Json(state.sessions.info(&id)?)))
+}
+
+/// A checksum is no signature: a snapshot from a client gets the limits a new session gets.
+fn within_limits(record: &SessionRecord, limits: &ServeConfig) -> Result<(), ApiError> {
+    let refuse = |code, message: String| Err(ApiError::invalid(code, "body", message));
+    if record.cameras.len() > limits.max_cameras {
+        return refuse(
+            "too_many_cameras",
+            format!(
+                "the snapshot's session has {} cameras; this service takes at most {} \
+                 (`max_cameras`)",
+                record.cameras.len(),
+                limits.max_cameras
+            ),
+        );
+    }
+    if let Some(camera) = record
+        .cameras
+        .iter()
+        .find(|c| u64::from(c.width) * u64::from(c.height) > limits.max_image_pixels)
+    {
+        return refuse(
+            "image_too_large",
+            format!(
+                "the snapshot's camera {} is {}x{}; this service takes at most {} pixels \
+                 (`max_image_pixels`)",
+                camera.name, camera.width, camera.height, limits.max_image_pixels
+            ),
+        );
+    }
+    let area = record.area;
+    let side = (area.xmax - area.xmin).max(area.ymax - area.ymin);
+    if !(side.is_finite() && side <= limits.max_area_m) {
+        return refuse(
+            "area_too_large",
+            format!(
+                "the snapshot's area's longer side is {side} m; this service takes at most {} m \
+                 (`max_area_m`)",
+                limits.max_area_m
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// 409: a restore never replaces a session that is open.
