@@ -2,7 +2,8 @@
 //! randomized too), converted by scripts/convert_torchvision.py, starts `mcmot train
 //! --init-backbone`; the run lists what it loaded, ignored and left, and its checkpoint holds
 //! exactly torchvision's tensors (the backbone trains at learning rate 0 with frozen batch norm,
-//! so the one step changes nothing there). A backbone of another width is refused by name.
+//! so the one step changes nothing there). A backbone of another width is refused by name, and
+//! an unconverted .pth with the way to convert it.
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -188,4 +189,20 @@ fn a_torchvision_resnet18_starts_the_backbone_unchanged() {
         message.contains("`backbone.0.body.") && message.contains("has shape"),
         "{message}"
     );
+
+    // The unconverted .pth is refused with the way to convert it.
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["train", "--config", path(&recipe(dir.path(), &model))])
+        .args([
+            "--data",
+            path(&data),
+            "--out",
+            path(&dir.path().join("pth")),
+        ])
+        .args(["--device", "cpu", "--init-backbone", path(&pth)])
+        .output()
+        .unwrap();
+    let message = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{message}");
+    assert!(message.contains("convert_torchvision.py"), "{message}");
 }

@@ -7,7 +7,7 @@
 //! of a stage the model config does not build (layer4 for a `c4` output) is ignored and listed.
 use crate::model::checkpoint::{load_into, read_tensors};
 use crate::model::mcmot::Mcmot;
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
@@ -28,7 +28,13 @@ pub struct BackboneInit {
 
 /// Loads the backbone tensors of `file` into `model` (see the module doc).
 pub fn init_backbone(model: &Mcmot, file: &Path) -> Result<BackboneInit> {
-    let (tensors, _) = read_tensors(file)?;
+    let (tensors, _) = read_tensors(file).with_context(|| {
+        format!(
+            "--init-backbone {}: a safetensors file is needed (scripts/convert_torchvision.py \
+             turns a torchvision .pth into one)",
+            file.display()
+        )
+    })?;
     let variables = model.var_store().variables();
     let mut usable = BTreeMap::new();
     let mut ignored = Vec::new();
