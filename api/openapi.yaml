@@ -261,7 +261,8 @@ paths:
             `snapshot_truncated`, `snapshot_corrupt` (checksum mismatch), `snapshot_version`
             (another format version), `snapshot_foreign_model` (taken with another model),
             `snapshot_foreign_tracker` (another `tracker_kind`), `snapshot_invalid` (not a
-            snapshot, or a state that does not decode), or a scene this server cannot take.
+            snapshot, or a state that does not decode), or a scene over this server's limits or
+            that it cannot take (`too_many_cameras`, `image_too_large`, `area_too_large`, ...).
           content:
             application/json:
               schema:
