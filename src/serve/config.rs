@@ -345,6 +345,13 @@ mod tests {
                 "max_batch_delay_ms",
             ),
             ("MCMOT_SERVE_PRECISION", "fp16", "fp16"),
+            (
+                "MCMOT_SERVE_HEADER_READ_TIMEOUT_S",
+                "0",
+                "header_read_timeout_s",
+            ),
+            ("MCMOT_SERVE_MAX_CONNECTIONS", "0", "max_connections"),
+            ("MCMOT_SERVE_AUTH_TOKENS", "a,,b", "auth_tokens"),
             ("MCMOT_SERVE_DEVICE", "gpu", "gpu"),
         ] {
             let err = ServeConfig::load(None, vars(&[(key, value)])).unwrap_err();
@@ -360,6 +367,12 @@ mod tests {
         )
         .unwrap();
         assert_eq!(config.device, DeviceSpec::Cuda(1));
+        let tokens = ServeConfig::load(None, vars(&[("MCMOT_SERVE_AUTH_TOKENS", "a1, b2")]))
+            .unwrap()
+            .auth_tokens;
+        assert_eq!(tokens, AuthTokens(vec!["a1".into(), "b2".into()]));
+        let none = ServeConfig::load(None, vars(&[("MCMOT_SERVE_AUTH_TOKENS", "")])).unwrap();
+        assert!(none.auth_tokens.0.is_empty());
         assert_eq!(config.precision, Precision::Fp32);
         assert_eq!(config.max_batch, 4);
     }
