@@ -33,6 +33,10 @@ fn a_session_lives_through_every_endpoint_and_every_answer_matches_the_spec() {
         Spec::yaml_text(),
         "the server serves its own contract"
     );
+    let response = client.get(format!("{url}/viewer")).send().unwrap();
+    assert_eq!(response.status(), 200);
+    assert_eq!(content_type(&response), "text/html; charset=utf-8");
+    spec.check_status("GET", "/viewer", 200, Some("text/html"));
 
     let (status, scenes) = get_json(&client, &format!("{url}/v1/scenes"));
     spec.check_json("GET", "/v1/scenes", status, &scenes);
@@ -172,6 +176,7 @@ fn a_session_lives_through_every_endpoint_and_every_answer_matches_the_spec() {
         ("GET", "/v1/sessions/{id}"),
         ("DELETE", "/v1/sessions/{id}"),
         ("GET", "/v1/sessions/{id}/tracks"),
+        ("GET", "/v1/sessions/{id}/events"),
     ] {
         let full = format!("{url}{}", path.replace("{id}", &ids[0]));
         let response = client
@@ -235,7 +240,7 @@ fn a_session_lives_through_every_endpoint_and_every_answer_matches_the_spec() {
         .text()
         .unwrap();
     assert!(
-        metrics.contains("mcmot_rejected_requests_total{reason=\"session_not_found\"} 3"),
+        metrics.contains("mcmot_rejected_requests_total{reason=\"session_not_found\"} 4"),
         "{metrics}"
     );
     assert!(metrics.contains("mcmot_active_sessions 1"), "{metrics}");

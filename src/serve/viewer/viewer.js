@@ -322,7 +322,7 @@ function drawTracks(tracks) {
 function drawBoxes(tracks) {
   for (const figure of document.querySelectorAll(".camera")) {
     const camera = view.info.cameras.find((c) => c.id === figure.dataset.camera);
-    const scale = camera.height / 30; // label size and line width, in the camera's pixels
+    const scale = camera.height / 20; // label size and line width, in the camera's pixels
     const boxes = [];
     for (const track of tracks) {
       if (track.status !== "active") continue;
