@@ -92,17 +92,20 @@ spec:
             # Anything that wants a home directory writes to the emptyDir, not the image.
             - name: HOME
               value: /tmp
-            # Planned server keys, not read by the server yet (an unknown MCMOT_SERVE_* key
-            # stops it): uncomment once they land (README.md, "Planned").
-            # - name: MCMOT_SERVE_SHUTDOWN_TIMEOUT_S
-            #   value: "30"
-            # - name: MCMOT_SERVE_STATE_DIR
-            #   value: /var/lib/mcmot
-            # - name: MCMOT_SERVE_AUTH_TOKENS
-            #   valueFrom:
-            #     secretKeyRef:
-            #       name: mcmot-auth
-            #       key: tokens
+            # In-flight requests get this long after SIGTERM; the grace period covers it.
+            - name: MCMOT_SERVE_SHUTDOWN_TIMEOUT_S
+              value: "30"
+            # Every session saved after each timestep, restored when the container restarts.
+            - name: MCMOT_SERVE_STATE_DIR
+              value: /var/lib/mcmot
+            # API tokens (comma-separated) from the Secret `mcmot-auth`, when it exists: then
+            # every /v1 route needs `Authorization: Bearer <token>`.
+            - name: MCMOT_SERVE_AUTH_TOKENS
+              valueFrom:
+                secretKeyRef:
+                  name: mcmot-auth
+                  key: tokens
+                  optional: true
           resources:
             # Requests equal to limits: Guaranteed QoS, so the model worker is not throttled
             # or evicted first under node pressure.
@@ -150,7 +153,7 @@ spec:
           volumeMounts:
             - name: tmp
               mountPath: /tmp
-            # For the planned state_dir (session snapshots on shutdown).
+            # state_dir: one snapshot file per session.
             - name: state
               mountPath: /var/lib/mcmot
       volumes:

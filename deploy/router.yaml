@@ -33,7 +33,7 @@ data:
                         - name: mcmot
                           domains: ["*"]
                           routes:
-                            # Planned restore (README.md): the id is in the body, which the
+                            # Restore (README.md): the id is in the body, which the
                             # router does not read, so the client names it in a header. Not
                             # hashing the path here keeps "restore" from being taken for an id.
                             - name: session-restore

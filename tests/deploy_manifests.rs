@@ -10,9 +10,6 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
-/// The server's shutdown deadline until `shutdown_timeout_s` lands in ServeConfig (planned).
-const PLANNED_SHUTDOWN_TIMEOUT_S: u64 = 30;
-
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -483,9 +480,7 @@ fn server_probes_resources_and_shutdown_fit_together() {
     // The kubelet's grace period covers the preStop sleep and then the server's own drain.
     let env = env_of(server);
     let config = serde_json::to_value(serve_config(env.clone()).unwrap()).unwrap();
-    let deadline = config["shutdown_timeout_s"]
-        .as_u64()
-        .unwrap_or(PLANNED_SHUTDOWN_TIMEOUT_S);
+    let deadline = config["shutdown_timeout_s"].as_u64().unwrap();
     let grace = pod["terminationGracePeriodSeconds"].as_u64().unwrap();
     let sleep = pre_stop_seconds(server);
     assert!(
