@@ -1,32 +1,15 @@
 //! `mcmot replay` through the server writes exactly the files `mcmot track` writes on the
 //! same model and data (the service adds no drift), and SIGTERM during a replay lets the
 //! requests in flight finish before the server exits 0.
+mod common;
 mod serve_support;
 
+use common::files_under;
 use serve_support::*;
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.is_dir() {
-                stack.push(path);
-            } else {
-                let name = path.strip_prefix(root).unwrap().display().to_string();
-                files.push((name, std::fs::read(&path).unwrap()));
-            }
-        }
-    }
-    files.sort();
-    files
-}
 
 #[test]
 fn replay_through_the_server_writes_the_files_track_writes() {

@@ -1,14 +1,13 @@
 //! A newcomer's two ways to track, with no flags at all: `mcmot track` on a sequence and the
 //! bundled service (`configs/serve.toml`, the bundled model) replaying it write the same files.
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use common::{files_under, repo};
+
+const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
 
 fn run_ok(args: &[&str]) {
     let output = Command::new(BIN)
@@ -22,24 +21,6 @@ fn run_ok(args: &[&str]) {
         "mcmot {args:?}: {}",
         String::from_utf8_lossy(&output.stderr)
     );
-}
-
-fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.is_dir() {
-                stack.push(path);
-            } else {
-                let name = path.strip_prefix(root).unwrap().display().to_string();
-                files.push((name, std::fs::read(&path).unwrap()));
-            }
-        }
-    }
-    files.sort();
-    files
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! Shared test helpers: paths to the repo's configs and to `../shared/data`.
 #![allow(dead_code)]
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -52,4 +52,23 @@ pub fn left_edge_drawn(
         (bbox.y1 + bbox.y2) as u32 + 4,
     );
     near(sheet, x, y, colour)
+}
+
+/// Every file under `root`, as (path relative to it, bytes), sorted by path.
+pub fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let name = path.strip_prefix(root).unwrap().display().to_string();
+                files.push((name, std::fs::read(&path).unwrap()));
+            }
+        }
+    }
+    files.sort();
+    files
 }
