@@ -83,3 +83,18 @@ fn bad_input_names_the_field() {
         );
     }
 }
+
+#[test]
+fn the_default_scene_outside_the_repository_says_what_to_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["synth", "--out", "data", "--frames", "1"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = stderr(&output);
+    assert!(stderr.contains("configs/scenes/wildtrack.toml"), "{stderr}");
+    assert!(stderr.contains("repository's root"), "{stderr}");
+    assert!(!dir.path().join("data").exists());
+}

@@ -72,8 +72,16 @@ pub struct SceneConfig {
 
 impl SceneConfig {
     pub fn read(file: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(file)
-            .with_context(|| format!("cannot read scene config {}", file.display()))?;
+        let text = std::fs::read_to_string(file).with_context(|| {
+            // The defaults (configs/scenes/...) are relative to the repository's root.
+            let hint = if file.is_relative() && !file.exists() {
+                " (a relative path is read from the current directory: run from the \
+                 repository's root or pass --scene with the file's full path)"
+            } else {
+                ""
+            };
+            format!("cannot read scene config {}{hint}", file.display())
+        })?;
         let mut scene: SceneConfig = toml::from_str(&text)
             .with_context(|| format!("invalid scene config {}", file.display()))?;
         scene.source = Some(file.to_path_buf());
