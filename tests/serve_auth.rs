@@ -209,3 +209,49 @@ fn an_empty_token_in_the_list_stops_the_server_naming_the_field() {
         assert!(stderr.contains("empty"), "{tokens:?}: {stderr}");
     }
 }
+
+#[test]
+fn replay_sends_its_token_and_without_one_says_the_server_wants_it() {
+    let fixture = Fixture::new();
+    let server = fixture.serve(&[("auth_tokens", TOKEN_A)]);
+    let replay = |token: Option<&str>, out: &str| {
+        let mut command = std::process::Command::new(BIN);
+        command
+            .args(["replay", "--server", &server.url, "--data"])
+            .arg(&fixture.data)
+            .args(["--split", "all", "--out"])
+            .arg(fixture.dir.path().join(out))
+            .env("MCMOT_THREADS", "1")
+            .env_remove("MCMOT_TOKEN");
+        if let Some(token) = token {
+            command.env("MCMOT_TOKEN", token);
+        }
+        command.output().unwrap()
+    };
+    let refused = replay(None, "refused");
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("401") && stderr.contains("authorization"),
+        "{stderr}"
+    );
+    let answered = replay(Some(TOKEN_A), "answered");
+    assert!(
+        answered.status.success(),
+        "{}",
+        String::from_utf8_lossy(&answered.stderr)
+    );
+    assert!(
+        fixture
+            .dir
+            .path()
+            .join("answered")
+            .read_dir()
+            .unwrap()
+            .count()
+            > 0
+    );
+    // The token never shows in what replay prints.
+    let printed = String::from_utf8_lossy(&answered.stdout);
+    assert!(!printed.contains(TOKEN_A), "{printed}");
+}

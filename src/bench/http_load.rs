@@ -69,7 +69,7 @@ fn post_sequence(
     ready: &Barrier,
 ) -> Result<Vec<(f64, [f64; 3])>> {
     // A failed client still reaches the barrier, or the others would wait forever.
-    let opened = ApiClient::new(url).and_then(|client| {
+    let opened = ApiClient::new(url, None).and_then(|client| {
         let session = client.open_session(request)?;
         client.post_timestep(&session.session_id, 0, &frames[0])?;
         Ok((client, session))

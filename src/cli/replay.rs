@@ -15,6 +15,10 @@ pub struct ReplayArgs {
     /// Base URL of the service, e.g. http://127.0.0.1:8080.
     #[arg(long)]
     pub server: String,
+    /// Bearer token, for a server with `auth_tokens` (read from MCMOT_TOKEN when not given, so
+    /// that it stays out of the process list).
+    #[arg(long, env = "MCMOT_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
     #[command(flatten)]
     pub dataset: DatasetArgs,
     /// Output directory.
@@ -32,7 +36,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
             args.dataset.split
         );
     }
-    let client = ApiClient::new(&args.server)?;
+    let client = ApiClient::new(&args.server, args.token.as_deref())?;
     let session = client.open_session(&CreateSession::inline(&dataset))?;
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template("replay {bar:40} {pos}/{len} frames {per_sec} eta {eta}")

@@ -4,6 +4,7 @@ use super::api::{CreateSession, FrameAnswer, SessionInfo};
 use crate::dataset::Dataset;
 use anyhow::{bail, Context, Result};
 use reqwest::blocking::{multipart, Client, Response};
+use reqwest::header::{HeaderMap, HeaderValue, AUTHORIZATION};
 use reqwest::StatusCode;
 use std::time::Duration;
 
@@ -42,11 +43,22 @@ pub struct ApiClient {
 }
 
 impl ApiClient {
-    /// `base` is the service's URL, e.g. http://127.0.0.1:8080.
-    pub fn new(base: &str) -> Result<Self> {
+    /// `base` is the service's URL, e.g. http://127.0.0.1:8080; `token`, when the server has
+    /// `auth_tokens`, goes with every request as `Authorization: Bearer <token>`.
+    pub fn new(base: &str, token: Option<&str>) -> Result<Self> {
+        let mut headers = HeaderMap::new();
+        if let Some(token) = token {
+            let mut value = HeaderValue::from_str(&format!("Bearer {token}"))
+                .ok()
+                .filter(|_| !token.trim().is_empty())
+                .context("--token: must be non-empty printable ASCII")?;
+            value.set_sensitive(true);
+            headers.insert(AUTHORIZATION, value);
+        }
         Ok(Self {
             client: Client::builder()
                 .timeout(Duration::from_secs(600))
+                .default_headers(headers)
                 .build()
                 .context("cannot build the HTTP client")?,
             base: base.trim_end_matches('/').to_owned(),
