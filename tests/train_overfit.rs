@@ -42,6 +42,7 @@ fn training_overfits_a_tiny_scene_and_the_tracker_reproduces_it() {
     let options = TrainOptions {
         data: data.clone(),
         scene: None,
+        extra_data: Vec::new(),
         out: out.clone(),
         resume: false,
         stop_at: None,

@@ -75,6 +75,7 @@ fn options(data: &Path, out: &Path, resume: bool, stop_at: Option<u64>) -> Train
     TrainOptions {
         data: data.into(),
         scene: None,
+        extra_data: Vec::new(),
         out: out.into(),
         resume,
         stop_at,
@@ -163,6 +164,72 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
         "every step logged once across the two runs"
     );
     assert!(log.contains("\"lr\"") && log.contains("\"backbone\"") && log.contains("\"heatmap\""));
+}
+
+/// A random rig's dataset of its own area and camera count, at the tiny recipe's image size.
+fn synth_rig(out: &Path, frames: u32) {
+    let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["synth", "--random-rig", "7", "--rig-cameras", "3"])
+        .args(["--rig-area", "8x6", "--people", "3", "--seed", "4"])
+        .args(["--frames", &frames.to_string(), "--width", "192"])
+        .args(["--height", "108", "--out"])
+        .arg(out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[test]
+fn a_run_on_extra_datasets_draws_from_each_and_resumes_exactly() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let (data, rig) = (dir.path().join("data"), dir.path().join("rig"));
+    synth(&data, 6);
+    synth_rig(&rig, 6);
+    let recipe = short_recipe(dir.path(), 4);
+    let run = |out: &Path, resume: bool, stop_at: Option<u64>| {
+        let options = TrainOptions {
+            extra_data: vec![rig.clone()],
+            ..options(&data, out, resume, stop_at)
+        };
+        let mut trainer = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options).unwrap();
+        trainer.train(&options).unwrap();
+        trainer
+    };
+    let whole = dir.path().join("whole");
+    let uninterrupted = run(&whole, false, None);
+    let parts = dir.path().join("parts");
+    drop(run(&parts, false, Some(2)));
+    let resumed = run(&parts, true, None);
+    for ((name, x), (_, y)) in parameters(&uninterrupted).iter().zip(&parameters(&resumed)) {
+        assert_eq!(x, y, "parameter {name} differs after resuming");
+    }
+    // Both sets' frames were trained on: 4 steps of 2 samples, drawn from 5 + 5 frames.
+    let drawn: Vec<u64> = std::fs::read_to_string(whole.join("log.jsonl"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|record| record.get("sets").cloned())
+        .flat_map(|sets| serde_json::from_value::<Vec<u64>>(sets).unwrap())
+        .collect();
+    assert_eq!(drawn.len(), 8, "{drawn:?}");
+    assert!(drawn.contains(&0) && drawn.contains(&1), "{drawn:?}");
+    assert!(drawn.iter().all(|&s| s < 2), "{drawn:?}");
+
+    let missing = dir.path().join("no-such-dataset");
+    let options = TrainOptions {
+        extra_data: vec![missing],
+        ..options(&data, &dir.path().join("bad"), false, None)
+    };
+    let err = Trainer::new(TrainConfig::read(&recipe).unwrap(), &options)
+        .err()
+        .unwrap();
+    assert!(
+        format!("{err:#}").contains("--extra-data")
+            && format!("{err:#}").contains("no-such-dataset"),
+        "{err:#}"
+    );
 }
 
 #[test]

@@ -15,6 +15,10 @@ pub struct TrainArgs {
     /// Dataset root in the WILDTRACK layout (its first 90% of frames train, the rest validate).
     #[arg(long)]
     pub data: PathBuf,
+    /// More datasets to train on (repeatable), each with its own scene.toml: their training
+    /// frames join --data's, drawn uniformly; --data alone validates.
+    #[arg(long, conflicts_with_all = ["scene", "cameras"])]
+    pub extra_data: Vec<PathBuf>,
     /// Scene config; defaults to the dataset's own scene.toml.
     #[arg(long)]
     pub scene: Option<PathBuf>,
@@ -61,6 +65,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let options = TrainOptions {
         data: args.data,
         scene: args.scene,
+        extra_data: args.extra_data,
         out: args.out.clone(),
         resume: args.resume,
         stop_at: args.stop_at,

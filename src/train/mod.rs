@@ -10,6 +10,7 @@ pub mod optimizer;
 pub mod sample_view;
 pub mod track_queries;
 pub mod trainer;
+pub mod training_set;
 
 pub use config::TrainConfig;
 pub use trainer::{TrainOptions, Trainer};

@@ -6,18 +6,13 @@ use super::config::TrainConfig;
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
 use super::curves::{plot_curves, CURVES_FILE};
 use super::optimizer::AdamW;
-use super::sample_view::draw_view;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
-use crate::dataset::{Dataset, FrameAnnotation, Split};
+use super::training_set::TrainingSet;
+use crate::dataset::Split;
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
-use crate::model::bev::BevGrid;
 use crate::model::checkpoint::{load_exact, read_tensors, write_tensors};
-use crate::model::config::Architecture;
-use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::Mcmot;
 use crate::model::queries::TrackQueries;
-use crate::model::scene::{SceneCache, SceneGeometry};
-use crate::preprocess::{camera_indices, scene_geometry, to_model_bytes};
 use crate::track::offline::OfflineRun;
 use crate::track::stored_config::save_with_tracker;
 use crate::track::threshold_search::best_config;
@@ -39,8 +34,11 @@ const RUN_STATE: &str = "state.json";
 pub const LOG: &str = "log.jsonl";
 
 pub struct TrainOptions {
+    /// The dataset that trains and validates.
     pub data: PathBuf,
     pub scene: Option<PathBuf>,
+    /// More datasets whose training frames join `data`'s, each with its own rig and area.
+    pub extra_data: Vec<PathBuf>,
     pub out: PathBuf,
     pub resume: bool,
     /// Stop after this many steps (a partial run that `resume` continues).
@@ -68,43 +66,16 @@ pub struct Validation {
     pub det_thresh: f64,
 }
 
-/// One sample's cameras when the recipe draws them (`sample_view.rs`).
-struct SampleCameras {
-    cache: SceneCache,
-    /// Positions of the kept cameras in the run's camera list, to pick their images.
-    positions: Tensor,
-    /// Their indices in the dataset.
-    indices: Vec<usize>,
-}
-
 pub struct Trainer {
     config: TrainConfig,
-    dataset: Dataset,
-    cameras: Vec<usize>,
+    /// The first set validates; every set's training frames are drawn from, uniformly.
+    sets: Vec<TrainingSet>,
     model: Mcmot,
-    cache: SceneCache,
-    codec: CylinderCodec,
-    grid: Option<BevGrid>,
-    images: HashMap<u32, Tensor>,
     out: PathBuf,
 }
 
 impl Trainer {
     pub fn new(config: TrainConfig, options: &TrainOptions) -> Result<Self> {
-        let dataset = Dataset::open(&options.data, options.scene.as_deref())?;
-        if dataset.split(Split::Train).is_empty() {
-            bail!(
-                "dataset {}: no training frames (annotations_positions/ is empty or missing)",
-                dataset.root.display()
-            );
-        }
-        if dataset.split(config.validation_split).is_empty() {
-            bail!(
-                "dataset {}: the {:?} split validation uses has no frames",
-                dataset.root.display(),
-                config.validation_split
-            );
-        }
         let model_config = config.model_config()?;
         config
             .validation_tracker
@@ -115,23 +86,31 @@ impl Trainer {
         if let Some(init) = config.init_checkpoint() {
             load_exact(&model, &init).context("training config field `init`")?;
         }
-        let cameras = camera_indices(&dataset, options.cameras.as_deref())?;
-        let scene = scene_geometry(&dataset, &cameras)?;
-        let cache = model.prepare(&scene)?;
-        let codec = model.codec(&scene);
-        let grid = (model.config().architecture == Architecture::Bev)
-            .then(|| BevGrid::new(scene.area, model.config().bev().cell_size));
+        let first = TrainingSet::open(
+            &model,
+            &options.data,
+            options.scene.as_deref(),
+            options.cameras.as_deref(),
+        )?;
+        if first.dataset.split(config.validation_split).is_empty() {
+            bail!(
+                "dataset {}: the {:?} split validation uses has no frames",
+                first.dataset.root.display(),
+                config.validation_split
+            );
+        }
+        let mut sets = vec![first];
+        for data in &options.extra_data {
+            let set = TrainingSet::open(&model, data, None, None)
+                .with_context(|| format!("--extra-data {}", data.display()))?;
+            sets.push(set);
+        }
         std::fs::create_dir_all(&options.out)
             .with_context(|| format!("cannot create {}", options.out.display()))?;
         Ok(Self {
             config,
-            dataset,
-            cameras,
+            sets,
             model,
-            cache,
-            codec,
-            grid,
-            images: HashMap::new(),
             out: options.out.clone(),
         })
     }
@@ -140,83 +119,28 @@ impl Trainer {
         &self.model
     }
 
-    fn frame_images(&mut self, frame: u32) -> Result<Tensor> {
-        if !self.images.contains_key(&frame) {
-            let [w, h] = self.model.config().image_size;
-            let images = self
-                .cameras
-                .iter()
-                .map(|&c| self.dataset.load_image(frame, c))
-                .collect::<Result<Vec<_>>>()?;
-            self.images.insert(frame, to_model_bytes(&images, w, h)?);
-        }
-        Ok(self.images[&frame].to_kind(Kind::Float) / 255.0)
-    }
-
-    /// Normalized targets of the people `cameras` see: a model cannot learn to find someone
-    /// none of its cameras shows (the single-view ablation trains on one).
-    fn targets(&self, frame: &FrameAnnotation, cameras: &[usize]) -> Vec<(i64, [f64; 4])> {
-        let seen: Vec<i64> = frame
-            .persons
-            .iter()
-            .filter(|p| cameras.iter().any(|&c| p.views[c].is_some()))
-            .map(|p| p.person_id)
-            .collect();
-        self.dataset
-            .targets(frame)
-            .into_iter()
-            .filter(|(id, _)| seen.contains(id))
-            .map(|(id, c)| (id, self.codec.encode(&c).map(|v| v.clamp(0.0, 1.0))))
-            .collect()
-    }
-
-    /// The sample's own cameras and calibrations when the recipe augments them; `None` (the
-    /// run's cameras as calibrated) otherwise, drawing nothing.
-    fn draw_sample_cameras(&self, rng: &mut ChaCha8Rng) -> Result<Option<SampleCameras>> {
-        if !self.config.augment.is_geometric() {
-            return Ok(None);
-        }
-        let run_cameras: Vec<_> = self
-            .cameras
-            .iter()
-            .map(|&c| self.dataset.cameras[c].clone())
-            .collect();
-        let area = &self.dataset.scene.area;
-        let view = draw_view(&self.config.augment, &run_cameras, area, rng)?;
-        let indices: Vec<usize> = view.positions.iter().map(|&p| self.cameras[p]).collect();
-        let scene = SceneGeometry::with_camera_slots(
-            view.cameras,
-            [area.xmin, area.xmax, area.ymin, area.ymax],
-            indices.iter().map(|&i| i as i64).collect(),
-        )?;
-        let positions: Vec<i64> = view.positions.iter().map(|&p| p as i64).collect();
-        Ok(Some(SampleCameras {
-            cache: self.model.prepare(&scene)?,
-            positions: Tensor::from_slice(&positions).to_device(self.model.device()),
-            indices,
-        }))
-    }
-
-    /// The loss of one timestep, with track queries from an earlier frame when sampled.
-    fn sample_loss(&mut self, index: usize, rng: &mut ChaCha8Rng) -> Result<LossTerms> {
-        let sample_cameras = self.draw_sample_cameras(rng)?;
+    /// The loss of one timestep of set `s`, with track queries from an earlier frame when
+    /// sampled.
+    fn sample_loss(&mut self, s: usize, index: usize, rng: &mut ChaCha8Rng) -> Result<LossTerms> {
+        let set = &mut self.sets[s];
+        let sample_cameras = set.draw_sample_cameras(&self.model, &self.config.augment, rng)?;
         let tq = self.config.track_queries.clone();
         let d = self.model.config().d_model;
         let previous = if index > 0 && rng.random::<f64>() < tq.probability {
             let gap = rng.random_range(1..=tq.max_frame_gap.min(index).max(1));
-            Some(self.dataset.split(Split::Train)[index - gap].clone())
+            Some(set.train_frames()[index - gap].clone())
         } else {
             None
         };
-        let current = self.dataset.split(Split::Train)[index].clone();
+        let current = set.train_frames()[index].clone();
         let previous_images = match &previous {
-            Some(frame) => Some(self.frame_images(frame.frame)?),
+            Some(frame) => Some(set.frame_images(&self.model, frame.frame)?),
             None => None,
         };
-        let current_images = self.frame_images(current.frame)?;
+        let current_images = set.frame_images(&self.model, current.frame)?;
         let (cache, cameras, seen) = match &sample_cameras {
             Some(s) => (&s.cache, s.indices.clone(), Some(&s.positions)),
-            None => (&self.cache, self.cameras.clone(), None),
+            None => (&set.cache, set.cameras.clone(), None),
         };
         let kept = |images: Tensor| match seen {
             Some(positions) => images.index_select(0, positions),
@@ -229,7 +153,7 @@ impl Trainer {
                 let output = tch::no_grad(|| self.model.forward(&images, cache, &empty, false))?;
                 sample_track_queries(
                     &output,
-                    &self.targets(frame, &cameras),
+                    &set.targets(frame, &cameras),
                     &self.config.matcher,
                     &tq,
                     rng,
@@ -242,7 +166,7 @@ impl Trainer {
         };
         let images = self.config.augment.apply(&kept(current_images), rng)?;
         let output = self.model.forward(&images, cache, &sampled.queries, true)?;
-        let targets = self.targets(&current, &cameras);
+        let targets = set.targets(&current, &cameras);
         let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
         let target_tensor = Tensor::from_slice(&target_rows)
             .view([targets.len() as i64, 4])
@@ -262,7 +186,7 @@ impl Trainer {
             ce += c;
             l1 += l;
         }
-        let (heatmap, offset, size) = match (&output.dense, &self.grid) {
+        let (heatmap, offset, size) = match (&output.dense, &set.grid) {
             (Some(maps), Some(grid)) => {
                 let cylinders: Vec<[f64; 4]> = targets.iter().map(|t| t.1).collect();
                 dense_loss(
@@ -286,9 +210,9 @@ impl Trainer {
     pub fn validate(&self, tracker: TrackerConfig, truth: &BevTruth) -> Result<(f64, f64)> {
         let run = OfflineRun {
             model: &self.model,
-            dataset: &self.dataset,
+            dataset: &self.sets[0].dataset,
             split: truth.split(),
-            cameras: self.cameras.clone(),
+            cameras: self.sets[0].cameras.clone(),
             config: tracker,
             progress: false,
         };
@@ -349,7 +273,13 @@ impl Trainer {
             .stop_at
             .unwrap_or(self.config.steps)
             .min(self.config.steps);
-        let num_frames = self.dataset.split(Split::Train).len();
+        // Every training frame of every set, as (set, index in its training split).
+        let frames: Vec<(usize, usize)> = self
+            .sets
+            .iter()
+            .enumerate()
+            .flat_map(|(s, set)| (0..set.train_frames().len()).map(move |i| (s, i)))
+            .collect();
         let mut log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
@@ -376,9 +306,11 @@ impl Trainer {
             );
             optimizer.zero_grad();
             let mut sums: HashMap<&'static str, f64> = HashMap::new();
+            let mut sets_drawn = Vec::new();
             for _ in 0..self.config.batch {
-                let index = rng.random_range(0..num_frames);
-                let terms = self.sample_loss(index, &mut rng)?;
+                let (set, index) = frames[rng.random_range(0..frames.len())];
+                sets_drawn.push(set);
+                let terms = self.sample_loss(set, index, &mut rng)?;
                 let total = terms.total(&self.config.loss) / self.config.batch as f64;
                 total.backward();
                 *sums.entry("loss").or_default() += total.double_value(&[]);
@@ -392,6 +324,7 @@ impl Trainer {
             let record = serde_json::json!({
                 "step": state.step, "losses": sums, "lr": learning_rates,
                 "grad_norm": grad_norm, "elapsed_s": started.elapsed().as_secs_f64(),
+                "sets": sets_drawn,
             });
             writeln!(log, "{record}")?;
             bar.set_message(format!("loss {:.3}", sums["loss"]));
@@ -399,7 +332,7 @@ impl Trainer {
             if state.step.is_multiple_of(self.config.validate_every)
                 || state.step == self.config.steps
             {
-                let truth = BevTruth::new(&self.dataset, self.validation_split());
+                let truth = BevTruth::new(&self.sets[0].dataset, self.validation_split());
                 let (idf1, mota) = self.validate(state.tracker, &truth)?;
                 let validation = Validation {
                     step: state.step,
@@ -435,7 +368,7 @@ impl Trainer {
     /// stores that in the checkpoint.
     pub fn choose_det_thresh(&self, path: &Path) -> Result<TrackerConfig> {
         load_exact(&self.model, path)?;
-        let truth = BevTruth::new(&self.dataset, self.validation_split());
+        let truth = BevTruth::new(&self.sets[0].dataset, self.validation_split());
         let base = self.config.tracker();
         let candidates = self
             .config
