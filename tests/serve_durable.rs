@@ -1,7 +1,8 @@
 //! Durable sessions on the real binary: a server killed (SIGKILL) mid-sequence and started
 //! again on its `state_dir`, and a session snapshot moved to a second server, both go on
 //! with tracks equal to those of an uninterrupted run; bad snapshots are refused with 422 and
-//! create nothing; a session's file goes when the session does.
+//! create nothing; a session's file goes when the session does; a timestep whose state cannot
+//! be saved is refused (500 `state_not_saved`) and leaves the session as it was.
 mod serve_support;
 
 use mcmot::serve::persist::snapshot::{self as snapshot_format, ModelIdentity};
@@ -256,4 +257,52 @@ fn a_session_file_goes_when_its_session_expires() {
     }
     let (status, _) = get_json(&client, &format!("{}/v1/sessions/{session}", server.url));
     assert_eq!(status, 404);
+}
+
+#[test]
+fn a_timestep_whose_state_cannot_be_saved_is_refused_and_changes_nothing() {
+    let fixture = Fixture::new();
+    let expected = uninterrupted(&fixture);
+    let state_dir = fixture.dir.path().join("state");
+    let server = fixture.serve(&[("state_dir", state_dir.to_str().unwrap())]);
+    let client = client();
+    let session = open_session(&client, &server.url, &inline_session(&fixture.dataset()));
+    let mut answers = post_steps(&client, &server.url, &session, &fixture, 0..SPLIT);
+
+    // The state directory becomes a plain file: no save can succeed.
+    std::fs::remove_dir_all(&state_dir).unwrap();
+    std::fs::write(&state_dir, b"in the way").unwrap();
+    let dataset = fixture.dataset();
+    let frame = dataset.frames[SPLIT].frame;
+    let response = post_frame(
+        &client,
+        &server.url,
+        &session,
+        form(&frame.to_string(), &frame_images(&dataset, frame)),
+    );
+    let status = response.status().as_u16();
+    let body: Value = response.json().unwrap();
+    assert_eq!(status, 500, "{body}");
+    assert_eq!(error_of(&body).0, "state_not_saved", "{body}");
+    Spec::load().check_json("POST", "/v1/sessions/{id}/frames", status, &body);
+    let (_, info) = get_json(&client, &format!("{}/v1/sessions/{session}", server.url));
+    assert_eq!(
+        info["frames_processed"].as_u64(),
+        Some(SPLIT as u64),
+        "{info}"
+    );
+    assert_eq!(info["last_timestep"], expected[SPLIT - 1]["timestep"]);
+
+    // Once it can be saved again, the same timestep answers what it would have answered.
+    std::fs::remove_file(&state_dir).unwrap();
+    std::fs::create_dir(&state_dir).unwrap();
+    answers.extend(post_steps(
+        &client,
+        &server.url,
+        &session,
+        &fixture,
+        SPLIT..STEPS,
+    ));
+    assert_eq!(answers, expected);
+    assert_eq!(session_files(&state_dir), [format!("{session}.session")]);
 }
