@@ -526,6 +526,10 @@ components:
           maxItems: 3
           items: { $ref: '#/components/schemas/Real' }
         units:
+          description: |
+            The units of `tvec`. A camera that these units put below 0.3 m or above 100 m over
+            the ground is refused (422 `invalid_calibration`, field `cameras[i].units`): its
+            translation is in other units.
           type: string
           enum: [m, cm, mm]
           default: m

@@ -662,6 +662,19 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         "invalid_field",
         Some("cameras[0].units"),
     );
+    // Centimetres sent as metres: the camera would stand 100 times too high.
+    let request = suite.sessions().json(&with_camera(&inline, |c| {
+        let tvec: Vec<f64> = serde_json::from_value(c["tvec"].clone()).unwrap();
+        c["tvec"] = json!(tvec.iter().map(|v| v * 100.0).collect::<Vec<_>>());
+    }));
+    suite.case(
+        "a translation in other units than `units`",
+        CREATE_OP,
+        request,
+        422,
+        "invalid_calibration",
+        Some("cameras[0].units"),
+    );
     let mut twice = inline.clone();
     twice["cameras"][1]["id"] = twice["cameras"][0]["id"].clone();
     let request = suite.sessions().json(&twice);

@@ -110,6 +110,15 @@ impl LengthUnit {
             LengthUnit::Millimetres => 0.001,
         }
     }
+
+    /// As the API spells it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            LengthUnit::Metres => "m",
+            LengthUnit::Centimetres => "cm",
+            LengthUnit::Millimetres => "mm",
+        }
+    }
 }
 
 impl InlineCamera {

@@ -1,10 +1,11 @@
 //! A `POST /v1/sessions` body → the session's cameras (metres) and ground area, with every
 //! rejection naming the field at fault.
-use super::api::{CreateSession, InlineCamera};
+use super::api::{CreateSession, InlineCamera, LengthUnit};
 use super::config::ServeConfig;
 use super::error::ApiError;
 use super::frames_api::RESERVED_PARTS;
 use super::scenes::SceneCatalog;
+use crate::dataset::scene_check::CAMERA_HEIGHTS_M;
 use crate::dataset::Area;
 use crate::geometry::{Camera, GeometryError};
 use nalgebra::{Matrix3, Vector3};
@@ -130,6 +131,7 @@ pub fn resolve(
                 }
                 check_ranges(camera, index, limits)?;
                 let built = build_camera(camera).map_err(|e| calibration_error(index, &e))?;
+                check_height(&built, camera.units, index)?;
                 cameras.push(if request.left_handed_world {
                     built.in_left_handed_world()
                 } else {
@@ -200,6 +202,24 @@ fn check_ranges(camera: &InlineCamera, index: usize, limits: &ServeConfig) -> Re
         );
     }
     Ok(())
+}
+
+/// The camera stands where a camera does (`CAMERA_HEIGHTS_M`): a translation in other units
+/// than `units` puts it 100 times too high or too low, and the tracker would find no one.
+fn check_height(camera: &Camera, units: LengthUnit, index: usize) -> Result<(), ApiError> {
+    let height = camera.center().z.abs();
+    if CAMERA_HEIGHTS_M.contains(&height) {
+        return Ok(());
+    }
+    Err(ApiError::invalid(
+        "invalid_calibration",
+        format!("cameras[{index}].units"),
+        format!(
+            "with tvec in {} the camera stands {height:.3} m above the ground, outside \
+             {CAMERA_HEIGHTS_M:?} m: tvec is in other units (set `units` to m, cm or mm)",
+            units.symbol()
+        ),
+    ))
 }
 
 fn build_camera(camera: &InlineCamera) -> Result<Camera, GeometryError> {
