@@ -7,7 +7,8 @@
 #   scripts/eval_suite.sh [BIN] [MODEL] [OUT] [FRAMES]
 # FRAMES defaults to 100. TRACKER (default sort-heatmap, configs/serve.toml's), WIDTH x HEIGHT
 # (default 480x270, the bundled model's image size) and SCENARIOS (keys, e.g. "clean jpeg75")
-# may be set in the environment. A scenario whose OUT/eval/<key>.json exists is not rerun:
+# may be set in the environment, and SEED_OFFSET (default 0), added to every synth and perturb
+# seed, draws a second set of held-out sequences of the same kinds (e.g. 1000). A scenario whose OUT/eval/<key>.json exists is not rerun:
 # use a fresh OUT for a full run.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
@@ -17,12 +18,14 @@ FRAMES=${4:-100}
 TRACKER=${TRACKER:-sort-heatmap}
 WIDTH=${WIDTH:-480}
 HEIGHT=${HEIGHT:-270}
+SEED_OFFSET=${SEED_OFFSET:-0}
 PY=python3
 [ -x .venv/bin/python ] && PY=.venv/bin/python
 WILDTRACK="--scene configs/scenes/wildtrack.toml"
 MULTIVIEWX="--scene configs/scenes/multiviewx.toml"
-# A rig of its own seed (no training data uses --random-rig 20150): 5 cameras, 20 m x 14 m.
-RANDOM_RIG="--random-rig 20150 --rig-cameras 5 --rig-area 20x14"
+# A rig of its own seed (no training data uses --random-rig 20150 or its offsets): 5 cameras,
+# 20 m x 14 m.
+RANDOM_RIG="--random-rig $((20150 + SEED_OFFSET)) --rig-cameras 5 --rig-area 20x14"
 
 # key | label | scene (`mcmot synth` options) | people | synth seed | perturb seed |
 # `mcmot perturb` options ("" for none)
@@ -49,6 +52,8 @@ mkdir -p "$OUT/data" "$OUT/pred" "$OUT/eval"
 start_all=$(date +%s)
 for spec in "${ALL_SCENARIOS[@]}"; do
     IFS='|' read -r key label scene people seed pseed options <<< "$spec"
+    seed=$((seed + SEED_OFFSET))
+    [ "$pseed" = 0 ] || pseed=$((pseed + SEED_OFFSET))
     printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$key" "$label" "$people" "$seed" "$pseed" "$options" \
         >> "$OUT/scenarios.tsv"
     if [ -n "${SCENARIOS:-}" ] && [[ " $SCENARIOS " != *" $key "* ]]; then continue; fi
