@@ -68,7 +68,7 @@ test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(TORCHVISIO
 demo: build
 	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
 
-# Retrains the bundled model from scratch with its three-stage recipe and tunes it (about 2 h 20 min on 2 idle cores, not yet timed end to end).
+# Retrains the bundled model from scratch with its four-stage recipe and tunes it (about 3 h on 2 idle cores by the stages' rates, not yet timed end to end).
 train-default: build
 	bash scripts/train_default.sh $(BIN) out/train-default
 

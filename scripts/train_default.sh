@@ -2,18 +2,24 @@
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
 # recipe, tunes the served tracker's thresholds on the held-back frames into
 # models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
-# Three stages: the 240x135 recipe from scratch (5000 steps, about 65 minutes on 2 idle CPU
+# Four stages: the 240x135 recipe from scratch (5000 steps, about 65 minutes on 2 idle CPU
 # cores), that checkpoint fine-tuned at the frames' full 480x270 (1500 steps, about 43
 # minutes), then fine-tuned again with per-camera image augmentation (800 steps, about 25
-# minutes at 2 idle cores' rates; not yet timed end to end): about 2 h 20 min in all.
+# minutes), then fine-tuned on the training data together with domain-randomized renders from
+# eight random camera rigs and from WILDTRACK's rig with crowds of up to 40 people (1200 steps,
+# about 42 minutes; stage 4): about 3 h in all by the stages' rates, not yet timed end
+# to end.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
 RECIPE=${RECIPE:-configs/train/synth-small.toml}
-# An empty FINETUNE serves stage 1's checkpoint (as for the ablations of docs/experiments.md).
+# An empty stage is skipped: FINETUNE= AUGMENT= LAYOUTS= serves stage 1's checkpoint (as for the
+# ablations of docs/experiments.md).
 FINETUNE=${FINETUNE-configs/train/synth-small-480-finetune.toml}
-# An empty AUGMENT serves stage 2's checkpoint (the model before augmentation).
+# AUGMENT= LAYOUTS= serves stage 2's checkpoint (the model before augmentation).
 AUGMENT=${AUGMENT-configs/train/synth-small-480-augment.toml}
+# LAYOUTS= serves stage 3's checkpoint (the model trained on WILDTRACK's rig only).
+LAYOUTS=${LAYOUTS-configs/train/synth-small-480-layouts.toml}
 MODEL_OUT=${MODEL_OUT:-models/default.safetensors}
 mkdir -p "$OUT"
 
@@ -32,6 +38,41 @@ for SEED in 101 102 103; do
             --seed "$SEED"
     fi
 done
+# Stage 4's extra training data: eight random rigs (3 to 8 cameras around areas of random size;
+# seeds no suite scenario uses) and WILDTRACK's rig with 20 to 40 people, every one with
+# `--randomize all`. None is MultiviewX's geometry: that is the suite's held-out layout.
+RIG_PEOPLE=(15 25 40 20 30 35 20 28)
+LAYOUT_DATA=()
+for i in 0 1 2 3 4 5 6 7; do
+    SEED=$((3001 + i))
+    LAYOUT_DATA+=(--extra-data "$OUT/layouts/rig-$SEED")
+    [ -d "$OUT/layouts/rig-$SEED" ] && continue
+    echo "== 1c. stage 4 data: random rig $SEED, 150 frames, ${RIG_PEOPLE[$i]} people"
+    "$BIN" synth --random-rig "$SEED" --out "$OUT/layouts/rig-$SEED" --frames 150 --seed "$SEED" \
+        --people "${RIG_PEOPLE[$i]}" --randomize all --backdrop-every 50
+done
+for SPEC in 3101:400:35 3102:300:40 3103:300:20; do
+    IFS=: read -r SEED FRAMES PEOPLE <<< "$SPEC"
+    LAYOUT_DATA+=(--extra-data "$OUT/layouts/wt-$SEED")
+    [ -d "$OUT/layouts/wt-$SEED" ] && continue
+    echo "== 1c. stage 4 data: WILDTRACK's rig, seed $SEED, $FRAMES frames, $PEOPLE people"
+    "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/layouts/wt-$SEED" \
+        --frames "$FRAMES" --seed "$SEED" --people "$PEOPLE" --randomize all --backdrop-every 50
+done
+# Harder validation sequences for the last tuning step: a crowd (seed 104, 35 people), and
+# seeds 102 and 103 under per-camera colour casts (with gamma, noise and blur on 102).
+if [ ! -d "$OUT/val-104-people35" ]; then
+    "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/val-104-people35" --frames 100 \
+        --seed 104 --people 35
+fi
+if [ ! -d "$OUT/val-102-combined" ]; then
+    "$BIN" perturb --data "$OUT/val-102" --out "$OUT/val-102-combined" --seed 1021 \
+        --channel-gain 0.7,1.3 --gamma 0.7,1.4 --noise 6 --blur 1.0
+fi
+if [ ! -d "$OUT/val-103-cast30" ]; then
+    "$BIN" perturb --data "$OUT/val-103" --out "$OUT/val-103-cast30" --seed 1031 \
+        --channel-gain 0.7,1.3
+fi
 if [ ! -d "$OUT/test" ]; then
     echo "== 2. held-out test sequence: seed 2, 100 frames -> $OUT/test"
     "$BIN" synth --scene configs/scenes/wildtrack.toml --out "$OUT/test" --frames 100 --seed 2
@@ -56,6 +97,14 @@ if [ -n "$AUGMENT" ]; then
     "$BIN" train --config "$AUGMENT" --data "$OUT/train" --out "$OUT/augment" "${START[@]}"
     CHECKPOINT="$OUT/augment/best.safetensors"
 fi
+if [ -n "$LAYOUTS" ]; then
+    echo "== 3d. fine-tuning $CHECKPOINT on many layouts, $LAYOUTS -> $OUT/layouts-run"
+    START=(--init "$CHECKPOINT")
+    [ -f "$OUT/layouts-run/state.json" ] && START=(--resume)
+    "$BIN" train --config "$LAYOUTS" --data "$OUT/train" "${LAYOUT_DATA[@]}" \
+        --out "$OUT/layouts-run" "${START[@]}"
+    CHECKPOINT="$OUT/layouts-run/best.safetensors"
+fi
 
 # The served association (configs/serve.toml) gets its thresholds, patience, the cap on SORT's
 # Mahalanobis gate and the weight and gate of the looks (colours) tuned on the training data's
@@ -75,6 +124,16 @@ echo "== 4b. re-identification by look on top of it, on the held-back frames and
     --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
     --tracker "$SERVE_TRACKER" --candidates "$DET_THRESH" \
     --reid-patience-candidates 0,5,10,15,20 --reid-gate-candidates 0.1,0.15,0.2,0.25
+# Colour casts make the looks less alike across cameras, so gates tuned on clean frames alone
+# merge different people: the thresholds and gates once more, over clean, crowded and cast
+# validation sequences (the other knobs keep what 4 and 4b chose).
+echo "== 4c. thresholds and gates on the held-back frames and six validation sequences"
+"$BIN" tune --model "$MODEL_OUT" --data "$OUT/train" --split test \
+    --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+    --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
+    --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.5,0.6 \
+    --track-candidates 0.1,0.2 --match-dist-candidates 3,4 --look-gate-candidates 0.25,0.5 \
+    --reid-gate-candidates 0.1,0.15
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
