@@ -2,17 +2,18 @@
 //! its tests stream a synthetic dataset and must get the tracks `mcmot replay` got, send their
 //! bearer token to a second server with `auth_tokens`, and `mypy --strict` passes on the
 //! package and its tests.
+mod serve_support;
+
 use mcmot::dataset::Dataset;
 use mcmot::serve::api::CreateSession;
-use std::io::{BufRead, BufReader};
+use serve_support::Server;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
 const SCENE: &str = "synth-trio";
 /// The auth server's two tokens, comma-separated as MCMOT_SERVE_AUTH_TOKENS takes them.
 const AUTH_TOKENS: &str = "client-test-token-a,client-test-token-b";
-const LISTENING_PREFIX: &str = "mcmot serve listening on ";
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -62,47 +63,20 @@ fn python() -> Command {
     command
 }
 
-/// `mcmot serve` on 127.0.0.1 with a free port, the bundled model and its stored tracker.
-struct Server {
-    child: Child,
-    url: String,
-}
-
-impl Server {
-    /// `auth_tokens`: the MCMOT_SERVE_AUTH_TOKENS value; empty is auth off.
-    fn start(scenes: &Path, auth_tokens: &str) -> Self {
-        let mut child = Command::new(BIN)
-            .args(["serve", "--config", "configs/serve.toml"])
-            .args(["--model", "models/default.safetensors"])
-            .args(["--listen", "127.0.0.1:0"])
-            .current_dir(repo())
-            .env("MCMOT_THREADS", "1")
-            .env("MCMOT_SERVE_SCENES_DIR", scenes)
-            .env("MCMOT_SERVE_AUTH_TOKENS", auth_tokens)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let url = line
-            .trim()
-            .strip_prefix(LISTENING_PREFIX)
-            .unwrap_or_else(|| panic!("mcmot serve did not start (said {line:?})"))
-            .to_owned();
-        assert!(url.starts_with("http://127.0.0.1:"), "{url}");
-        Self { child, url }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+/// `mcmot serve` on 127.0.0.1 with a free port, the bundled model and its stored tracker;
+/// `auth_tokens`: the MCMOT_SERVE_AUTH_TOKENS value, empty for auth off.
+fn serve(scenes: &Path, auth_tokens: &str) -> Server {
+    let mut command = Command::new(BIN);
+    command
+        .args(["serve", "--config", "configs/serve.toml"])
+        .args(["--model", "models/default.safetensors"])
+        .args(["--listen", "127.0.0.1:0"])
+        .current_dir(repo())
+        .env("MCMOT_THREADS", "1")
+        .env("MCMOT_SERVE_SCENES_DIR", scenes)
+        .env("MCMOT_SERVE_AUTH_TOKENS", auth_tokens)
+        .env("RUST_LOG", "warn");
+    Server::spawn(command)
 }
 
 #[test]
@@ -141,8 +115,8 @@ fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
     )
     .unwrap();
 
-    let server = Server::start(&scenes, "");
-    let auth_server = Server::start(&scenes, AUTH_TOKENS);
+    let server = serve(&scenes, "");
+    let auth_server = serve(&scenes, AUTH_TOKENS);
     let replayed = dir.path().join("replayed");
     mcmot(&[
         "replay",

@@ -1,11 +1,12 @@
 //! A newcomer's two ways to track, with no flags at all: `mcmot track` on a sequence and the
 //! bundled service (`configs/serve.toml`, the bundled model) replaying it write the same files.
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 mod common;
+mod serve_support;
 
 use common::{files_under, repo};
+use serve_support::Server;
 
 const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
 
@@ -42,7 +43,8 @@ fn track_with_no_flags_writes_what_the_bundled_service_answers() {
         "C1,C4,C6",
     ]);
     // The bundled service exactly as `make demo` starts it, on a free port.
-    let mut server = Command::new(BIN)
+    let mut command = Command::new(BIN);
+    command
         .args([
             "serve",
             "--config",
@@ -52,19 +54,9 @@ fn track_with_no_flags_writes_what_the_bundled_service_answers() {
         ])
         .current_dir(repo())
         .env("MCMOT_THREADS", "1")
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("mcmot serve listening on ")
-        .unwrap_or_else(|| panic!("mcmot serve did not start: {line:?}"))
-        .to_owned();
+        .env("RUST_LOG", "warn");
+    let server = Server::spawn(command);
+    let url = server.url.clone();
     let (replayed, tracked) = (dir.path().join("replayed"), dir.path().join("tracked"));
     let replay = Command::new(BIN)
         .args([
@@ -73,8 +65,7 @@ fn track_with_no_flags_writes_what_the_bundled_service_answers() {
         .arg(&replayed)
         .output()
         .unwrap();
-    server.kill().unwrap();
-    server.wait().unwrap();
+    drop(server);
     assert!(
         replay.status.success(),
         "{}",

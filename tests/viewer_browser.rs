@@ -8,7 +8,9 @@ use base64::Engine;
 use reqwest::blocking::{Client, Response};
 use reqwest::header::{HeaderMap, HeaderValue, AUTHORIZATION};
 use serde_json::{json, Value};
-use serve_support::{error_of, form, frame_images, inline_session, path, repo, run_ok, BIN};
+use serve_support::{
+    error_of, form, frame_images, inline_session, path, repo, run_ok, Server, BIN,
+};
 use std::collections::{BTreeSet, HashMap};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -21,50 +23,22 @@ const CAMERAS: &str = "C1,C3,C5";
 /// Timesteps answered before the page connects (its first event is their state), and after.
 const BEFORE: u32 = 3;
 const AFTER: u32 = 5;
-const LISTENING_PREFIX: &str = "mcmot serve listening on ";
-
 /// `mcmot serve` on the bundled model with its stored tracker, port 0, these settings.
-struct Server {
-    child: Child,
-    url: String,
-}
-
-impl Server {
-    fn start(settings: &[(&str, &str)]) -> Self {
-        let mut command = Command::new(BIN);
-        command
-            .args(["serve", "--config"])
-            .arg(repo().join("configs/serve.toml"))
-            .arg("--model")
-            .arg(repo().join("models/default.safetensors"))
-            .args(["--listen", "127.0.0.1:0"])
-            .current_dir(repo())
-            .env("MCMOT_THREADS", "1")
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit());
-        for (key, value) in settings {
-            command.env(format!("MCMOT_SERVE_{}", key.to_uppercase()), value);
-        }
-        let mut child = command.spawn().unwrap();
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let url = line
-            .trim()
-            .strip_prefix(LISTENING_PREFIX)
-            .unwrap_or_else(|| panic!("mcmot serve did not start (said {line:?})"))
-            .to_owned();
-        Self { child, url }
+fn serve(settings: &[(&str, &str)]) -> Server {
+    let mut command = Command::new(BIN);
+    command
+        .args(["serve", "--config"])
+        .arg(repo().join("configs/serve.toml"))
+        .arg("--model")
+        .arg(repo().join("models/default.safetensors"))
+        .args(["--listen", "127.0.0.1:0"])
+        .current_dir(repo())
+        .env("MCMOT_THREADS", "1")
+        .env("RUST_LOG", "warn");
+    for (key, value) in settings {
+        command.env(format!("MCMOT_SERVE_{}", key.to_uppercase()), value);
     }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+    Server::spawn(command)
 }
 
 /// A WILDTRACK-geometry sequence at the bundled model's size.
@@ -185,7 +159,7 @@ fn track_ids(tracks: &Value) -> BTreeSet<u64> {
 fn the_event_stream_needs_the_token_and_carries_frames_only_for_sessions_that_asked() {
     let dir = tempfile::tempdir().unwrap();
     let dataset = synth(dir.path(), BEFORE + AFTER, 6, CAMERAS);
-    let server = Server::start(&[
+    let server = serve(&[
         ("auth_tokens", "viewer-token,other-token"),
         ("viewer_frames", "true"),
     ]);
@@ -272,7 +246,7 @@ fn the_event_stream_needs_the_token_and_carries_frames_only_for_sessions_that_as
     }
 
     // A server that does not allow frames says so when a session asks.
-    let strict = Server::start(&[]);
+    let strict = serve(&[]);
     let response = client_with(None)
         .post(format!("{}/v1/sessions", strict.url))
         .json(&with_frames(&dataset))
@@ -459,7 +433,7 @@ fn watch_in_browser(
     steps: u32,
     screenshot: &Path,
 ) -> (String, Vec<Value>) {
-    let server = Server::start(&[("auth_tokens", "viewer-token"), ("viewer_frames", "true")]);
+    let server = serve(&[("auth_tokens", "viewer-token"), ("viewer_frames", "true")]);
     let url = server.url.as_str();
     let client = client_with(Some("viewer-token"));
     let session = open_session(&client, url, &with_frames(dataset));

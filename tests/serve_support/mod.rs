@@ -142,13 +142,21 @@ impl Server {
             .env("MCMOT_SERVE_DET_THRESH", THRESHOLD)
             .env("MCMOT_SERVE_TRACK_THRESH", THRESHOLD)
             .env("MCMOT_SERVE_REID_THRESH", THRESHOLD)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit());
+            .env("RUST_LOG", "warn");
         for (key, value) in settings {
             command.env(format!("MCMOT_SERVE_{}", key.to_uppercase()), value);
         }
-        let mut child = command.spawn().unwrap();
+        Self::spawn(command)
+    }
+
+    /// Starts `command`, an `mcmot serve` on 127.0.0.1 port 0, and waits for the address it
+    /// listens on; the server is killed when this is dropped.
+    pub fn spawn(mut command: Command) -> Self {
+        let mut child = command
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap();
         let mut line = String::new();
         BufReader::new(child.stdout.take().unwrap())
             .read_line(&mut line)
