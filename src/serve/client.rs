@@ -48,10 +48,11 @@ impl ApiClient {
     pub fn new(base: &str, token: Option<&str>) -> Result<Self> {
         let mut headers = HeaderMap::new();
         if let Some(token) = token {
+            if token.trim().is_empty() {
+                bail!("--token: must not be empty");
+            }
             let mut value = HeaderValue::from_str(&format!("Bearer {token}"))
-                .ok()
-                .filter(|_| !token.trim().is_empty())
-                .context("--token: must be non-empty printable ASCII")?;
+                .context("--token: must be printable ASCII")?;
             value.set_sensitive(true);
             headers.insert(AUTHORIZATION, value);
         }
