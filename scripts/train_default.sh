@@ -134,6 +134,18 @@ echo "== 4c. thresholds and gates on the held-back frames and six validation seq
     --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.5,0.6 \
     --track-candidates 0.1,0.2 --match-dist-candidates 3,4 --look-gate-candidates 0.25,0.5 \
     --reid-gate-candidates 0.1,0.15
+# SORT's filter trusted the heatmap's positions too much (detection noise 0.15 m): a person's
+# peak jumps a metre or more near the area's edge and where few cameras see them, the gate
+# misses it and a new id starts. Its noises and gate, the edge margin (weak detections there
+# are people walking out, whom nobody annotates), and the gates they interact with, once more
+# over the same sequences.
+echo "== 4d. the Kalman filter's noises, the edge margin and the gates on the same sequences"
+"$BIN" tune --model "$MODEL_OUT" --data "$OUT/train" --split test \
+    --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+    --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
+    --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.5,0.6 \
+    --match-dist-candidates 2,3 --measure-std-candidates 0.4,0.6 --accel-std-candidates 0.5,1 \
+    --edge-margin-candidates 0,0.5 --look-gate-candidates 0.35,0.45 --reid-gate-candidates 0.1,0.15
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \

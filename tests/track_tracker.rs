@@ -315,6 +315,65 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
 }
 
 #[test]
+fn sort_reports_the_detection_it_took_not_the_filters_smoothed_position() {
+    // A walker turns: a filter that trusts its detections little would still be heading on.
+    let mut sort = SortTracker::new(
+        SortConfig {
+            measure_std: 0.6,
+            ..sort_config()
+        },
+        None,
+    );
+    let path = [(0.0, 0.0), (0.7, 0.0), (1.4, 0.0), (2.1, 0.0), (2.1, 0.7)];
+    for &(x, y) in &path {
+        sort.update(&[det(0.9, x, y)]).unwrap();
+    }
+    let track = sort.tracks().next().unwrap();
+    assert_eq!((track.cylinder.x, track.cylinder.y), (2.1, 0.7));
+}
+
+#[test]
+fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
+    // A walker leaves a 10 x 10 m area through x = 10, fading as the model stops seeing
+    // an annotated person; another fades the same way in the middle.
+    let area = [0.0, 10.0, 0.0, 10.0];
+    let run = |edge_margin: f64| -> Vec<Vec<u64>> {
+        let config = SortConfig {
+            det_thresh: 0.5,
+            track_thresh: 0.2,
+            min_hits: 1,
+            edge_margin,
+            ..sort_config()
+        };
+        let mut sort = SortTracker::new(config, None);
+        (0..4)
+            .map(|step| {
+                let score = if step < 2 { 0.9 } else { 0.3 };
+                let x = 8.8 + 0.3 * step as f64;
+                let dets = [det(score, x, 5.0), det(score, 5.0, 2.0 + 0.3 * step as f64)];
+                sort.update_in_area(&dets, area).unwrap();
+                let mut active: Vec<u64> = sort
+                    .tracks()
+                    .filter(|t| t.status == TrackStatus::Active)
+                    .map(|t| t.id)
+                    .collect();
+                active.sort();
+                active
+            })
+            .collect()
+    };
+    // Off: both follow their weak detections.
+    assert_eq!(run(0.0), vec![vec![1, 2]; 4]);
+    // Within 0.5 m of the edge (x > 9.5 from step 3) the weak detection is dropped; a strong
+    // one near the edge (step 1, x 9.1) and a weak one inside still count.
+    assert_eq!(run(0.5), vec![vec![1, 2], vec![1, 2], vec![1, 2], vec![2]]);
+    let mut bad = TrackerConfig::Sort(sort_config());
+    bad.set_knob("edge_margin", -1.0).unwrap();
+    let message = format!("{:#}", bad.validate().unwrap_err());
+    assert!(message.contains("edge_margin"), "{message}");
+}
+
+#[test]
 fn sort_with_min_hits_one_reports_a_track_at_its_first_detection() {
     let mut sort = sort_reporting_at_once();
     sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();

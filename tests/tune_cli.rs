@@ -1,5 +1,6 @@
 //! `mcmot tune`: tries each (detection threshold, track threshold, min_hits, patience, match
-//! distance, look weight, look gate, re-identification patience and gate) candidate on
+//! distance, Mahalanobis gate, Kalman noises, edge margin, look weight, look gate, re-identification
+//! patience and gate) candidate on
 //! validation frames, stores the best in the checkpoint (tensors and model config untouched),
 //! scores what `mcmot track` then does, averages over extra sequences, and rejects bad input.
 mod common;
@@ -28,9 +29,9 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// A row of the candidate table: the config's nine values, then IDF1 % and MOTA %.
+/// A row of the candidate table: the config's thirteen values, then IDF1 % and MOTA %.
 struct Row {
-    config: [f64; 9],
+    config: [f64; 13],
     idf1: f64,
     mota: f64,
 }
@@ -43,10 +44,10 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 11).then(|| Row {
-                config: [v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]],
-                idf1: v[9],
-                mota: v[10],
+            (v.len() == 15).then(|| Row {
+                config: v[..13].try_into().unwrap(),
+                idf1: v[13],
+                mota: v[14],
             })
         })
         .collect()
@@ -99,6 +100,14 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                 "1,3",
                 "--match-dist-candidates",
                 "1,1.5",
+                "--gate-chi2-candidates",
+                "9.21",
+                "--measure-std-candidates",
+                "0.15,0.5",
+                "--accel-std-candidates",
+                "1",
+                "--edge-margin-candidates",
+                "0.5",
                 "--look-weight-candidates",
                 "0,8",
                 "--look-gate-candidates",
@@ -120,20 +129,28 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             for min_hits in [1.0, 2.0] {
                 for patience in [1.0, 3.0] {
                     for match_dist in [1.0, 1.5] {
-                        for look_weight in [0.0, 8.0] {
-                            for look_gate in [0.35, 2.5] {
-                                for reid in [[0.0, 0.1], [0.0, 0.3], [4.0, 0.1], [4.0, 0.3]] {
-                                    grid.push([
-                                        det,
-                                        track,
-                                        min_hits,
-                                        patience,
-                                        match_dist,
-                                        look_weight,
-                                        look_gate,
-                                        reid[0],
-                                        reid[1],
-                                    ]);
+                        for measure_std in [0.15, 0.5] {
+                            for look_weight in [0.0, 8.0] {
+                                for look_gate in [0.35, 2.5] {
+                                    for [reid_patience, reid_gate] in
+                                        [[0.0, 0.1], [0.0, 0.3], [4.0, 0.1], [4.0, 0.3]]
+                                    {
+                                        grid.push([
+                                            det,
+                                            track,
+                                            min_hits,
+                                            patience,
+                                            match_dist,
+                                            9.21,
+                                            measure_std,
+                                            1.0,
+                                            0.5,
+                                            look_weight,
+                                            look_gate,
+                                            reid_patience,
+                                            reid_gate,
+                                        ]);
+                                    }
                                 }
                             }
                         }
@@ -164,6 +181,10 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             knob("min_hits"),
             knob("inactive_patience"),
             knob("match_dist"),
+            knob("gate_chi2"),
+            knob("measure_std"),
+            knob("accel_std"),
+            knob("edge_margin"),
             knob("look_weight"),
             knob("look_gate"),
             knob("reid_patience"),
@@ -221,6 +242,10 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         ("--track-candidates", "1.5", "track_thresh"),
         ("--min-hits-candidates", "0", "min_hits"),
         ("--match-dist-candidates", "0", "match_dist"),
+        ("--gate-chi2-candidates", "0", "gate_chi2"),
+        ("--measure-std-candidates", "0", "measure_std"),
+        ("--accel-std-candidates", "0", "accel_std"),
+        ("--edge-margin-candidates", "inf", "edge_margin"),
         ("--look-weight-candidates", "inf", "look_weight"),
         ("--look-gate-candidates", "0", "look_gate"),
         ("--reid-gate-candidates", "0", "reid_gate"),

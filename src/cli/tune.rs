@@ -45,10 +45,11 @@ pub struct TuneArgs {
     pub out: Option<PathBuf>,
 }
 
-/// The candidates of every axis of `track::tune::AXES`, one flag each, as the table names it.
+/// The candidates of every axis of `track::tune::AXES`, one flag each, as the table names it
+/// (boxed: a list per axis would make every command's arguments as large).
 #[derive(Debug, Clone)]
 pub struct GridArgs {
-    pub candidates: [Vec<f64>; AXES.len()],
+    pub candidates: Box<[Vec<f64>; AXES.len()]>,
 }
 
 /// `--candidates`' default: the detection threshold is always searched.
@@ -81,12 +82,12 @@ impl clap::Args for GridArgs {
 impl clap::FromArgMatches for GridArgs {
     fn from_arg_matches(matches: &clap::ArgMatches) -> Result<Self, clap::Error> {
         Ok(Self {
-            candidates: AXES.map(|axis| {
+            candidates: Box::new(AXES.map(|axis| {
                 matches
                     .get_many::<f64>(axis.flag)
                     .map(|values| values.copied().collect())
                     .unwrap_or_default()
-            }),
+            })),
         })
     }
 

@@ -199,10 +199,10 @@ impl OnlineTracker {
                     .iter()
                     .map(|query| query.detection())
                     .collect();
-                t.update(&detections)
+                t.update_in_area(&detections, self.codec.area)
             }
             // The heatmap's peaks only: this observation has no decoder output.
-            Association::SortHeatmap(t) => t.update(&observation.peaks),
+            Association::SortHeatmap(t) => t.update_in_area(&observation.peaks, self.codec.area),
         }
     }
 }

@@ -49,6 +49,10 @@ pub struct SortConfig {
     /// The filter's process noise (m/s²) and detection noise (m).
     pub accel_std: f64,
     pub measure_std: f64,
+    /// Weak detections closer than this to the ground area's edge (metres) continue no
+    /// track: there they are mostly people on their way out, whom nobody annotates
+    /// (0: off).
+    pub edge_margin: f64,
 }
 
 impl Default for SortConfig {
@@ -64,6 +68,7 @@ impl Default for SortConfig {
             dt: 0.5,
             accel_std: 1.0,
             measure_std: 0.15,
+            edge_margin: 0.0,
         }
     }
 }
@@ -75,6 +80,12 @@ impl SortConfig {
         check_distance("nms_dist", self.nms_dist)?;
         if self.min_hits == 0 {
             bail!("tracker field `min_hits`: must be at least 1");
+        }
+        if !(self.edge_margin.is_finite() && self.edge_margin >= 0.0) {
+            bail!(
+                "tracker field `edge_margin`: must be a non-negative distance in metres, got {}",
+                self.edge_margin
+            );
         }
         for (field, value) in [
             ("match_dist", self.match_dist),
@@ -105,6 +116,7 @@ impl SortConfig {
             ("dt", Knob::Number(&mut self.dt)),
             ("accel_std", Knob::Number(&mut self.accel_std)),
             ("measure_std", Knob::Number(&mut self.measure_std)),
+            ("edge_margin", Knob::Number(&mut self.edge_margin)),
         ]
     }
 }
@@ -316,6 +328,26 @@ impl SortTracker {
         assign(tracks, cols, cost)
     }
 
+    /// One step's detections of a ground area `[xmin, xmax, ymin, ymax]` (metres): the weak
+    /// ones within `edge_margin` of its edge are dropped, then `update`.
+    pub fn update_in_area(&mut self, detections: &[Detection], area: [f64; 4]) -> Result<()> {
+        let margin = self.config.edge_margin;
+        if margin <= 0.0 {
+            return self.update(detections);
+        }
+        let [xmin, xmax, ymin, ymax] = area;
+        let kept: Vec<Detection> = detections
+            .iter()
+            .filter(|d| {
+                let (x, y) = (d.cylinder.x, d.cylinder.y);
+                let inside_by = (x - xmin).min(xmax - x).min(y - ymin).min(ymax - y);
+                d.score > self.config.det_thresh || inside_by >= margin
+            })
+            .cloned()
+            .collect();
+        self.update(&kept)
+    }
+
     /// One step's detections: continues, re-identifies, starts and ends tracks.
     pub fn update(&mut self, detections: &[Detection]) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
@@ -425,13 +457,13 @@ impl SortTracker {
         self.take(t, d);
     }
 
-    /// Track `t` has taken detection `d`: the filter's position, the detection's size and
-    /// score; a tentative track counts a hit and gets its id on confirmation.
+    /// Track `t` has taken detection `d`: its cylinder and score (the filter predicts and
+    /// gates only: its smoothed position lags a walker's turns, which the camera boxes show);
+    /// a tentative track counts a hit and gets its id on confirmation.
     fn take(&mut self, t: usize, d: &Detection) {
         let min_hits = self.config.min_hits;
         let t = &mut self.tracks[t];
-        let (x, y) = t.filter.position();
-        t.track.cylinder = crate::geometry::Cylinder { x, y, ..d.cylinder };
+        t.track.cylinder = d.cylinder;
         t.track.score = d.score;
         t.track.status = TrackStatus::Active;
         t.track.inactive_steps = 0;

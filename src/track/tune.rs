@@ -19,7 +19,7 @@ pub struct Axis {
 }
 
 /// Every axis `tune` searches, in the order the grid nests them and its table prints them.
-pub const AXES: [Axis; 9] = [
+pub const AXES: [Axis; 13] = [
     Axis {
         knob: "det_thresh",
         flag: "candidates",
@@ -45,6 +45,27 @@ pub const AXES: [Axis; 9] = [
         knob: "match_dist",
         flag: "match-dist-candidates",
         help: "SORT kinds: association gates, metres from the predicted position.",
+    },
+    Axis {
+        knob: "gate_chi2",
+        flag: "gate-chi2-candidates",
+        help: "SORT kinds: Mahalanobis gates, squared (9.21: the 99 % quantile).",
+    },
+    Axis {
+        knob: "measure_std",
+        flag: "measure-std-candidates",
+        help: "SORT kinds: the Kalman filter's detection noise, metres.",
+    },
+    Axis {
+        knob: "accel_std",
+        flag: "accel-std-candidates",
+        help: "SORT kinds: the Kalman filter's process noise, m/s².",
+    },
+    Axis {
+        knob: "edge_margin",
+        flag: "edge-margin-candidates",
+        help: "SORT kinds: metres from the area's edge within which weak detections continue \
+               no track (0: off).",
     },
     Axis {
         knob: "look_weight",
