@@ -638,8 +638,12 @@ components:
           description: Never reused within a session.
         status:
           type: string
-          enum: [active, inactive]
-          description: Inactive tracks are kept for a few steps and may be revived under their id.
+          enum: [active, inactive, predicted]
+          description: >-
+            Active tracks were detected this step. Inactive ones were not; they are kept for a
+            few steps and may be revived under their id. Predicted ones were not detected either
+            but are still reported, at the tracker's prediction (the SORT trackers'
+            `report_coasting`).
         score: { type: number, minimum: 0, maximum: 1 }
         cylinder: { $ref: '#/components/schemas/Cylinder' }
         boxes:

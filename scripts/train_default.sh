@@ -146,6 +146,15 @@ echo "== 4d. the Kalman filter's noises, the edge margin and the gates on the sa
     --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.5,0.6 \
     --match-dist-candidates 2,3 --measure-std-candidates 0.4,0.6 --accel-std-candidates 0.5,1 \
     --edge-margin-candidates 0,0.5 --look-gate-candidates 0.35,0.45 --reid-gate-candidates 0.1,0.15
+# The heatmap misses a person for a step here and there, mostly where few cameras see them:
+# a confirmed track is still reported for a step or two at its prediction (status
+# `predicted`), on the same sequences.
+echo "== 4e. reporting coasting tracks at their prediction, on the same sequences"
+"$BIN" tune --model "$MODEL_OUT" --data "$OUT/train" --split test \
+    --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+    --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
+    --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.4,0.5,0.6 \
+    --report-coasting-candidates 0,1,2,3
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \

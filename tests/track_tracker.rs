@@ -374,6 +374,79 @@ fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
 }
 
 #[test]
+fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
+    // A walker at 1 m/s along x (0.5 m a step), in the middle of a 20 x 10 m area, whom the
+    // model misses from step 3 on; another stands near the edge at x 19.8 and is missed too.
+    let area = [0.0, 20.0, 0.0, 10.0];
+    let run = |report_coasting: u32| -> Vec<Vec<(u64, TrackStatus, f64)>> {
+        let config = SortConfig {
+            min_hits: 1,
+            inactive_patience: 3,
+            edge_margin: 0.5,
+            measure_std: 0.05,
+            report_coasting,
+            ..sort_config()
+        };
+        let mut sort = SortTracker::new(config, None);
+        (0..6)
+            .map(|step| {
+                let dets = if step < 3 {
+                    vec![det(0.9, 5.0 + 0.5 * step as f64, 5.0), det(0.9, 19.8, 2.0)]
+                } else {
+                    Vec::new()
+                };
+                sort.update_in_area(&dets, area).unwrap();
+                sort.tracks()
+                    .map(|t| (t.id, t.status, t.cylinder.x))
+                    .collect()
+            })
+            .collect()
+    };
+    let statuses = |steps: &[Vec<(u64, TrackStatus, f64)>], id: u64| -> Vec<Option<TrackStatus>> {
+        steps
+            .iter()
+            .map(|tracks| tracks.iter().find(|t| t.0 == id).map(|t| t.1))
+            .collect()
+    };
+    use TrackStatus::{Active, Inactive, Predicted};
+    // Off: a miss makes a track inactive, as before.
+    let off = run(0);
+    let coasting = [
+        Some(Active),
+        Some(Active),
+        Some(Active),
+        Some(Inactive),
+        Some(Inactive),
+    ];
+    assert_eq!(statuses(&off, 1)[..5], coasting);
+    // Two steps: reported at the filter's prediction, then inactive; never beyond the
+    // patience (the track is dropped after step 5's fourth miss would exceed it).
+    let two = run(2);
+    assert_eq!(
+        statuses(&two, 1),
+        [
+            Some(Active),
+            Some(Active),
+            Some(Active),
+            Some(Predicted),
+            Some(Predicted),
+            Some(Inactive)
+        ]
+    );
+    // The prediction walks on at the walker's pace: past the last detection at x 6.
+    let x3 = two[3].iter().find(|t| t.0 == 1).unwrap().2;
+    let x4 = two[4].iter().find(|t| t.0 == 1).unwrap().2;
+    assert!(x3 > 6.2 && x3 < 6.8 && x4 > x3 + 0.3, "{x3} {x4}");
+    // The one predicted within edge_margin of the area's edge is not reported.
+    assert_eq!(statuses(&two, 2)[3..5], [Some(Inactive), Some(Inactive)]);
+    // Rows of the track file are the reported tracks: detected or predicted.
+    assert!(Predicted.is_reported() && Active.is_reported() && !Inactive.is_reported());
+    let mut bad = TrackerConfig::Sort(sort_config());
+    let message = format!("{:#}", bad.set_knob("report_coasting", 0.5).unwrap_err());
+    assert!(message.contains("report_coasting"), "{message}");
+}
+
+#[test]
 fn sort_with_min_hits_one_reports_a_track_at_its_first_detection() {
     let mut sort = sort_reporting_at_once();
     sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();

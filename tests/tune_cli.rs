@@ -29,9 +29,9 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// A row of the candidate table: the config's thirteen values, then IDF1 % and MOTA %.
+/// A row of the candidate table: the config's fourteen values, then IDF1 % and MOTA %.
 struct Row {
-    config: [f64; 13],
+    config: [f64; 14],
     idf1: f64,
     mota: f64,
 }
@@ -44,10 +44,10 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 15).then(|| Row {
-                config: v[..13].try_into().unwrap(),
-                idf1: v[13],
-                mota: v[14],
+            (v.len() == 16).then(|| Row {
+                config: v[..14].try_into().unwrap(),
+                idf1: v[14],
+                mota: v[15],
             })
         })
         .collect()
@@ -108,6 +108,8 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                 "1",
                 "--edge-margin-candidates",
                 "0.5",
+                "--report-coasting-candidates",
+                "1",
                 "--look-weight-candidates",
                 "0,8",
                 "--look-gate-candidates",
@@ -145,6 +147,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                                             measure_std,
                                             1.0,
                                             0.5,
+                                            1.0,
                                             look_weight,
                                             look_gate,
                                             reid_patience,
@@ -185,6 +188,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
             knob("measure_std"),
             knob("accel_std"),
             knob("edge_margin"),
+            knob("report_coasting"),
             knob("look_weight"),
             knob("look_gate"),
             knob("reid_patience"),
@@ -246,6 +250,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         ("--measure-std-candidates", "0", "measure_std"),
         ("--accel-std-candidates", "0", "accel_std"),
         ("--edge-margin-candidates", "inf", "edge_margin"),
+        ("--report-coasting-candidates", "1.5", "report_coasting"),
         ("--look-weight-candidates", "inf", "look_weight"),
         ("--look-gate-candidates", "0", "look_gate"),
         ("--reid-gate-candidates", "0", "reid_gate"),

@@ -249,7 +249,7 @@ pub struct FrameAnswer {
     pub timings_ms: Timings,
 }
 
-/// `GET /v1/sessions/{id}/tracks`: the live tracks, active and inactive, as last answered.
+/// `GET /v1/sessions/{id}/tracks`: the live tracks, every status, as last answered.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrackState {
     pub session_id: String,

@@ -10,7 +10,9 @@
 //! track's: the colour distance adds to the cost and may gate the pair out. A track lost
 //! for longer than its prediction can be trusted (a person who walked out of the area, or
 //! stood hidden) may still be re-identified by its look alone, within `reid_patience` steps
-//! and as far as a person walks in that time.
+//! and as far as a person walks in that time. A confirmed track may also be reported for a
+//! step or two after a miss, at its prediction (`report_coasting`): the person is still there,
+//! the model missed them.
 use super::config::Knob;
 use super::kalman::GroundKalman;
 use super::tracker::{check_distance, check_probability};
@@ -53,6 +55,11 @@ pub struct SortConfig {
     /// track: there they are mostly people on their way out, whom nobody annotates
     /// (0: off).
     pub edge_margin: f64,
+    /// Steps a confirmed track that missed its detection is still reported, at its filter's
+    /// prediction and with status `predicted`, while that lies inside the area by
+    /// `edge_margin`: a person the model misses for a step or two is still there (0: only
+    /// detected tracks are reported).
+    pub report_coasting: u32,
 }
 
 impl Default for SortConfig {
@@ -69,6 +76,7 @@ impl Default for SortConfig {
             accel_std: 1.0,
             measure_std: 0.15,
             edge_margin: 0.0,
+            report_coasting: 0,
         }
     }
 }
@@ -117,6 +125,7 @@ impl SortConfig {
             ("accel_std", Knob::Number(&mut self.accel_std)),
             ("measure_std", Knob::Number(&mut self.measure_std)),
             ("edge_margin", Knob::Number(&mut self.edge_margin)),
+            ("report_coasting", Knob::Count(&mut self.report_coasting)),
         ]
     }
 }
@@ -199,6 +208,12 @@ pub struct SortTracker {
     looks: Option<LookConfig>,
     tracks: Vec<SortTrack>,
     next_id: u64,
+}
+
+/// How far `(x, y)` lies inside the ground area `[xmin, xmax, ymin, ymax]`, metres (negative
+/// outside).
+fn inside_by([xmin, xmax, ymin, ymax]: [f64; 4], x: f64, y: f64) -> f64 {
+    (x - xmin).min(xmax - x).min(y - ymin).min(ymax - y)
 }
 
 /// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
@@ -318,7 +333,8 @@ impl SortTracker {
             for (j, d) in detections.iter().enumerate() {
                 let Some(seen) = &d.look else { continue };
                 let colour = mine.distance(seen);
-                // The track's cylinder is where it was last seen: unseen tracks keep it.
+                // The track's cylinder is where it was last seen or, while its coasting was
+                // reported, last predicted: unseen tracks keep it.
                 let dist = track.track.cylinder.ground_distance(&d.cylinder);
                 if dist <= reach && colour <= looks.reid_gate {
                     cost[i * cols + j] = colour;
@@ -329,27 +345,30 @@ impl SortTracker {
     }
 
     /// One step's detections of a ground area `[xmin, xmax, ymin, ymax]` (metres): the weak
-    /// ones within `edge_margin` of its edge are dropped, then `update`.
+    /// ones within `edge_margin` of its edge are dropped, then `update`; tracks coast
+    /// reported (`report_coasting`) only while predicted that far inside it.
     pub fn update_in_area(&mut self, detections: &[Detection], area: [f64; 4]) -> Result<()> {
         let margin = self.config.edge_margin;
-        if margin <= 0.0 {
-            return self.update(detections);
-        }
-        let [xmin, xmax, ymin, ymax] = area;
         let kept: Vec<Detection> = detections
             .iter()
             .filter(|d| {
-                let (x, y) = (d.cylinder.x, d.cylinder.y);
-                let inside_by = (x - xmin).min(xmax - x).min(y - ymin).min(ymax - y);
-                d.score > self.config.det_thresh || inside_by >= margin
+                margin <= 0.0
+                    || d.score > self.config.det_thresh
+                    || inside_by(area, d.cylinder.x, d.cylinder.y) >= margin
             })
             .cloned()
             .collect();
-        self.update(&kept)
+        self.step(&kept, Some(area))
     }
 
     /// One step's detections: continues, re-identifies, starts and ends tracks.
     pub fn update(&mut self, detections: &[Detection]) -> Result<()> {
+        self.step(detections, None)
+    }
+
+    /// `update`, with coasting tracks reported only inside `area` (when given) by
+    /// `edge_margin`.
+    fn step(&mut self, detections: &[Detection], area: Option<[f64; 4]>) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
             .detections(detections)
             .into_iter()
@@ -389,7 +408,7 @@ impl SortTracker {
             // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
             let unseen: Vec<usize> = (0..self.tracks.len())
                 .filter(|&t| {
-                    !matched_track[t] && self.tracks[t].track.status == TrackStatus::Inactive
+                    !matched_track[t] && self.tracks[t].track.status != TrackStatus::Active
                 })
                 .collect();
             let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched_strong[d]).collect();
@@ -400,13 +419,24 @@ impl SortTracker {
                 self.revive(t, claims[c]);
             }
         }
-        for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
-            if !matched {
-                t.track.status = TrackStatus::Inactive;
-                t.track.inactive_steps += 1;
-            }
-        }
         let min_hits = self.config.min_hits;
+        let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
+        for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
+            if *matched {
+                continue;
+            }
+            t.track.inactive_steps += 1;
+            let (x, y) = t.filter.position();
+            let inside = area.is_none_or(|area| inside_by(area, x, y) >= margin);
+            t.track.status =
+                if t.hits >= min_hits && t.track.inactive_steps <= report.min(patience) && inside {
+                    t.track.cylinder.x = x;
+                    t.track.cylinder.y = y;
+                    TrackStatus::Predicted
+                } else {
+                    TrackStatus::Inactive
+                };
+        }
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
             t.track.inactive_steps <= patience.max(reid_patience) && !tentative_missed

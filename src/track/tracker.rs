@@ -81,8 +81,20 @@ pub(super) fn check_distance(field: &str, value: f64) -> Result<()> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TrackStatus {
+    /// Detected this step.
     Active,
+    /// Missed this step, kept for a few steps and possibly revived under its id.
     Inactive,
+    /// Missed this step but still reported, at the tracker's prediction (SORT's
+    /// `report_coasting`).
+    Predicted,
+}
+
+impl TrackStatus {
+    /// Whether the track is reported as present this step (detected or predicted).
+    pub fn is_reported(self) -> bool {
+        self != TrackStatus::Inactive
+    }
 }
 
 /// What the decoder said about one query this step.
@@ -186,7 +198,7 @@ impl Tracker {
         for (QueryTrack { track, embedding }, out) in self.tracks.iter_mut().zip(track_outputs) {
             let threshold = match track.status {
                 TrackStatus::Active => config.track_thresh,
-                TrackStatus::Inactive => config.reid_thresh,
+                TrackStatus::Inactive | TrackStatus::Predicted => config.reid_thresh,
             };
             if out.score > threshold {
                 track.status = TrackStatus::Active;

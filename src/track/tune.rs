@@ -19,7 +19,7 @@ pub struct Axis {
 }
 
 /// Every axis `tune` searches, in the order the grid nests them and its table prints them.
-pub const AXES: [Axis; 13] = [
+pub const AXES: [Axis; 14] = [
     Axis {
         knob: "det_thresh",
         flag: "candidates",
@@ -66,6 +66,12 @@ pub const AXES: [Axis; 13] = [
         flag: "edge-margin-candidates",
         help: "SORT kinds: metres from the area's edge within which weak detections continue \
                no track (0: off).",
+    },
+    Axis {
+        knob: "report_coasting",
+        flag: "report-coasting-candidates",
+        help: "SORT kinds: steps a confirmed track that missed its detection is still reported, \
+               at its prediction (0: off).",
     },
     Axis {
         knob: "look_weight",

@@ -325,7 +325,7 @@ function drawBoxes(tracks) {
     const scale = camera.height / 20; // label size and line width, in the camera's pixels
     const boxes = [];
     for (const track of tracks) {
-      if (track.status !== "active") continue;
+      if (track.status === "inactive") continue;
       const seen = track.boxes.find((b) => b.camera === camera.id);
       if (!seen || !seen.visible || !seen.bbox) continue;
       const [x1, y1, x2, y2] = seen.bbox;

@@ -132,7 +132,7 @@ class Client:
         self._send("DELETE", _session_path(session_id))
 
     def get_tracks(self, session_id: str) -> TrackState:
-        """The live tracks (active and inactive) as of the session's last timestep."""
+        """The live tracks (active, predicted and inactive) as of the session's last timestep."""
         return TrackState.from_json(self._json("GET", _session_path(session_id) + "/tracks"))
 
     def get_snapshot(self, session_id: str) -> bytes:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 JsonObject = dict[str, Any]
-TrackStatus = Literal["active", "inactive"]
+TrackStatus = Literal["active", "inactive", "predicted"]
 LengthUnit = Literal["m", "cm", "mm"]
 
 
@@ -31,7 +31,9 @@ def _track_status(value: object) -> TrackStatus:
         return "active"
     if value == "inactive":
         return "inactive"
-    raise ValueError(f"track status {value!r} is not active or inactive")
+    if value == "predicted":
+        return "predicted"
+    raise ValueError(f"track status {value!r} is not active, inactive or predicted")
 
 
 def _real(value: float) -> float | str:
