@@ -89,12 +89,7 @@ impl SortConfig {
         if self.min_hits == 0 {
             bail!("tracker field `min_hits`: must be at least 1");
         }
-        if !(self.edge_margin.is_finite() && self.edge_margin >= 0.0) {
-            bail!(
-                "tracker field `edge_margin`: must be a non-negative distance in metres, got {}",
-                self.edge_margin
-            );
-        }
+        check_distance("edge_margin", self.edge_margin)?;
         for (field, value) in [
             ("match_dist", self.match_dist),
             ("gate_chi2", self.gate_chi2),
@@ -349,11 +344,13 @@ impl SortTracker {
     /// reported (`report_coasting`) only while predicted that far inside it.
     pub fn update_in_area(&mut self, detections: &[Detection], area: [f64; 4]) -> Result<()> {
         let margin = self.config.edge_margin;
+        if margin <= 0.0 {
+            return self.step(detections, Some(area));
+        }
         let kept: Vec<Detection> = detections
             .iter()
             .filter(|d| {
-                margin <= 0.0
-                    || d.score > self.config.det_thresh
+                d.score > self.config.det_thresh
                     || inside_by(area, d.cylinder.x, d.cylinder.y) >= margin
             })
             .cloned()
@@ -426,16 +423,16 @@ impl SortTracker {
                 continue;
             }
             t.track.inactive_steps += 1;
+            t.track.status = TrackStatus::Inactive;
+            if t.hits < min_hits || t.track.inactive_steps > report.min(patience) {
+                continue;
+            }
             let (x, y) = t.filter.position();
-            let inside = area.is_none_or(|area| inside_by(area, x, y) >= margin);
-            t.track.status =
-                if t.hits >= min_hits && t.track.inactive_steps <= report.min(patience) && inside {
-                    t.track.cylinder.x = x;
-                    t.track.cylinder.y = y;
-                    TrackStatus::Predicted
-                } else {
-                    TrackStatus::Inactive
-                };
+            if area.is_none_or(|area| inside_by(area, x, y) >= margin) {
+                t.track.cylinder.x = x;
+                t.track.cylinder.y = y;
+                t.track.status = TrackStatus::Predicted;
+            }
         }
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
