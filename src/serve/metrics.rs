@@ -27,7 +27,7 @@ pub struct Metrics {
     pub decode_seconds: Histogram,
     pub queue_depth: IntGauge,
     pub active_sessions: IntGauge,
-    /// Active (not inactive) tracks over all sessions.
+    /// Reported (active or predicted, not inactive) tracks over all sessions.
     pub active_tracks: IntGauge,
     /// By the error code of the answer, plus `client_gone` for jobs skipped unanswered.
     pub rejected_requests: IntCounterVec,
@@ -74,7 +74,10 @@ impl Metrics {
             ),
             queue_depth: gauge("queue_depth", "Model jobs waiting for the worker"),
             active_sessions: gauge("active_sessions", "Open sessions"),
-            active_tracks: gauge("active_tracks", "Active tracks over all sessions"),
+            active_tracks: gauge(
+                "active_tracks",
+                "Reported (active or predicted) tracks over all sessions",
+            ),
             rejected_requests: IntCounterVec::new(
                 Opts::new(
                     "rejected_requests_total",

@@ -6,7 +6,6 @@ use super::error::ApiError;
 use super::metrics::Metrics;
 use crate::dataset::Area;
 use crate::geometry::Camera;
-use crate::track::TrackStatus;
 use axum::http::StatusCode;
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
@@ -89,10 +88,11 @@ impl SessionRecord {
         self.last_activity = Instant::now();
     }
 
+    /// Tracks the answer reports (active or predicted), as the gauge counts them.
     fn active_tracks(&self) -> usize {
         self.tracks
             .iter()
-            .filter(|t| t.status == TrackStatus::Active)
+            .filter(|t| t.status.is_reported())
             .count()
     }
 }

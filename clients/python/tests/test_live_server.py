@@ -58,10 +58,10 @@ def parse_rows(lines: list[str]) -> list[Row]:
 
 
 def rows_of(answers: list[FrameAnswer]) -> list[Row]:
-    """The active tracks of each answer, as `mcmot replay` writes them."""
+    """The reported tracks of each answer, as `mcmot replay` writes them."""
     rows = []
     for answer in answers:
-        for t in answer.active_tracks:
+        for t in answer.reported_tracks:
             c = t.cylinder
             rows.append((answer.timestep, t.track_id, c.x, c.y, c.height, c.radius, t.score))
     return rows

@@ -10,7 +10,14 @@ from pathlib import Path
 
 import httpx
 
-from mcmot_client import ApiError, Client, FolderError, dataset_session, folder_timesteps
+from mcmot_client import (
+    ApiError,
+    Client,
+    FolderError,
+    FrameAnswer,
+    dataset_session,
+    folder_timesteps,
+)
 
 PNG = b"\x89PNG\r\n\x1a\n" + b"rest of the image"
 JPEG = b"\xff\xd8\xff\xe0" + b"rest of the image"
@@ -180,6 +187,16 @@ class ClientWithoutServerTest(unittest.TestCase):
         assert box is not None
         self.assertEqual(box.bbox, (1.0, 2.0, 3.0, 4.0))
         self.assertIsNone(track.boxes[1].bbox)
+
+    def test_reported_tracks_are_the_active_and_predicted_ones_as_track_files_hold(self) -> None:
+        cylinder = {"x": 1.0, "y": 2.0, "height": 1.7, "radius": 0.25}
+        tracks = [
+            {"track_id": i, "status": s, "score": 0.9, "cylinder": cylinder, "boxes": []}
+            for i, s in enumerate(["active", "predicted", "inactive"], start=1)
+        ]
+        answer = FrameAnswer.from_json({**FRAME_ANSWER, "tracks": tracks})
+        self.assertEqual([t.track_id for t in answer.active_tracks], [1])
+        self.assertEqual([t.track_id for t in answer.reported_tracks], [1, 2])
 
     def test_a_busy_server_is_asked_again_after_retry_after(self) -> None:
         answers = [

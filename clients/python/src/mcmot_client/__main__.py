@@ -53,7 +53,7 @@ def _stream(args: argparse.Namespace) -> None:
             if args.format == "jsonl":
                 print(json.dumps(dataclasses.asdict(answer)), flush=True)
                 continue
-            for track in answer.active_tracks:
+            for track in answer.reported_tracks:
                 c = track.cylinder
                 values = (answer.timestep, track.track_id, c.x, c.y, c.height, c.radius)
                 print(",".join(map(str, (*values, track.score))))

@@ -272,6 +272,12 @@ class FrameAnswer:
     def active_tracks(self) -> list[Track]:
         return [t for t in self.tracks if t.status == "active"]
 
+    @property
+    def reported_tracks(self) -> list[Track]:
+        """The tracks mcmot's track files hold: active, and SORT's `predicted` (a confirmed
+        track missed this step, at its prediction)."""
+        return [t for t in self.tracks if t.status in ("active", "predicted")]
+
 
 @dataclass(frozen=True)
 class TrackState:
