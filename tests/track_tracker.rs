@@ -411,14 +411,14 @@ fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
     use TrackStatus::{Active, Inactive, Predicted};
     // Off: a miss makes a track inactive, as before.
     let off = run(0);
-    let coasting = [
+    let missed_then_inactive = [
         Some(Active),
         Some(Active),
         Some(Active),
         Some(Inactive),
         Some(Inactive),
     ];
-    assert_eq!(statuses(&off, 1)[..5], coasting);
+    assert_eq!(statuses(&off, 1)[..5], missed_then_inactive);
     // Two steps: reported at the filter's prediction, then inactive; never beyond the
     // patience (the track is dropped after step 5's fourth miss would exceed it).
     let two = run(2);

@@ -88,8 +88,8 @@ impl SessionRecord {
         self.last_activity = Instant::now();
     }
 
-    /// Tracks the answer reports (active or predicted), as the gauge counts them.
-    fn active_tracks(&self) -> usize {
+    /// Tracks the answer reports (active or predicted): what the `active_tracks` gauge counts.
+    fn reported_tracks(&self) -> usize {
         self.tracks
             .iter()
             .filter(|t| t.status.is_reported())
@@ -354,11 +354,11 @@ impl Sessions {
     }
 
     fn update_track_gauge(&self, table: &Table) {
-        let active: usize = table
+        let reported: usize = table
             .records
             .values()
-            .map(SessionRecord::active_tracks)
+            .map(SessionRecord::reported_tracks)
             .sum();
-        self.metrics.active_tracks.set(active as i64);
+        self.metrics.active_tracks.set(reported as i64);
     }
 }

@@ -1,7 +1,7 @@
 //! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
-use super::{Detection, QueryOutput, SortTracker, Track, TrackStatus, Tracker, TrackerConfig};
+use super::{Detection, QueryOutput, SortTracker, Track, Tracker, TrackerConfig};
 use crate::appearance::{looks, Frames};
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
@@ -106,19 +106,12 @@ impl OnlineTracker {
         &self.association
     }
 
-    /// Live tracks, active and inactive.
+    /// Live tracks, every status.
     pub fn tracks(&self) -> Vec<&Track> {
         match &self.association {
             Association::Queries(t) => t.tracks().collect(),
             Association::Sort(t) | Association::SortHeatmap(t) => t.tracks().collect(),
         }
-    }
-
-    pub fn active_tracks(&self) -> Vec<&Track> {
-        self.tracks()
-            .into_iter()
-            .filter(|t| t.status == TrackStatus::Active)
-            .collect()
     }
 
     /// The track queries of the next step, on the model's device.
