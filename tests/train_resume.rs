@@ -106,16 +106,17 @@ fn parameters(trainer: &Trainer) -> Vec<(String, Vec<f32>)> {
         .collect()
 }
 
-#[test]
-fn a_run_that_leaves_cameras_out_and_mis_calibrates_them_resumes_exactly() {
+/// The tiny recipe (3 steps, with `sections` appended) on `frames` frames, run whole and as
+/// 2 steps then resumed: both give identical parameters.
+fn assert_resumes_exactly(frames: u32, sections: &str) {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    synth(&data, 6);
+    synth(&data, frames);
     let recipe = short_recipe(dir.path(), 3);
     let mut text = std::fs::read_to_string(&recipe).unwrap();
-    text.push_str("\n[augment]\nleave_out_probability = 0.7\ncalibration_noise_px = [1.0, 3.0]\n");
+    text.push_str(sections);
     std::fs::write(&recipe, text).unwrap();
 
     let uninterrupted = trained(&recipe, &data, &dir.path().join("whole"), false, None);
@@ -125,6 +126,22 @@ fn a_run_that_leaves_cameras_out_and_mis_calibrates_them_resumes_exactly() {
     for ((name, x), (_, y)) in parameters(&uninterrupted).iter().zip(&parameters(&resumed)) {
         assert_eq!(x, y, "parameter {name} differs after resuming");
     }
+}
+
+#[test]
+fn a_run_that_leaves_cameras_out_and_mis_calibrates_them_resumes_exactly() {
+    assert_resumes_exactly(
+        6,
+        "\n[augment]\nleave_out_probability = 0.7\ncalibration_noise_px = [1.0, 3.0]\n",
+    );
+}
+
+#[test]
+fn a_run_on_clips_with_gradient_through_time_resumes_exactly() {
+    assert_resumes_exactly(
+        8,
+        "\n[track_queries]\nprobability = 1.0\nclip_frames = 3\nclip_gradient = true\n",
+    );
 }
 
 #[test]
@@ -277,6 +294,19 @@ fn bad_training_input_is_a_clear_error() {
     let zero = dir.path().join("zero.toml");
     std::fs::write(&zero, "model = \"x.toml\"\nsteps = 0\n").unwrap();
     assert!(format!("{:#}", TrainConfig::read(&zero).unwrap_err()).contains("steps"));
+
+    for clip_frames in [1, 9] {
+        let clip = dir.path().join("clip.toml");
+        std::fs::write(
+            &clip,
+            format!(
+                "model = \"x.toml\"\nsteps = 2\n[track_queries]\nclip_frames = {clip_frames}\n"
+            ),
+        )
+        .unwrap();
+        let err = format!("{:#}", TrainConfig::read(&clip).unwrap_err());
+        assert!(err.contains("field `track_queries.clip_frames`"), "{err}");
+    }
 
     // A checkpoint of another config cannot be resumed into this one.
     let data = dir.path().join("data");

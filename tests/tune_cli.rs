@@ -29,9 +29,9 @@ fn ok(output: std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// A row of the candidate table: the config's fourteen values, then IDF1 % and MOTA %.
+/// A row of the candidate table: the config's fifteen values, then IDF1 % and MOTA %.
 struct Row {
-    config: [f64; 14],
+    config: [f64; 15],
     idf1: f64,
     mota: f64,
 }
@@ -44,10 +44,10 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 16).then(|| Row {
-                config: v[..14].try_into().unwrap(),
-                idf1: v[14],
-                mota: v[15],
+            (v.len() == 17).then(|| Row {
+                config: v[..15].try_into().unwrap(),
+                idf1: v[15],
+                mota: v[16],
             })
         })
         .collect()
@@ -140,6 +140,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
                                         grid.push([
                                             det,
                                             track,
+                                            0.3,
                                             min_hits,
                                             patience,
                                             match_dist,
@@ -181,6 +182,7 @@ fn stores_the_best_candidate_and_keeps_the_weights() {
         [
             knob("det_thresh"),
             knob("track_thresh"),
+            knob("nms_dist"),
             knob("min_hits"),
             knob("inactive_patience"),
             knob("match_dist"),

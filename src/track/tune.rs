@@ -19,7 +19,7 @@ pub struct Axis {
 }
 
 /// Every axis `tune` searches, in the order the grid nests them and its table prints them.
-pub const AXES: [Axis; 14] = [
+pub const AXES: [Axis; 16] = [
     Axis {
         knob: "det_thresh",
         flag: "candidates",
@@ -30,6 +30,16 @@ pub const AXES: [Axis; 14] = [
         flag: "track-candidates",
         help: "Track thresholds to try with each detection threshold (SORT kinds: the \
                weak-detection floor; 1 turns the second pass off).",
+    },
+    Axis {
+        knob: "reid_thresh",
+        flag: "reid-thresh-candidates",
+        help: "`queries`: scores at which an inactive track's query revives its track.",
+    },
+    Axis {
+        knob: "nms_dist",
+        flag: "nms-dist-candidates",
+        help: "Metres within which a new detection duplicates a kept track.",
     },
     Axis {
         knob: "min_hits",

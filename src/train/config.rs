@@ -22,7 +22,17 @@ pub struct TrackQueryConfig {
     pub false_negative: f64,
     /// Chance per kept track query to add an unmatched output as a false-positive track query.
     pub false_positive: f64,
+    /// Frames of a clip when track queries are sampled: the oldest detects, each later one
+    /// gets the track queries of the one before (2: Trackformer's pair).
+    pub clip_frames: usize,
+    /// Train every frame of a clip, with the gradient flowing through the track queries into
+    /// the earlier frames (MOTR's clips); otherwise only the last frame is trained and the
+    /// earlier ones run without gradient (Trackformer).
+    pub clip_gradient: bool,
 }
+
+/// The longest clip a config may ask for: each frame is a whole forward and backward.
+pub const MAX_CLIP_FRAMES: usize = 8;
 
 impl Default for TrackQueryConfig {
     fn default() -> Self {
@@ -31,6 +41,8 @@ impl Default for TrackQueryConfig {
             max_frame_gap: 5,
             false_negative: 0.1,
             false_positive: 0.1,
+            clip_frames: 2,
+            clip_gradient: false,
         }
     }
 }
@@ -110,6 +122,14 @@ impl TrainConfig {
         if config.steps == 0 || config.batch == 0 || config.validate_every == 0 {
             bail!(
                 "{}: fields `steps`, `batch` and `validate_every` must be positive",
+                file.display()
+            );
+        }
+        let clip_frames = config.track_queries.clip_frames;
+        if !(2..=MAX_CLIP_FRAMES).contains(&clip_frames) {
+            bail!(
+                "{}: field `track_queries.clip_frames`: must be in 2..={MAX_CLIP_FRAMES}, got \
+                 {clip_frames}",
                 file.display()
             );
         }

@@ -1,6 +1,6 @@
-//! The set criterion (docs/design.md §8): per decoder layer, cross-entropy with the no-object class
-//! weighted by `eos_coef` and L1 on matched normalized cylinders, normalized by the number of
-//! objects; for `bev` also the CenterNet focal loss on the heatmap and L1 on its offset,
+//! The set criterion (docs/design.md §8): per decoder layer, cross-entropy with an object
+//! query's no-object target weighted by `eos_coef` (a track query's by `track_no_object`) and L1
+//! on matched normalized cylinders, normalized by the number of objects; for `bev` also the CenterNet focal loss on the heatmap and L1 on its offset,
 //! height and radius maps at the foot cells.
 use crate::model::bev::BevGrid;
 use crate::model::dense_head::DenseMaps;
@@ -13,7 +13,11 @@ use tch::{Kind, Reduction, Tensor};
 pub struct LossWeights {
     pub ce: f64,
     pub l1: f64,
+    /// Weight of an object query's no-object target (DETR's 0.1: most queries are empty).
     pub eos_coef: f64,
+    /// Weight of a track query's no-object target: a false-positive track query, or one
+    /// whose person left. Trackformer trains these at full weight, so that a track ends.
+    pub track_no_object: f64,
     pub heatmap: f64,
     pub offset: f64,
     pub size: f64,
@@ -27,6 +31,7 @@ impl Default for LossWeights {
             ce: 1.0,
             l1: 5.0,
             eos_coef: 0.1,
+            track_no_object: 0.1,
             heatmap: 1.0,
             offset: 1.0,
             size: 1.0,
@@ -48,6 +53,27 @@ pub struct LossTerms {
 }
 
 impl LossTerms {
+    /// Term by term sum, for a clip's frames.
+    pub fn plus(&self, other: &LossTerms) -> LossTerms {
+        LossTerms {
+            ce: &self.ce + &other.ce,
+            l1: &self.l1 + &other.l1,
+            heatmap: &self.heatmap + &other.heatmap,
+            offset: &self.offset + &other.offset,
+            size: &self.size + &other.size,
+        }
+    }
+
+    pub fn scaled(&self, factor: f64) -> LossTerms {
+        LossTerms {
+            ce: &self.ce * factor,
+            l1: &self.l1 * factor,
+            heatmap: &self.heatmap * factor,
+            offset: &self.offset * factor,
+            size: &self.size * factor,
+        }
+    }
+
     pub fn total(&self, w: &LossWeights) -> Tensor {
         &self.ce * w.ce
             + &self.l1 * w.l1
@@ -67,38 +93,36 @@ impl LossTerms {
     }
 }
 
-/// CE + L1 of one layer. `targets` [G, 4] normalized cylinders; `num_objects` ≥ 1.
+/// CE + L1 of one layer, whose first `num_track_queries` rows are track queries. `targets`
+/// [G, 4] normalized cylinders; `num_objects` ≥ 1. The CE is PyTorch's weighted mean: the sum of
+/// each query's weighted loss over the sum of the weights.
 pub fn layer_loss(
     layer: &LayerOutput,
     assignment: &QueryTargets,
+    num_track_queries: usize,
     targets: &Tensor,
     weights: &LossWeights,
     num_objects: f64,
 ) -> (Tensor, Tensor) {
     let device = layer.logits.device();
-    let classes: Vec<i64> = assignment
+    let (classes, query_weights): (Vec<i64>, Vec<f32>) = assignment
         .iter()
-        .map(|a| {
-            if a.is_some() {
-                PERSON_CLASS
-            } else {
-                1 - PERSON_CLASS
-            }
+        .enumerate()
+        .map(|(q, a)| match a {
+            Some(_) => (PERSON_CLASS, 1.0),
+            None if q < num_track_queries => (1 - PERSON_CLASS, weights.track_no_object as f32),
+            None => (1 - PERSON_CLASS, weights.eos_coef as f32),
         })
-        .collect();
-    let class_weight = Tensor::from_slice(&[1.0f32, weights.eos_coef as f32]).to_device(device);
-    let class_weight = if PERSON_CLASS == 0 {
-        class_weight
-    } else {
-        class_weight.flip([0])
-    };
-    let ce = layer.logits.cross_entropy_loss::<Tensor>(
+        .unzip();
+    let query_weights = Tensor::from_slice(&query_weights).to_device(device);
+    let per_query = layer.logits.cross_entropy_loss::<Tensor>(
         &Tensor::from_slice(&classes).to_device(device),
-        Some(class_weight),
-        Reduction::Mean,
+        None,
+        Reduction::None,
         -100,
         0.0,
     );
+    let ce = (per_query * &query_weights).sum(Kind::Float) / query_weights.sum(Kind::Float);
     let (queries, rows): (Vec<i64>, Vec<i64>) = assignment
         .iter()
         .enumerate()

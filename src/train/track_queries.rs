@@ -32,12 +32,24 @@ pub fn layer_predictions(layer: &LayerOutput) -> (Vec<f64>, Vec<[f64; 4]>) {
     (scores, cylinders)
 }
 
-/// Picks the previous frame's outputs that become track queries.
+impl SampledTracks {
+    pub fn none(d_model: i64, device: tch::Device) -> Self {
+        Self {
+            queries: TrackQueries::empty(d_model, device),
+            ids: Vec::new(),
+        }
+    }
+}
+
+/// Picks the previous frame's outputs that become track queries. With `through_time` their
+/// embeddings keep their graph, so the next frame's loss reaches the previous frame (the
+/// reference cylinders are detached either way, as in MOTR).
 pub fn sample_track_queries(
     previous: &ModelOutput,
     previous_targets: &[(i64, [f64; 4])],
     matcher: &MatcherWeights,
     config: &TrackQueryConfig,
+    through_time: bool,
     rng: &mut impl Rng,
 ) -> Result<SampledTracks> {
     let (scores, cylinders) = layer_predictions(previous.last());
@@ -67,7 +79,11 @@ pub fn sample_track_queries(
         .to_device(previous.embeddings.device());
     Ok(SampledTracks {
         queries: TrackQueries {
-            embeddings: previous.embeddings.detach().index_select(0, &index),
+            embeddings: if through_time {
+                previous.embeddings.index_select(0, &index)
+            } else {
+                previous.embeddings.detach().index_select(0, &index)
+            },
             cylinders: previous.last().cylinders.detach().index_select(0, &index),
         },
         ids: chosen.into_iter().map(|c| c.1).collect(),

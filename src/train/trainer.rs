@@ -1,8 +1,8 @@
-//! The training loop (docs/design.md §8): sample a timestep (and, for track queries, an earlier
-//! one), run the model, the three-part matching and the set + dense losses, accumulate over a
+//! The training loop (docs/design.md §8): sample a timestep (and, for track queries, a clip of
+//! earlier ones), run the model, the three-part matching and the set + dense losses, accumulate over a
 //! batch, step AdamW; validate by tracking the validation frames and scoring them; keep the
 //! latest and the best checkpoint and everything needed to resume.
-use super::config::TrainConfig;
+use super::config::{TrackQueryConfig, TrainConfig};
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
 use super::curves::{plot_curves, CURVES_FILE};
 use super::optimizer::AdamW;
@@ -10,9 +10,9 @@ use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use super::training_set::TrainingSet;
 use crate::dataset::Split;
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
+use crate::model::bev::BevGrid;
 use crate::model::checkpoint::{load_exact, read_tensors, write_tensors};
-use crate::model::mcmot::Mcmot;
-use crate::model::queries::TrackQueries;
+use crate::model::mcmot::{Mcmot, ModelOutput};
 use crate::track::offline::OfflineRun;
 use crate::track::stored_config::save_with_tracker;
 use crate::track::threshold_search::best_config;
@@ -119,90 +119,69 @@ impl Trainer {
         &self.model
     }
 
-    /// The loss of one timestep of set `s`, with track queries from an earlier frame when
-    /// sampled.
+    /// The loss of one timestep of set `s`, with track queries from earlier frames when
+    /// sampled (a clip, `track_queries.clip_frames` long at most): the mean over the clip's
+    /// trained frames.
     fn sample_loss(&mut self, s: usize, index: usize, rng: &mut ChaCha8Rng) -> Result<LossTerms> {
         let set = &mut self.sets[s];
         let sample_cameras = set.draw_sample_cameras(&self.model, &self.config.augment, rng)?;
         let tq = self.config.track_queries.clone();
-        let d = self.model.config().d_model;
-        let previous = if index > 0 && rng.random::<f64>() < tq.probability {
-            let gap = rng.random_range(1..=tq.max_frame_gap.min(index).max(1));
-            Some(set.train_frames()[index - gap].clone())
-        } else {
-            None
-        };
-        let current = set.train_frames()[index].clone();
-        let previous_images = match &previous {
-            Some(frame) => Some(set.frame_images(&self.model, frame.frame)?),
-            None => None,
-        };
-        let current_images = set.frame_images(&self.model, current.frame)?;
+        let clip = clip_indices(index, &tq, rng);
+        let frames: Vec<_> = clip
+            .iter()
+            .map(|&at| set.train_frames()[at].clone())
+            .collect();
+        let clip_images = frames
+            .iter()
+            .map(|frame| set.frame_images(&self.model, frame.frame))
+            .collect::<Result<Vec<_>>>()?;
         let (cache, cameras, seen) = match &sample_cameras {
             Some(s) => (&s.cache, s.indices.clone(), Some(&s.positions)),
             None => (&set.cache, set.cameras.clone(), None),
         };
-        let kept = |images: Tensor| match seen {
-            Some(positions) => images.index_select(0, positions),
-            None => images,
-        };
-        let sampled = match (&previous, previous_images) {
-            (Some(frame), Some(images)) => {
-                let images = self.config.augment.apply(&kept(images), rng)?;
-                let empty = TrackQueries::empty(d, self.model.device());
-                let output = tch::no_grad(|| self.model.forward(&images, cache, &empty, false))?;
-                sample_track_queries(
+        let mut tracks = SampledTracks::none(self.model.config().d_model, self.model.device());
+        let mut total: Option<LossTerms> = None;
+        let mut trained = 0.0;
+        for (k, (frame, images)) in frames.iter().zip(clip_images).enumerate() {
+            let images = match seen {
+                Some(positions) => images.index_select(0, positions),
+                None => images,
+            };
+            let images = self.config.augment.apply(&images, rng)?;
+            let targets = set.targets(frame, &cameras);
+            let last = k + 1 == frames.len();
+            let output = if last || tq.clip_gradient {
+                let output = self.model.forward(&images, cache, &tracks.queries, true)?;
+                let terms = frame_loss(
                     &output,
-                    &set.targets(frame, &cameras),
+                    &tracks.ids,
+                    &targets,
+                    set.grid.as_ref(),
+                    &self.config,
+                )?;
+                total = Some(match total {
+                    Some(sum) => sum.plus(&terms),
+                    None => terms,
+                });
+                trained += 1.0;
+                output
+            } else {
+                tch::no_grad(|| self.model.forward(&images, cache, &tracks.queries, false))?
+            };
+            if !last {
+                tracks = sample_track_queries(
+                    &output,
+                    &targets,
                     &self.config.matcher,
                     &tq,
+                    tq.clip_gradient,
                     rng,
-                )?
+                )?;
             }
-            _ => SampledTracks {
-                queries: TrackQueries::empty(d, self.model.device()),
-                ids: Vec::new(),
-            },
-        };
-        let images = self.config.augment.apply(&kept(current_images), rng)?;
-        let output = self.model.forward(&images, cache, &sampled.queries, true)?;
-        let targets = set.targets(&current, &cameras);
-        let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
-        let target_tensor = Tensor::from_slice(&target_rows)
-            .view([targets.len() as i64, 4])
-            .to_device(self.model.device());
-        let num_objects = (targets.len() as f64).max(1.0);
-        let zero = || Tensor::zeros([], (Kind::Float, self.model.device()));
-        let (mut ce, mut l1) = (zero(), zero());
-        for layer in &output.layers {
-            let assignment = assign_targets(layer, &sampled.ids, &targets, &self.config.matcher)?;
-            let (c, l) = layer_loss(
-                layer,
-                &assignment,
-                &target_tensor,
-                &self.config.loss,
-                num_objects,
-            );
-            ce += c;
-            l1 += l;
         }
-        let (heatmap, offset, size) = match (&output.dense, &set.grid) {
-            (Some(maps), Some(grid)) => {
-                let cylinders: Vec<[f64; 4]> = targets.iter().map(|t| t.1).collect();
-                dense_loss(
-                    maps,
-                    &dense_targets(grid, &cylinders, self.config.loss.heatmap_sigma),
-                )
-            }
-            _ => (zero(), zero(), zero()),
-        };
-        Ok(LossTerms {
-            ce,
-            l1,
-            heatmap,
-            offset,
-            size,
-        })
+        Ok(total
+            .expect("a clip trains its last frame")
+            .scaled(1.0 / trained))
     }
 
     /// Tracks the validation frames with the recipe's validation tracker and scores them in
@@ -382,4 +361,68 @@ impl Trainer {
         save_with_tracker(&self.model, &chosen, path)?;
         Ok(chosen)
     }
+}
+
+/// A clip's frame indices in the training split, oldest first, ending at `index`: with
+/// probability `track_queries.probability` up to `clip_frames - 1` earlier frames, each
+/// 1..=`max_frame_gap` before the next.
+fn clip_indices(index: usize, tq: &TrackQueryConfig, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    let mut clip = vec![index];
+    if index > 0 && rng.random::<f64>() < tq.probability {
+        while clip.len() < tq.clip_frames && clip[0] > 0 {
+            let at = clip[0];
+            let gap = rng.random_range(1..=tq.max_frame_gap.min(at).max(1));
+            clip.insert(0, at - gap);
+        }
+    }
+    clip
+}
+
+/// The loss of one frame's output against its targets: the set criterion per decoder layer
+/// (track queries first, with the identities `track_ids` they carry) and the dense terms.
+fn frame_loss(
+    output: &ModelOutput,
+    track_ids: &[Option<i64>],
+    targets: &[(i64, [f64; 4])],
+    grid: Option<&BevGrid>,
+    config: &TrainConfig,
+) -> Result<LossTerms> {
+    let device = output.embeddings.device();
+    let target_rows: Vec<f32> = targets.iter().flat_map(|t| t.1.map(|v| v as f32)).collect();
+    let target_tensor = Tensor::from_slice(&target_rows)
+        .view([targets.len() as i64, 4])
+        .to_device(device);
+    let num_objects = (targets.len() as f64).max(1.0);
+    let zero = || Tensor::zeros([], (Kind::Float, device));
+    let (mut ce, mut l1) = (zero(), zero());
+    for layer in &output.layers {
+        let assignment = assign_targets(layer, track_ids, targets, &config.matcher)?;
+        let (c, l) = layer_loss(
+            layer,
+            &assignment,
+            track_ids.len(),
+            &target_tensor,
+            &config.loss,
+            num_objects,
+        );
+        ce += c;
+        l1 += l;
+    }
+    let (heatmap, offset, size) = match (&output.dense, grid) {
+        (Some(maps), Some(grid)) => {
+            let cylinders: Vec<[f64; 4]> = targets.iter().map(|t| t.1).collect();
+            dense_loss(
+                maps,
+                &dense_targets(grid, &cylinders, config.loss.heatmap_sigma),
+            )
+        }
+        _ => (zero(), zero(), zero()),
+    };
+    Ok(LossTerms {
+        ce,
+        l1,
+        heatmap,
+        offset,
+        size,
+    })
 }
