@@ -1,14 +1,15 @@
 //! A blocking client of the service's API, for `mcmot replay` and `mcmot bench`: open a
-//! session, post one timestep of camera images (waiting out a full queue), close it.
+//! session, post one timestep of camera images, close it; opening and posting wait out a full
+//! queue.
 use super::api::{CreateSession, FrameAnswer, SessionInfo};
 use crate::dataset::Dataset;
 use anyhow::{bail, Context, Result};
-use reqwest::blocking::{multipart, Client, Response};
+use reqwest::blocking::{multipart, Client, RequestBuilder, Response};
 use reqwest::header::{HeaderMap, HeaderValue, AUTHORIZATION};
 use reqwest::StatusCode;
 use std::time::Duration;
 
-/// How often one timestep is retried while the server's queue is full.
+/// How often one request is retried while the server's queue is full.
 const QUEUE_FULL_RETRIES: usize = 100;
 
 /// One camera's encoded image, as posted.
@@ -71,13 +72,8 @@ impl ApiClient {
     }
 
     pub fn open_session(&self, request: &CreateSession) -> Result<SessionInfo> {
-        expect_json(
-            self.client
-                .post(format!("{}/v1/sessions", self.base))
-                .json(request)
-                .send(),
-            "open a session",
-        )
+        let url = format!("{}/v1/sessions", self.base);
+        send_waiting("open a session", || self.client.post(&url).json(request))
     }
 
     pub fn close_session(&self, session_id: &str) -> Result<()> {
@@ -88,7 +84,7 @@ impl ApiClient {
         Ok(())
     }
 
-    /// Posts one timestep; retries while the server's queue is full (503 with Retry-After).
+    /// Posts one timestep.
     pub fn post_timestep(
         &self,
         session_id: &str,
@@ -96,7 +92,7 @@ impl ApiClient {
         images: &[CameraImage],
     ) -> Result<FrameAnswer> {
         let url = format!("{}/v1/sessions/{session_id}/frames", self.base);
-        for _ in 0..QUEUE_FULL_RETRIES {
+        send_waiting(&format!("post timestep {timestep}"), || {
             let mut form = multipart::Form::new().text("timestep", timestep.to_string());
             for image in images {
                 form = form.part(
@@ -104,24 +100,30 @@ impl ApiClient {
                     multipart::Part::bytes(image.bytes.clone()).file_name(image.file_name.clone()),
                 );
             }
-            let response = self
-                .client
-                .post(&url)
-                .multipart(form)
-                .send()
-                .with_context(|| format!("timestep {timestep}: the server did not answer"))?;
-            if response.status() == StatusCode::SERVICE_UNAVAILABLE {
-                if let Some(seconds) = retry_after(&response) {
-                    std::thread::sleep(Duration::from_secs(seconds));
-                    continue;
-                }
-            }
-            return expect_json(Ok(response), &format!("post timestep {timestep}"));
-        }
-        bail!(
-            "timestep {timestep}: the server's queue stayed full for {QUEUE_FULL_RETRIES} retries"
-        )
+            self.client.post(&url).multipart(form)
+        })
     }
+}
+
+/// Sends the request `build` makes and reads its JSON answer; sends it again while the server's
+/// queue is full (503 with Retry-After), after the wait the server asks for.
+fn send_waiting<T: serde::de::DeserializeOwned>(
+    what: &str,
+    build: impl Fn() -> RequestBuilder,
+) -> Result<T> {
+    for _ in 0..QUEUE_FULL_RETRIES {
+        let response = build()
+            .send()
+            .with_context(|| format!("cannot {what}: the server did not answer"))?;
+        if response.status() == StatusCode::SERVICE_UNAVAILABLE {
+            if let Some(seconds) = retry_after(&response) {
+                std::thread::sleep(Duration::from_secs(seconds));
+                continue;
+            }
+        }
+        return expect_json(Ok(response), what);
+    }
+    bail!("cannot {what}: the server's queue stayed full for {QUEUE_FULL_RETRIES} retries")
 }
 
 fn retry_after(response: &Response) -> Option<u64> {
