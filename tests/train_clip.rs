@@ -1,4 +1,4 @@
-//! Clip training (MOTR): with `through_time` the track queries a frame hands to the next keep
+//! Clip training (MOTR): with `clip_gradient` the track queries a frame hands to the next keep
 //! their graph, so the later frame's loss reaches the clip's first frame; without it
 //! (Trackformer's pair) the first frame gets no gradient.
 mod model_support;
@@ -15,7 +15,7 @@ use tch::{Device, Kind, Tensor};
 
 /// The first frame's images and the gradient the second frame's loss gives them (None: no
 /// gradient reached them).
-fn first_frame_gradient(through_time: bool) -> Option<f64> {
+fn first_frame_gradient(clip_gradient: bool) -> Option<f64> {
     tch::manual_seed(3);
     let model = Mcmot::new(config("tiny-bev"), Device::Cpu).expect("model builds");
     let scene = SceneGeometry::new(corner_cameras(192, 128), [-4.0, 4.0, -4.0, 4.0]).unwrap();
@@ -29,12 +29,12 @@ fn first_frame_gradient(through_time: bool) -> Option<f64> {
     let tq = TrackQueryConfig {
         false_negative: 0.0,
         false_positive: 0.0,
+        clip_gradient,
         ..TrackQueryConfig::default()
     };
     let matcher = MatcherWeights::default();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let sampled =
-        sample_track_queries(&out1, &targets, &matcher, &tq, through_time, &mut rng).unwrap();
+    let sampled = sample_track_queries(&out1, &targets, &matcher, &tq, &mut rng).unwrap();
     let mut ids = sampled.ids.clone();
     ids.sort();
     assert_eq!(ids, [Some(7), Some(9)]);

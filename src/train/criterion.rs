@@ -1,7 +1,8 @@
 //! The set criterion (docs/design.md §8): per decoder layer, cross-entropy with an object
 //! query's no-object target weighted by `eos_coef` (a track query's by `track_no_object`) and L1
-//! on matched normalized cylinders, normalized by the number of objects; for `bev` also the CenterNet focal loss on the heatmap and L1 on its offset,
-//! height and radius maps at the foot cells.
+//! on matched normalized cylinders, normalized by the number of objects; for `bev` also the
+//! CenterNet focal loss on the heatmap and L1 on its offset, height and radius maps at the foot
+//! cells.
 use crate::model::bev::BevGrid;
 use crate::model::dense_head::DenseMaps;
 use crate::model::heads::{LayerOutput, PERSON_CLASS};

@@ -41,7 +41,7 @@ impl SampledTracks {
     }
 }
 
-/// Picks the previous frame's outputs that become track queries. With `through_time` their
+/// Picks the previous frame's outputs that become track queries. With `clip_gradient` their
 /// embeddings keep their graph, so the next frame's loss reaches the previous frame (the
 /// reference cylinders are detached either way, as in MOTR).
 pub fn sample_track_queries(
@@ -49,7 +49,6 @@ pub fn sample_track_queries(
     previous_targets: &[(i64, [f64; 4])],
     matcher: &MatcherWeights,
     config: &TrackQueryConfig,
-    through_time: bool,
     rng: &mut impl Rng,
 ) -> Result<SampledTracks> {
     let (scores, cylinders) = layer_predictions(previous.last());
@@ -77,13 +76,14 @@ pub fn sample_track_queries(
 
     let index = Tensor::from_slice(&chosen.iter().map(|c| c.0 as i64).collect::<Vec<_>>())
         .to_device(previous.embeddings.device());
+    let embeddings = if config.clip_gradient {
+        previous.embeddings.shallow_clone()
+    } else {
+        previous.embeddings.detach()
+    };
     Ok(SampledTracks {
         queries: TrackQueries {
-            embeddings: if through_time {
-                previous.embeddings.index_select(0, &index)
-            } else {
-                previous.embeddings.detach().index_select(0, &index)
-            },
+            embeddings: embeddings.index_select(0, &index),
             cylinders: previous.last().cylinders.detach().index_select(0, &index),
         },
         ids: chosen.into_iter().map(|c| c.1).collect(),

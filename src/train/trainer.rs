@@ -1,7 +1,7 @@
 //! The training loop (docs/design.md §8): sample a timestep (and, for track queries, a clip of
-//! earlier ones), run the model, the three-part matching and the set + dense losses, accumulate over a
-//! batch, step AdamW; validate by tracking the validation frames and scoring them; keep the
-//! latest and the best checkpoint and everything needed to resume.
+//! earlier ones), run the model, the three-part matching and the set + dense losses,
+//! accumulate over a batch, step AdamW; validate by tracking the validation frames and scoring
+//! them; keep the latest and the best checkpoint and everything needed to resume.
 use super::config::{TrackQueryConfig, TrainConfig};
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
 use super::curves::{plot_curves, CURVES_FILE};
@@ -141,7 +141,6 @@ impl Trainer {
         };
         let mut tracks = SampledTracks::none(self.model.config().d_model, self.model.device());
         let mut total: Option<LossTerms> = None;
-        let mut trained = 0.0;
         for (k, (frame, images)) in frames.iter().zip(clip_images).enumerate() {
             let images = match seen {
                 Some(positions) => images.index_select(0, positions),
@@ -163,25 +162,18 @@ impl Trainer {
                     Some(sum) => sum.plus(&terms),
                     None => terms,
                 });
-                trained += 1.0;
                 output
             } else {
                 tch::no_grad(|| self.model.forward(&images, cache, &tracks.queries, false))?
             };
             if !last {
-                tracks = sample_track_queries(
-                    &output,
-                    &targets,
-                    &self.config.matcher,
-                    &tq,
-                    tq.clip_gradient,
-                    rng,
-                )?;
+                tracks = sample_track_queries(&output, &targets, &self.config.matcher, &tq, rng)?;
             }
         }
+        let trained = if tq.clip_gradient { frames.len() } else { 1 };
         Ok(total
             .expect("a clip trains its last frame")
-            .scaled(1.0 / trained))
+            .scaled(1.0 / trained as f64))
     }
 
     /// Tracks the validation frames with the recipe's validation tracker and scores them in
