@@ -55,15 +55,37 @@ fn uninterrupted(fixture: &Fixture) -> Vec<Value> {
     let client = client();
     let session = open_session(&client, &server.url, &inline_session(&fixture.dataset()));
     let answers = post_steps(&client, &server.url, &session, fixture, 0..STEPS);
-    let tracks: usize = answers
-        .iter()
-        .map(|a| a["tracks"].as_array().unwrap().len())
-        .sum();
-    assert!(
-        tracks > STEPS,
-        "a comparison worth making needs tracks: {tracks} in {STEPS} timesteps"
-    );
+    assert_worth_comparing(&answers);
     answers
+}
+
+/// An interrupted run proves something only if the state at the interruption matters: a
+/// track alive at `SPLIT - 1` that the later timesteps go on with, and a track that goes
+/// inactive, so the tracker's state machine is in play. (A count of tracks is no guard: the
+/// untrained model's queries all land on one spot, so it keeps about one track at a time.)
+fn assert_worth_comparing(answers: &[Value]) {
+    let track_ids = |answer: &Value| -> Vec<u64> {
+        answer["tracks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["track_id"].as_u64().unwrap())
+            .collect()
+    };
+    let at_split = track_ids(&answers[SPLIT - 1]);
+    assert!(
+        answers[SPLIT..]
+            .iter()
+            .any(|a| track_ids(a).iter().any(|id| at_split.contains(id))),
+        "no track lives across the interruption: {answers:?}"
+    );
+    assert!(
+        answers
+            .iter()
+            .flat_map(|a| a["tracks"].as_array().unwrap())
+            .any(|t| t["status"] == "inactive"),
+        "no track goes inactive: {answers:?}"
+    );
 }
 
 fn session_files(dir: &Path) -> Vec<String> {

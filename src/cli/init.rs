@@ -12,7 +12,9 @@ pub struct InitArgs {
     /// Where to write the safetensors checkpoint.
     #[arg(long)]
     pub out: PathBuf,
-    /// Seed of the random initialization; the same seed writes the same weights.
+    /// Seed of the random initialization; the same seed writes the same weights on CPUs of one
+    /// kind (torch's vectorised random kernels differ between AVX2 and AVX-512; with
+    /// ATEN_CPU_CAPABILITY=default every x86 CPU writes the same).
     #[arg(long, default_value_t = 0)]
     pub seed: i64,
 }

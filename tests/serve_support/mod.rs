@@ -32,11 +32,23 @@ pub struct Fixture {
 }
 
 pub fn run_ok(args: &[&str]) {
-    let output = Command::new(BIN)
-        .args(args)
-        .env("MCMOT_THREADS", "1")
-        .output()
-        .unwrap();
+    succeeds(Command::new(BIN).args(args), args);
+}
+
+/// `mcmot init` on torch's scalar kernels: its vectorised random kernels draw other numbers on
+/// other CPUs (AVX2, AVX-512), and the fixture's random model must be the same on every machine.
+fn init_ok(args: &[&str]) {
+    succeeds(
+        Command::new(BIN)
+            .arg("init")
+            .args(args)
+            .env("ATEN_CPU_CAPABILITY", "default"),
+        args,
+    );
+}
+
+fn succeeds(command: &mut Command, args: &[&str]) {
+    let output = command.env("MCMOT_THREADS", "1").output().unwrap();
     assert!(
         output.status.success(),
         "mcmot {args:?} failed: {}",
@@ -51,8 +63,7 @@ impl Fixture {
         let data = dir.path().join("data");
         let config = repo().join("configs/model/tiny-bev.toml");
         let scene = repo().join("configs/scenes/wildtrack.toml");
-        run_ok(&[
-            "init",
+        init_ok(&[
             "--config",
             path(&config),
             "--out",
