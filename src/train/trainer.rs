@@ -135,19 +135,26 @@ impl Trainer {
             .iter()
             .map(|frame| set.frame_images(&self.model, frame.frame))
             .collect::<Result<Vec<_>>>()?;
-        let (cache, cameras, seen) = match &sample_cameras {
-            Some(s) => (&s.cache, s.indices.clone(), Some(&s.positions)),
-            None => (&set.cache, set.cameras.clone(), None),
+        let cameras = match &sample_cameras {
+            Some(s) => s.indices.clone(),
+            None => set.cameras.clone(),
+        };
+        let clip_targets: Vec<_> = frames
+            .iter()
+            .map(|frame| set.targets(frame, &cameras))
+            .collect();
+        let (cache, seen) = match &sample_cameras {
+            Some(s) => (&s.cache, Some(&s.positions)),
+            None => (&set.cache, None),
         };
         let mut tracks = SampledTracks::none(self.model.config().d_model, self.model.device());
         let mut total: Option<LossTerms> = None;
-        for (k, (frame, images)) in frames.iter().zip(clip_images).enumerate() {
+        for (k, (images, targets)) in clip_images.into_iter().zip(clip_targets).enumerate() {
             let images = match seen {
                 Some(positions) => images.index_select(0, positions),
                 None => images,
             };
             let images = self.config.augment.apply(&images, rng)?;
-            let targets = set.targets(frame, &cameras);
             let last = k + 1 == frames.len();
             let output = if last || tq.clip_gradient {
                 let output = self.model.forward(&images, cache, &tracks.queries, true)?;

@@ -4,6 +4,7 @@
 use super::augment::AugmentConfig;
 use super::sample_view::draw_view;
 use crate::dataset::{Dataset, FrameAnnotation, Split};
+use crate::geometry::Cylinder;
 use crate::model::bev::BevGrid;
 use crate::model::config::Architecture;
 use crate::model::cylinder_codec::CylinderCodec;
@@ -33,6 +34,9 @@ pub struct TrainingSet {
     pub grid: Option<BevGrid>,
     /// Decoded frames at the model's input size, as bytes (a quarter of floats' memory).
     images: HashMap<u32, Tensor>,
+    /// Each frame's people as cylinders: fitting them to the boxes of every view was a tenth
+    /// of a training step's time when it was redone for every sample.
+    cylinders: HashMap<u32, Vec<(i64, Cylinder)>>,
 }
 
 impl TrainingSet {
@@ -62,6 +66,7 @@ impl TrainingSet {
             codec,
             grid,
             images: HashMap::new(),
+            cylinders: HashMap::new(),
         })
     }
 
@@ -85,18 +90,20 @@ impl TrainingSet {
 
     /// Normalized targets of the people `cameras` see: a model cannot learn to find someone
     /// none of its cameras shows (the single-view ablation trains on one).
-    pub fn targets(&self, frame: &FrameAnnotation, cameras: &[usize]) -> Vec<(i64, [f64; 4])> {
+    pub fn targets(&mut self, frame: &FrameAnnotation, cameras: &[usize]) -> Vec<(i64, [f64; 4])> {
         let seen: Vec<i64> = frame
             .persons
             .iter()
             .filter(|p| cameras.iter().any(|&c| p.views[c].is_some()))
             .map(|p| p.person_id)
             .collect();
-        self.dataset
-            .targets(frame)
-            .into_iter()
+        let dataset = &self.dataset;
+        self.cylinders
+            .entry(frame.frame)
+            .or_insert_with(|| dataset.targets(frame))
+            .iter()
             .filter(|(id, _)| seen.contains(id))
-            .map(|(id, c)| (id, self.codec.encode(&c).map(|v| v.clamp(0.0, 1.0))))
+            .map(|(id, c)| (*id, self.codec.encode(c).map(|v| v.clamp(0.0, 1.0))))
             .collect()
     }
 
