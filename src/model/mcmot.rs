@@ -86,7 +86,7 @@ enum Modules {
 pub struct Mcmot {
     config: ModelConfig,
     vs: nn::VarStore,
-    /// Inference layout: weights and input images channels-last (see `use_channels_last`).
+    /// Weights and input images channels-last (see `use_channels_last`).
     channels_last: bool,
     /// What the backbone, BEV encoder and dense head compute in (`prepare_for_inference`).
     compute_kind: Kind,
@@ -169,8 +169,9 @@ impl Mcmot {
         })
     }
 
-    /// Switches to the channels-last layout for inference (after loading weights: the
-    /// layout of loaded tensors is whatever the file gave).
+    /// Switches to the channels-last layout, oneDNN's fastest for CPU convolutions, for
+    /// inference and training (after loading weights: the layout of loaded tensors is whatever
+    /// the file gave; loading into a converted model keeps its layout).
     pub fn use_channels_last(&mut self) {
         memory_format::convert_var_store(&self.vs);
         self.channels_last = true;

@@ -82,10 +82,12 @@ impl Trainer {
             .check_model(&model_config)
             .context("training config field `validation_tracker`")?;
         tch::manual_seed(config.seed as i64);
-        let model = Mcmot::new(model_config, options.device)?;
+        let mut model = Mcmot::new(model_config, options.device)?;
         if let Some(init) = config.init_checkpoint() {
             load_exact(&model, &init).context("training config field `init`")?;
         }
+        // oneDNN's convolution backward runs fastest channels-last too (docs/experiments.md).
+        model.use_channels_last();
         let first = TrainingSet::open(
             &model,
             &options.data,
