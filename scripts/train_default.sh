@@ -2,13 +2,13 @@
 # Reproduces the bundled model (models/README.md): renders the training data (seed 1), runs the
 # recipe, tunes the served tracker's thresholds on the held-back frames into
 # models/default.safetensors, and tracks and scores the held-out test sequence (seed 2) with it.
-# Four stages: the 240x135 recipe from scratch (5000 steps, about 65 minutes on 2 idle CPU
-# cores), that checkpoint fine-tuned at the frames' full 480x270 (1500 steps, about 43
+# Four stages: the 240x135 recipe from scratch (5000 steps, about 47 minutes on 2 idle CPU
+# cores; 65 when the bundled model trained), that checkpoint fine-tuned at the frames' full 480x270 (1500 steps, about 43
 # minutes), then fine-tuned again with per-camera image augmentation (800 steps, about 25
 # minutes), then fine-tuned on the training data together with domain-randomized renders from
 # eight random camera rigs and from WILDTRACK's rig with crowds of up to 40 people (1200 steps,
-# about 42 minutes; stage 4): about 3 h in all by the stages' rates, not yet timed end
-# to end.
+# about 42 minutes; stage 4): about 3 h 10 in all by the bundled run's rates, 2 h 35 – 2 h 50
+# by today's (docs/experiments.md, ninth session), not yet timed end to end.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
