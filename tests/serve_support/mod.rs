@@ -38,12 +38,12 @@ pub fn run_ok(args: &[&str]) {
 /// `mcmot init` on torch's scalar kernels: its vectorised random kernels draw other numbers on
 /// other CPUs (AVX2, AVX-512), and the fixture's random model must be the same on every machine.
 fn init_ok(args: &[&str]) {
+    let args = [&["init"], args].concat();
     succeeds(
         Command::new(BIN)
-            .arg("init")
-            .args(args)
+            .args(&args)
             .env("ATEN_CPU_CAPABILITY", "default"),
-        args,
+        &args,
     );
 }
 
