@@ -63,7 +63,7 @@ build: $(TORCH_STAMP)
 test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
-	cargo test
+	cargo test --no-fail-fast
 
 demo: build
 	bash scripts/demo.sh $(BIN) $(DEMO_DIR)
