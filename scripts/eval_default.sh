@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The evaluation table of models/README.md: renders the held-out sequences (seeds no training
-# used: 2 is the training issue's test sequence, 9001 the demo's, 9002 and 9003 two more), tracks
+# used: 2 is the first held-out test sequence, 9001 the demo's, 9002 and 9003 two more), tracks
 # each with a checkpoint and every tracker, and scores them (BEV at 1 m and 0.5 m, per camera).
 #   scripts/eval_default.sh [BIN] [MODEL] [OUT] [CAMERAS]
 # CAMERAS (e.g. C1) evaluates a model trained on those cameras alone on the same sequences.

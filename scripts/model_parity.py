@@ -1,4 +1,4 @@
-"""PyTorch reference for the mcmot model (issue 4): builds the same layers from PyTorch's own
+"""PyTorch reference for the mcmot model: builds the same layers from PyTorch's own
 modules, exports random weights and recorded inputs/outputs to tests/fixtures/model/, which the
 Rust tests `tests/model_parity.rs` and `tests/model_names.rs` compare against.
 

@@ -32,7 +32,7 @@ fn all_seven_wildtrack_cameras_load_in_metres() {
 fn all_six_multiviewx_cameras_load() {
     let scene = SceneConfig::read(&common::scene_config("multiviewx")).unwrap();
     let cameras = scene
-        .load_cameras(&common::shared_data().join("multiviewx/calibrations"))
+        .load_cameras(&common::real_data().join("multiviewx/calibrations"))
         .unwrap();
     assert_eq!(cameras.len(), 6);
     for cam in &cameras {

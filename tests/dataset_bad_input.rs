@@ -7,7 +7,7 @@ use std::path::Path;
 fn dataset_with_annotation(text: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     copy_dir(
-        &common::shared_data().join("multiviewx/calibrations"),
+        &common::real_data().join("multiviewx/calibrations"),
         &dir.path().join("calibrations"),
     );
     std::fs::create_dir_all(dir.path().join("annotations_positions")).unwrap();

@@ -5,7 +5,7 @@ use nalgebra::Point3;
 
 fn multiviewx() -> Dataset {
     Dataset::open(
-        &common::shared_data().join("multiviewx"),
+        &common::real_data().join("multiviewx"),
         Some(&common::scene_config("multiviewx")),
     )
     .unwrap()
@@ -76,7 +76,7 @@ fn multiview_targets_are_finite_and_near_the_position_id() {
 #[test]
 fn the_wildtrack_calibration_folder_opens_as_a_dataset_without_frames() {
     let ds = Dataset::open(
-        &common::shared_data().join("wildtrack"),
+        &common::real_data().join("wildtrack"),
         Some(&common::scene_config("wildtrack")),
     )
     .unwrap();

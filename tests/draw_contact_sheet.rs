@@ -118,7 +118,7 @@ fn draws_synth_output_with_boxes_on_the_people() {
 fn draws_multiviewx_on_grey_where_images_are_missing() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("mvx.png");
-    let root = common::shared_data().join("multiviewx");
+    let root = common::real_data().join("multiviewx");
     let scene = common::scene_config("multiviewx");
     let draw = mcmot(&[
         "draw",

@@ -1,4 +1,5 @@
-//! Shared test helpers: paths to the repo's configs and to `../shared/data`.
+//! Shared test helpers: paths to the repo's configs and to the real calibrations, annotations and
+//! camera frames in tests/fixtures/real (its README says what each is).
 #![allow(dead_code)]
 use std::path::{Path, PathBuf};
 
@@ -6,8 +7,8 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-pub fn shared_data() -> PathBuf {
-    repo().join("..").join("shared").join("data")
+pub fn real_data() -> PathBuf {
+    repo().join("tests").join("fixtures").join("real")
 }
 
 pub fn scene_config(name: &str) -> PathBuf {
@@ -71,4 +72,28 @@ pub fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
     }
     files.sort();
     files
+}
+
+/// Renders the overfit scene into `out`: 2 cameras, 3 people who stay in view, 10 frames at
+/// 192 x 108 (what configs/train/tiny-overfit.toml and the committed overfit checkpoint use).
+pub fn render_overfit_scene(out: &Path) {
+    let out = out.to_str().expect("a UTF-8 path");
+    let rendered = mcmot(&[
+        "synth",
+        "--frames",
+        "10",
+        "--seed",
+        "5",
+        "--people",
+        "3",
+        "--cameras",
+        "C1,C5",
+        "--width",
+        "192",
+        "--height",
+        "108",
+        "--out",
+        out,
+    ]);
+    assert!(rendered.status.success(), "synth: {rendered:?}");
 }
