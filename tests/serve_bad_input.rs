@@ -1,6 +1,6 @@
 //! Bad input of every kind gets its documented 4xx in the one JSON error shape, and leaves the
 //! session it was aimed at exactly as it was: `GET /tracks` and `GET /v1/sessions/{id}` read
-//! the same before and after every case.
+//! the same before and after every case. Every case runs; the failures are reported together.
 mod serve_support;
 
 use image::{ImageFormat, RgbImage};
@@ -8,9 +8,17 @@ use reqwest::blocking::{multipart, Client, RequestBuilder, Response};
 use serde_json::{json, Value};
 use serve_support::spec::Spec;
 use serve_support::*;
+use std::panic::{catch_unwind, AssertUnwindSafe};
 
 const BODY_LIMIT: usize = 200_000;
 const MAX_SESSIONS: usize = 3;
+
+/// An operation of api/openapi.yaml: (method, path template).
+type Operation = (&'static str, &'static str);
+/// The answer a case must get: (status, error code, error field).
+type Expected = (u16, &'static str, Option<&'static str>);
+/// A table of cases: (name, request, expected answer).
+type Cases = Vec<(&'static str, RequestBuilder, Expected)>;
 
 struct Suite {
     client: Client,
@@ -20,18 +28,33 @@ struct Suite {
     tracks_before: Value,
     info_before: Value,
     cases: usize,
+    failures: Vec<String>,
 }
 
 impl Suite {
+    /// Runs every case of the table, recording each failure instead of stopping at it.
+    fn run(&mut self, operation: Operation, cases: Cases) {
+        for (name, request, expected) in cases {
+            self.cases += 1;
+            let checked = catch_unwind(AssertUnwindSafe(|| {
+                self.check(name, operation, request, expected)
+            }));
+            if let Err(panic) = checked {
+                self.failures
+                    .push(format!("{name}: {}", panic_message(&*panic)));
+                // A case that changed the session would otherwise fail every later one too.
+                (self.tracks_before, self.info_before) = self.session_state();
+            }
+        }
+    }
+
     /// Sends one bad request and checks its answer and that the session did not change.
-    fn case(
-        &mut self,
+    fn check(
+        &self,
         name: &str,
-        operation: (&str, &str),
+        operation: Operation,
         request: RequestBuilder,
-        status: u16,
-        code: &str,
-        field: Option<&str>,
+        (status, code, field): Expected,
     ) {
         let response: Response = request
             .send()
@@ -48,31 +71,30 @@ impl Suite {
         );
         self.spec
             .check_json(operation.0, operation.1, got_status, &body);
-        let (_, tracks) = get_json(
-            &self.client,
-            &format!("{}/v1/sessions/{}/tracks", self.url, self.session),
-        );
+        let (tracks, info) = self.session_state();
         assert_eq!(tracks, self.tracks_before, "{name}: the tracks changed");
-        let (_, info) = get_json(
-            &self.client,
-            &format!("{}/v1/sessions/{}", self.url, self.session),
-        );
         assert_eq!(info, self.info_before, "{name}: the session changed");
-        self.cases += 1;
     }
 
-    fn frames(&self, session: &str) -> RequestBuilder {
-        self.client
-            .post(format!("{}/v1/sessions/{session}/frames", self.url))
-    }
-
-    fn sessions(&self) -> RequestBuilder {
-        self.client.post(format!("{}/v1/sessions", self.url))
+    /// The session's tracks and info, as `GET` answers them.
+    fn session_state(&self) -> (Value, Value) {
+        let session = format!("{}/v1/sessions/{}", self.url, self.session);
+        let (_, tracks) = get_json(&self.client, &format!("{session}/tracks"));
+        let (_, info) = get_json(&self.client, &session);
+        (tracks, info)
     }
 }
 
-const FRAMES_OP: (&str, &str) = ("POST", "/v1/sessions/{id}/frames");
-const CREATE_OP: (&str, &str) = ("POST", "/v1/sessions");
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    match (panic.downcast_ref::<String>(), panic.downcast_ref::<&str>()) {
+        (Some(message), _) => message.clone(),
+        (None, Some(message)) => (*message).to_owned(),
+        (None, None) => "panicked".to_owned(),
+    }
+}
+
+const FRAMES_OP: Operation = ("POST", "/v1/sessions/{id}/frames");
+const CREATE_OP: Operation = ("POST", "/v1/sessions");
 
 fn png(width: u32, height: u32) -> Vec<u8> {
     let mut bytes = Vec::new();
@@ -130,301 +152,174 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         tracks_before,
         info_before,
         cases: 0,
+        failures: Vec::new(),
     };
     let last = frames[3].frame;
     let next = frames[4].frame.to_string();
     let good = frame_images(&dataset, frames[4].frame);
     let (c1, c5) = (good[0].clone(), good[1].clone());
     let part = |name: &str, bytes: Vec<u8>| (name.to_owned(), bytes);
+    let frames_to = |session: &str| client.post(format!("{url}/v1/sessions/{session}/frames"));
+    let to_session = || frames_to(&session);
+    let create = || client.post(format!("{url}/v1/sessions"));
 
-    // Camera parts.
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, std::slice::from_ref(&c1)));
-    suite.case(
-        "a camera part missing",
-        FRAMES_OP,
-        request,
-        422,
-        "missing_camera",
-        Some("C5"),
-    );
-    let request = suite.frames(&session).multipart(form(
-        &next,
-        &[c1.clone(), c5.clone(), part("C9", c1.1.clone())],
-    ));
-    suite.case(
-        "an extra camera part",
-        FRAMES_OP,
-        request,
-        422,
-        "unknown_camera",
-        Some("C9"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[c1.clone(), c1.clone(), c5.clone()]));
-    suite.case(
-        "a camera part twice",
-        FRAMES_OP,
-        request,
-        422,
-        "duplicate_part",
-        Some("C1"),
-    );
-    let request = suite.frames(&session).multipart(form(&next, &[]));
-    suite.case(
-        "no camera parts",
-        FRAMES_OP,
-        request,
-        422,
-        "missing_camera",
-        Some("C1"),
-    );
-
-    // Images.
     let mut corrupt_jpeg = jpeg(96, 64);
     corrupt_jpeg.truncate(24);
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[part("C1", corrupt_jpeg), c5.clone()]));
-    suite.case(
-        "a corrupt JPEG",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_image",
-        Some("C1"),
-    );
     let mut half_jpeg = jpeg(96, 64);
     half_jpeg.truncate(half_jpeg.len() / 2);
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[part("C1", half_jpeg), c5.clone()]));
-    suite.case(
-        "the first half of a JPEG",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_image",
-        Some("C1"),
-    );
     let mut corrupt_png = c1.1.clone();
     corrupt_png.truncate(c1.1.len() / 2);
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[c1.clone(), part("C5", corrupt_png)]));
-    suite.case(
-        "a truncated PNG",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_image",
-        Some("C5"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[part("C1", png(48, 32)), c5.clone()]));
-    suite.case(
-        "a PNG of the wrong size",
-        FRAMES_OP,
-        request,
-        422,
-        "image_size_mismatch",
-        Some("C1"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[c1.clone(), part("C5", jpeg(96, 65))]));
-    suite.case(
-        "a JPEG of the wrong size",
-        FRAMES_OP,
-        request,
-        422,
-        "image_size_mismatch",
-        Some("C5"),
-    );
     let gif = b"GIF89a\x01\x00\x01\x00\x00\x00\x00;".to_vec();
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[part("C1", gif), c5.clone()]));
-    suite.case(
-        "a GIF",
-        FRAMES_OP,
-        request,
-        415,
-        "unsupported_image_format",
-        Some("C1"),
-    );
-    let request = suite.frames(&session).multipart(form(
-        &next,
-        &[part("C1", b"not an image at all".to_vec()), c5.clone()],
-    ));
-    suite.case(
-        "bytes that are no image",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_image",
-        Some("C1"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[part("C1", Vec::new()), c5.clone()]));
-    suite.case(
-        "an empty image part",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_image",
-        Some("C1"),
-    );
-
-    // The body as a whole.
-    let request = suite
-        .frames(&session)
-        .header("content-type", "multipart/form-data; boundary=X")
-        .body("");
-    suite.case(
-        "an empty body",
-        FRAMES_OP,
-        request,
-        400,
-        "invalid_multipart",
-        None,
-    );
-    let request = suite
-        .frames(&session)
-        .header("content-type", "multipart/form-data; boundary=X")
-        .body("--Y\r\ngarbage");
-    suite.case(
-        "malformed multipart",
-        FRAMES_OP,
-        request,
-        400,
-        "invalid_multipart",
-        None,
-    );
-    let request = suite.frames(&session).json(&json!({ "timestep": 1 }));
-    suite.case(
-        "a JSON body for frames",
-        FRAMES_OP,
-        request,
-        415,
-        "unsupported_media_type",
-        Some("content-type"),
-    );
-    let request = suite.frames(&session).body(c1.1.clone());
-    suite.case(
-        "no content type",
-        FRAMES_OP,
-        request,
-        415,
-        "unsupported_media_type",
-        Some("content-type"),
-    );
-    let big = vec![0u8; BODY_LIMIT + 50_000];
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &[part("C1", big), c5.clone()]));
-    suite.case(
-        "an oversized body",
-        FRAMES_OP,
-        request,
-        413,
-        "payload_too_large",
-        None,
-    );
-
-    // The timestep.
-    let request = suite.frames(&session).multipart(form("soon", &good));
-    suite.case(
-        "a non-integer timestep",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("timestep"),
-    );
-    let request = suite.frames(&session).multipart(form("7.5", &good));
-    suite.case(
-        "a fractional timestep",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("timestep"),
-    );
-    let mut without = multipart::Form::new();
+    let multipart_x = "multipart/form-data; boundary=X";
+    let mut without_timestep = multipart::Form::new();
     for (name, bytes) in &good {
-        without = without.part(name.clone(), multipart::Part::bytes(bytes.clone()));
+        without_timestep =
+            without_timestep.part(name.clone(), multipart::Part::bytes(bytes.clone()));
     }
-    let request = suite.frames(&session).multipart(without);
-    suite.case(
-        "no timestep",
-        FRAMES_OP,
-        request,
-        422,
-        "missing_field",
-        Some("timestep"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&last.to_string(), &good));
-    suite.case(
-        "a repeated timestep",
-        FRAMES_OP,
-        request,
-        409,
-        "timestep_not_increasing",
-        Some("timestep"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&frames[1].frame.to_string(), &good));
-    suite.case(
-        "a decreasing timestep",
-        FRAMES_OP,
-        request,
-        409,
-        "timestep_not_increasing",
-        Some("timestep"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &good).text("timestep", next.clone()));
-    suite.case(
-        "two timestep fields",
-        FRAMES_OP,
-        request,
-        422,
-        "duplicate_part",
-        Some("timestep"),
-    );
-    let request = suite
-        .frames(&session)
-        .multipart(form(&next, &good).text("timestamp", "NaN"));
-    suite.case(
-        "a NaN timestamp",
-        FRAMES_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("timestamp"),
-    );
-
-    // Sessions that are not there.
-    let request = suite
-        .frames("00000000000000000000000000000000")
-        .multipart(form(&next, &good));
-    suite.case(
-        "an unknown session",
-        FRAMES_OP,
-        request,
-        404,
-        "session_not_found",
-        Some("session_id"),
-    );
+    let frame_cases: Cases = vec![
+        // Camera parts.
+        (
+            "a camera part missing",
+            to_session().multipart(form(&next, std::slice::from_ref(&c1))),
+            (422, "missing_camera", Some("C5")),
+        ),
+        (
+            "an extra camera part",
+            to_session().multipart(form(
+                &next,
+                &[c1.clone(), c5.clone(), part("C9", c1.1.clone())],
+            )),
+            (422, "unknown_camera", Some("C9")),
+        ),
+        (
+            "a camera part twice",
+            to_session().multipart(form(&next, &[c1.clone(), c1.clone(), c5.clone()])),
+            (422, "duplicate_part", Some("C1")),
+        ),
+        (
+            "no camera parts",
+            to_session().multipart(form(&next, &[])),
+            (422, "missing_camera", Some("C1")),
+        ),
+        // Images.
+        (
+            "a corrupt JPEG",
+            to_session().multipart(form(&next, &[part("C1", corrupt_jpeg), c5.clone()])),
+            (422, "invalid_image", Some("C1")),
+        ),
+        (
+            "the first half of a JPEG",
+            to_session().multipart(form(&next, &[part("C1", half_jpeg), c5.clone()])),
+            (422, "invalid_image", Some("C1")),
+        ),
+        (
+            "a truncated PNG",
+            to_session().multipart(form(&next, &[c1.clone(), part("C5", corrupt_png)])),
+            (422, "invalid_image", Some("C5")),
+        ),
+        (
+            "a PNG of the wrong size",
+            to_session().multipart(form(&next, &[part("C1", png(48, 32)), c5.clone()])),
+            (422, "image_size_mismatch", Some("C1")),
+        ),
+        (
+            "a JPEG of the wrong size",
+            to_session().multipart(form(&next, &[c1.clone(), part("C5", jpeg(96, 65))])),
+            (422, "image_size_mismatch", Some("C5")),
+        ),
+        (
+            "a GIF",
+            to_session().multipart(form(&next, &[part("C1", gif), c5.clone()])),
+            (415, "unsupported_image_format", Some("C1")),
+        ),
+        (
+            "bytes that are no image",
+            to_session().multipart(form(
+                &next,
+                &[part("C1", b"not an image at all".to_vec()), c5.clone()],
+            )),
+            (422, "invalid_image", Some("C1")),
+        ),
+        (
+            "an empty image part",
+            to_session().multipart(form(&next, &[part("C1", Vec::new()), c5.clone()])),
+            (422, "invalid_image", Some("C1")),
+        ),
+        // The body as a whole.
+        (
+            "an empty body",
+            to_session().header("content-type", multipart_x).body(""),
+            (400, "invalid_multipart", None),
+        ),
+        (
+            "malformed multipart",
+            to_session()
+                .header("content-type", multipart_x)
+                .body("--Y\r\ngarbage"),
+            (400, "invalid_multipart", None),
+        ),
+        (
+            "a JSON body for frames",
+            to_session().json(&json!({ "timestep": 1 })),
+            (415, "unsupported_media_type", Some("content-type")),
+        ),
+        (
+            "no content type",
+            to_session().body(c1.1.clone()),
+            (415, "unsupported_media_type", Some("content-type")),
+        ),
+        (
+            "an oversized body",
+            to_session().multipart(form(
+                &next,
+                &[part("C1", vec![0u8; BODY_LIMIT + 50_000]), c5.clone()],
+            )),
+            (413, "payload_too_large", None),
+        ),
+        // The timestep.
+        (
+            "a non-integer timestep",
+            to_session().multipart(form("soon", &good)),
+            (422, "invalid_field", Some("timestep")),
+        ),
+        (
+            "a fractional timestep",
+            to_session().multipart(form("7.5", &good)),
+            (422, "invalid_field", Some("timestep")),
+        ),
+        (
+            "no timestep",
+            to_session().multipart(without_timestep),
+            (422, "missing_field", Some("timestep")),
+        ),
+        (
+            "a repeated timestep",
+            to_session().multipart(form(&last.to_string(), &good)),
+            (409, "timestep_not_increasing", Some("timestep")),
+        ),
+        (
+            "a decreasing timestep",
+            to_session().multipart(form(&frames[1].frame.to_string(), &good)),
+            (409, "timestep_not_increasing", Some("timestep")),
+        ),
+        (
+            "two timestep fields",
+            to_session().multipart(form(&next, &good).text("timestep", next.clone())),
+            (422, "duplicate_part", Some("timestep")),
+        ),
+        (
+            "a NaN timestamp",
+            to_session().multipart(form(&next, &good).text("timestamp", "NaN")),
+            (422, "invalid_field", Some("timestamp")),
+        ),
+        // Sessions that are not there.
+        (
+            "an unknown session",
+            frames_to("00000000000000000000000000000000").multipart(form(&next, &good)),
+            (404, "session_not_found", Some("session_id")),
+        ),
+    ];
+    suite.run(FRAMES_OP, frame_cases);
     let doomed = open_session(&client, &url, &inline);
     assert_eq!(
         client
@@ -434,161 +329,78 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
             .status(),
         204
     );
-    let request = suite.frames(&doomed).multipart(form(&next, &good));
-    suite.case(
-        "a deleted session",
+    suite.run(
         FRAMES_OP,
-        request,
-        404,
-        "session_not_found",
-        Some("session_id"),
+        vec![(
+            "a deleted session",
+            frames_to(&doomed).multipart(form(&next, &good)),
+            (404, "session_not_found", Some("session_id")),
+        )],
     );
-    let request = client.get(format!("{url}/v1/sessions/{doomed}/tracks"));
-    suite.case(
-        "tracks of a deleted session",
+    suite.run(
         ("GET", "/v1/sessions/{id}/tracks"),
-        request,
-        404,
-        "session_not_found",
-        Some("session_id"),
+        vec![(
+            "tracks of a deleted session",
+            client.get(format!("{url}/v1/sessions/{doomed}/tracks")),
+            (404, "session_not_found", Some("session_id")),
+        )],
     );
 
     // Opening sessions.
-    let request = suite
-        .sessions()
-        .header("content-type", "application/json")
-        .body("{\"scene\": ");
-    suite.case(
-        "malformed JSON",
-        CREATE_OP,
-        request,
-        400,
-        "invalid_json",
-        None,
-    );
-    let request = suite
-        .sessions()
-        .header("content-type", "application/json")
-        .body("");
-    suite.case(
-        "an empty JSON body",
-        CREATE_OP,
-        request,
-        400,
-        "invalid_json",
-        None,
-    );
-    let request = suite
-        .sessions()
-        .header("content-type", "application/json")
-        .body("{\"cameras\": [{\"K\": NaN}]}");
-    suite.case(
-        "a bare NaN token",
-        CREATE_OP,
-        request,
-        400,
-        "invalid_json",
-        None,
-    );
-    let request = suite
-        .sessions()
-        .header("content-type", "text/plain")
-        .body(inline.to_string());
-    suite.case(
-        "a text body",
-        CREATE_OP,
-        request,
-        415,
-        "unsupported_media_type",
-        Some("content-type"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["K"][0][0] = json!("NaN")));
-    suite.case(
-        "NaN in K",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_calibration",
-        Some("cameras[0].K"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["tvec"][2] = json!("-Infinity")));
-    suite.case(
-        "infinity in tvec",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_calibration",
-        Some("cameras[0].tvec"),
-    );
+    let json_body = |body: &str| {
+        create()
+            .header("content-type", "application/json")
+            .body(body.to_owned())
+    };
+    let invalid_json = (400, "invalid_json", None);
+    let invalid_calibration = |field| (422, "invalid_calibration", Some(field));
+    let invalid_field = |field| (422, "invalid_field", Some(field));
+    let mut body_cases: Cases = vec![
+        ("malformed JSON", json_body("{\"scene\": "), invalid_json),
+        ("an empty JSON body", json_body(""), invalid_json),
+        (
+            "a bare NaN token",
+            json_body("{\"cameras\": [{\"K\": NaN}]}"),
+            invalid_json,
+        ),
+        (
+            "a text body",
+            create()
+                .header("content-type", "text/plain")
+                .body(inline.to_string()),
+            (415, "unsupported_media_type", Some("content-type")),
+        ),
+        (
+            "NaN in K",
+            create().json(&with_camera(&inline, |c| c["K"][0][0] = json!("NaN"))),
+            invalid_calibration("cameras[0].K"),
+        ),
+        (
+            "infinity in tvec",
+            create().json(&with_camera(&inline, |c| c["tvec"][2] = json!("-Infinity"))),
+            invalid_calibration("cameras[0].tvec"),
+        ),
+    ];
 
     // Hostile sessions: each would have crashed, hung or exhausted the server.
     let area = |xmin: f64, xmax: f64, ymin: f64, ymax: f64| {
         let mut body = inline.clone();
         body["area"] = json!({"xmin": xmin, "xmax": xmax, "ymin": ymin, "ymax": ymax});
-        body
+        create().json(&body)
     };
-    for (name, body, code) in [
-        ("a 1e6 m area", area(0.0, 1e6, 0.0, 1e6), "area_too_large"),
-        ("a 3e8 m area", area(-3e8, 3e8, 0.0, 1.0), "area_too_large"),
+    let area_too_large = (422, "area_too_large", Some("area"));
+    body_cases.extend([
+        ("a 1e6 m area", area(0.0, 1e6, 0.0, 1e6), area_too_large),
+        ("a 3e8 m area", area(-3e8, 3e8, 0.0, 1.0), area_too_large),
         // 200 m is within max_area_m, but 400 x 400 cells of 0.5 m are too many.
-        (
-            "a 200 m area",
-            area(0.0, 200.0, 0.0, 200.0),
-            "area_too_large",
-        ),
+        ("a 200 m area", area(0.0, 200.0, 0.0, 200.0), area_too_large),
         (
             "an area no camera sees",
             area(5000.0, 5010.0, 5000.0, 5010.0),
-            "area_not_seen",
+            (422, "area_not_seen", Some("cameras")),
         ),
-    ] {
-        let field = if code == "area_not_seen" {
-            "cameras"
-        } else {
-            "area"
-        };
-        let request = suite.sessions().json(&body);
-        suite.case(name, CREATE_OP, request, 422, code, Some(field));
-    }
-    for (name, edit, field) in [
-        (
-            "an 11000x11000 camera",
-            Box::new(|c: &mut Value| {
-                c["width"] = json!(11000);
-                c["height"] = json!(11000);
-            }) as Box<dyn Fn(&mut Value)>,
-            "cameras[0].width",
-        ),
-        (
-            "a rotation vector of 1e200",
-            Box::new(|c: &mut Value| c["rvec"] = json!([1e200, 1e200, 1e200])),
-            "cameras[0].rvec",
-        ),
-        (
-            "a focal length of 1e300",
-            Box::new(|c: &mut Value| c["K"][0][0] = json!(1e300)),
-            "cameras[0].K",
-        ),
-        (
-            "a principal point far outside the image",
-            Box::new(|c: &mut Value| c["K"][1][2] = json!(-1e5)),
-            "cameras[0].K",
-        ),
-    ] {
-        let request = suite.sessions().json(&with_camera(&inline, edit));
-        suite.case(
-            name,
-            CREATE_OP,
-            request,
-            422,
-            "invalid_calibration",
-            Some(field),
-        );
-    }
+    ]);
+    let camera = |edit: &dyn Fn(&mut Value)| create().json(&with_camera(&inline, edit));
     let mut many = inline.clone();
     let first = many["cameras"][0].clone();
     many["cameras"] = json!((0..17)
@@ -598,190 +410,137 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
             c
         })
         .collect::<Vec<_>>());
-    let request = suite.sessions().json(&many);
-    suite.case(
-        "17 cameras",
-        CREATE_OP,
-        request,
-        422,
-        "too_many_cameras",
-        Some("cameras"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["K"][1][1] = json!(0.0)));
-    suite.case(
-        "non-invertible intrinsics",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_calibration",
-        Some("cameras[0].K"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["width"] = json!(0)));
-    suite.case(
-        "a zero image width",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_calibration",
-        Some("cameras[0].width"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["height"] = json!("tall")));
-    suite.case(
-        "a height that is no number",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("cameras[0].height"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["rvec"] = json!([0.0, 1.0])));
-    suite.case(
-        "an rvec of two numbers",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("cameras[0].rvec"),
-    );
-    let request = suite
-        .sessions()
-        .json(&with_camera(&inline, |c| c["units"] = json!("feet")));
-    suite.case(
-        "unknown units",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("cameras[0].units"),
-    );
-    // Centimetres sent as metres: the camera would stand 100 times too high.
-    let request = suite.sessions().json(&with_camera(&inline, |c| {
-        let tvec: Vec<f64> = serde_json::from_value(c["tvec"].clone()).unwrap();
-        c["tvec"] = json!(tvec.iter().map(|v| v * 100.0).collect::<Vec<_>>());
-    }));
-    suite.case(
-        "a translation in other units than `units`",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_calibration",
-        Some("cameras[0].units"),
-    );
     let mut twice = inline.clone();
     twice["cameras"][1]["id"] = twice["cameras"][0]["id"].clone();
-    let request = suite.sessions().json(&twice);
-    suite.case(
-        "a camera id twice",
-        CREATE_OP,
-        request,
-        422,
-        "duplicate_camera",
-        Some("cameras[1].id"),
-    );
     let mut flat = inline.clone();
     flat["area"]["xmax"] = flat["area"]["xmin"].clone();
-    let request = suite.sessions().json(&flat);
-    suite.case(
-        "a degenerate area",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_area",
-        Some("area"),
-    );
     let mut no_area = inline.clone();
     no_area.as_object_mut().unwrap().remove("area");
-    let request = suite.sessions().json(&no_area);
-    suite.case(
-        "inline cameras without area",
-        CREATE_OP,
-        request,
-        422,
-        "missing_field",
-        Some("area"),
-    );
-    let request = suite.sessions().json(&json!({ "scene": "atlantis" }));
-    suite.case(
-        "an unknown scene",
-        CREATE_OP,
-        request,
-        422,
-        "unknown_scene",
-        Some("scene"),
-    );
     let mut both = inline.clone();
     both["scene"] = json!("synth-duo");
-    let request = suite.sessions().json(&both);
-    suite.case(
-        "a scene and inline cameras",
-        CREATE_OP,
-        request,
-        422,
-        "ambiguous_session",
-        Some("scene"),
-    );
-    let request = suite.sessions().json(&json!({}));
-    suite.case(
-        "neither scene nor cameras",
-        CREATE_OP,
-        request,
-        422,
-        "missing_field",
-        Some("scene"),
-    );
-    let request = suite
-        .sessions()
-        .json(&json!({ "scene": "synth-duo", "colour": "red" }));
-    suite.case(
-        "an unknown field",
-        CREATE_OP,
-        request,
-        422,
-        "invalid_field",
-        Some("colour"),
-    );
     // The tiny model has more proposals than a 1 m x 1 m area has BEV cells.
     let mut tiny_area = inline.clone();
     tiny_area["area"] = json!({ "xmin": 0.0, "xmax": 1.0, "ymin": 0.0, "ymax": 1.0 });
-    let request = suite.sessions().json(&tiny_area);
-    suite.case(
-        "a scene the model cannot take",
-        CREATE_OP,
-        request,
-        422,
-        "scene_unsupported",
-        Some("cameras"),
-    );
-    let request = suite
-        .sessions()
-        .json(&json!({ "scene": "x".repeat(BODY_LIMIT + 10) }));
-    suite.case(
-        "an oversized JSON body",
-        CREATE_OP,
-        request,
-        413,
-        "payload_too_large",
-        None,
-    );
+    body_cases.extend([
+        (
+            "an 11000x11000 camera",
+            camera(&|c| {
+                c["width"] = json!(11000);
+                c["height"] = json!(11000);
+            }),
+            invalid_calibration("cameras[0].width"),
+        ),
+        (
+            "a rotation vector of 1e200",
+            camera(&|c| c["rvec"] = json!([1e200, 1e200, 1e200])),
+            invalid_calibration("cameras[0].rvec"),
+        ),
+        (
+            "a focal length of 1e300",
+            camera(&|c| c["K"][0][0] = json!(1e300)),
+            invalid_calibration("cameras[0].K"),
+        ),
+        (
+            "a principal point far outside the image",
+            camera(&|c| c["K"][1][2] = json!(-1e5)),
+            invalid_calibration("cameras[0].K"),
+        ),
+        (
+            "17 cameras",
+            create().json(&many),
+            (422, "too_many_cameras", Some("cameras")),
+        ),
+        (
+            "non-invertible intrinsics",
+            camera(&|c| c["K"][1][1] = json!(0.0)),
+            invalid_calibration("cameras[0].K"),
+        ),
+        (
+            "a zero image width",
+            camera(&|c| c["width"] = json!(0)),
+            invalid_calibration("cameras[0].width"),
+        ),
+        (
+            "a height that is no number",
+            camera(&|c| c["height"] = json!("tall")),
+            invalid_field("cameras[0].height"),
+        ),
+        (
+            "an rvec of two numbers",
+            camera(&|c| c["rvec"] = json!([0.0, 1.0])),
+            invalid_field("cameras[0].rvec"),
+        ),
+        (
+            "unknown units",
+            camera(&|c| c["units"] = json!("feet")),
+            invalid_field("cameras[0].units"),
+        ),
+        // Centimetres sent as metres: the camera would stand 100 times too high.
+        (
+            "a translation in other units than `units`",
+            camera(&|c| {
+                let tvec: Vec<f64> = serde_json::from_value(c["tvec"].clone()).unwrap();
+                c["tvec"] = json!(tvec.iter().map(|v| v * 100.0).collect::<Vec<_>>());
+            }),
+            invalid_calibration("cameras[0].units"),
+        ),
+        (
+            "a camera id twice",
+            create().json(&twice),
+            (422, "duplicate_camera", Some("cameras[1].id")),
+        ),
+        (
+            "a degenerate area",
+            create().json(&flat),
+            (422, "invalid_area", Some("area")),
+        ),
+        (
+            "inline cameras without area",
+            create().json(&no_area),
+            (422, "missing_field", Some("area")),
+        ),
+        (
+            "an unknown scene",
+            create().json(&json!({ "scene": "atlantis" })),
+            (422, "unknown_scene", Some("scene")),
+        ),
+        (
+            "a scene and inline cameras",
+            create().json(&both),
+            (422, "ambiguous_session", Some("scene")),
+        ),
+        (
+            "neither scene nor cameras",
+            create().json(&json!({})),
+            (422, "missing_field", Some("scene")),
+        ),
+        (
+            "an unknown field",
+            create().json(&json!({ "scene": "synth-duo", "colour": "red" })),
+            invalid_field("colour"),
+        ),
+        (
+            "a scene the model cannot take",
+            create().json(&tiny_area),
+            (422, "scene_unsupported", Some("cameras")),
+        ),
+        (
+            "an oversized JSON body",
+            create().json(&json!({ "scene": "x".repeat(BODY_LIMIT + 10) })),
+            (413, "payload_too_large", None),
+        ),
+    ]);
+    suite.run(CREATE_OP, body_cases);
     let extra: Vec<String> = (1..MAX_SESSIONS)
         .map(|_| open_session(&client, &url, &inline))
         .collect();
-    let request = suite.sessions().json(&inline);
-    suite.case(
-        "one session too many",
+    suite.run(
         CREATE_OP,
-        request,
-        429,
-        "too_many_sessions",
-        None,
+        vec![(
+            "one session too many",
+            create().json(&inline),
+            (429, "too_many_sessions", None),
+        )],
     );
     for id in extra {
         assert_eq!(
@@ -794,6 +553,13 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         );
     }
 
+    assert!(
+        suite.failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        suite.failures.len(),
+        suite.cases,
+        suite.failures.join("\n")
+    );
     assert!(suite.cases >= 25, "{} cases", suite.cases);
     // After all that, the session takes its next timestep as if nothing had happened.
     let response = post_frame(&client, &url, &session, form(&next, &good));
