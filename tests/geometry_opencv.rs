@@ -4,6 +4,13 @@ use mcmot::geometry::Camera;
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 use serde::Deserialize;
 
+/// What scripts/geometry_fixtures.py writes: so many cameras, so many points each. Every test
+/// counts what it checked, so an empty or cut fixture fails instead of passing vacuously.
+const CAMERAS: usize = 40;
+const POINTS_PER_CAMERA: usize = 50;
+/// The cameras the scaling test takes.
+const SCALED_CAMERAS: usize = 5;
+
 #[derive(Deserialize)]
 struct Fixture {
     cameras: Vec<FixtureCamera>,
@@ -69,11 +76,12 @@ fn projection_matches_opencv() {
             checked += 1;
         }
     }
-    assert_eq!(checked, 2000);
+    assert_eq!(checked, CAMERAS * POINTS_PER_CAMERA);
 }
 
 #[test]
 fn undistortion_matches_opencv() {
+    let mut checked = 0;
     for (cam, f) in load() {
         for (pixel, expected) in f.pixels.iter().zip(&f.undistorted) {
             let (x, y) = cam.undistort(&Point2::new(pixel[0], pixel[1]));
@@ -82,30 +90,38 @@ fn undistortion_matches_opencv() {
                 "{}: ({x}, {y}) vs {expected:?}",
                 cam.name
             );
+            checked += 1;
         }
     }
+    assert_eq!(checked, CAMERAS * POINTS_PER_CAMERA);
 }
 
 #[test]
 fn camera_center_matches_minus_rt_t() {
+    let mut checked = 0;
     for (cam, f) in load() {
         let c = cam.center();
         for (got, want) in [(c.x, f.center[0]), (c.y, f.center[1]), (c.z, f.center[2])] {
             assert!((got - want).abs() < 1e-9);
         }
+        checked += 1;
     }
+    assert_eq!(checked, CAMERAS);
 }
 
 #[test]
 fn rays_pass_through_their_world_points() {
+    let mut checked = 0;
     for (cam, f) in load() {
         for (world, pixel) in f.world.iter().zip(&f.pixels) {
             let (origin, dir) = cam.ray(&Point2::new(pixel[0], pixel[1]));
             let to_point = Point3::from(*world) - origin;
             let off_ray = (to_point - dir * to_point.dot(&dir)).norm();
             assert!(off_ray < 1e-5 * to_point.norm(), "{}: {off_ray}", cam.name);
+            checked += 1;
         }
     }
+    assert_eq!(checked, CAMERAS * POINTS_PER_CAMERA);
 }
 
 #[test]
@@ -127,7 +143,8 @@ fn non_finite_and_singular_cameras_are_rejected() {
 
 #[test]
 fn scaling_the_image_scales_the_projection() {
-    for (cam, f) in load().into_iter().take(5) {
+    let mut checked = 0;
+    for (cam, f) in load().into_iter().take(SCALED_CAMERAS) {
         let half = cam.scaled_to(cam.width / 2, cam.height / 2);
         let (sx, sy) = (
             (cam.width / 2) as f64 / cam.width as f64,
@@ -137,6 +154,8 @@ fn scaling_the_image_scales_the_projection() {
             let p = cam.project(&Point3::from(*world)).unwrap();
             let q = half.project(&Point3::from(*world)).unwrap();
             assert!((q.x - p.x * sx).abs() < 1e-6 && (q.y - p.y * sy).abs() < 1e-6);
+            checked += 1;
         }
     }
+    assert_eq!(checked, SCALED_CAMERAS * POINTS_PER_CAMERA);
 }
