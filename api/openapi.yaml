@@ -117,9 +117,19 @@ paths:
                   type: number
                   description: Optional capture time in seconds, echoed back.
               additionalProperties:
+                # `format: binary` is what generators read as a file part; 3.1 says it with
+                # `contentMediaType`, which they ignore.
                 type: string
+                format: binary
                 contentMediaType: image/*
-                description: One image per camera id.
+                description: One image file per camera id.
+            # The named fields are plain text parts; each camera part is a file whose type
+            # the server reads from its bytes, so any image type (or none) will do.
+            encoding:
+              timestep:
+                contentType: text/plain
+              timestamp:
+                contentType: text/plain
       security:
         - bearerAuth: []
         - {}
