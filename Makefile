@@ -9,6 +9,8 @@ BENCH_STAMP   := $(VENV)/.bench-requirements
 DEPLOY_STAMP  := $(VENV)/.deploy-requirements
 # What the Python client (clients/python) and tests/python_client.rs need: httpx, mypy.
 CLIENT_STAMP  := $(VENV)/.client-requirements
+# What tests/openapi_client.rs runs: openapi-python-client, which generates a client from the spec.
+OPENAPI_STAMP := $(VENV)/.openapi-requirements
 # torchvision for tests/train_init_backbone.rs, --no-deps on top of the pinned torch.
 TORCHVISION_STAMP := $(VENV)/.torchvision-requirements
 # TrackEval for tests/export_trackeval.rs, in a venv of its own: it needs numpy < 2.
@@ -44,6 +46,10 @@ $(CLIENT_STAMP): $(TORCH_STAMP) scripts/requirements-client.txt
 	$(PYTHON) -m pip install --quiet -r scripts/requirements-client.txt
 	touch $@
 
+$(OPENAPI_STAMP): $(TORCH_STAMP) scripts/requirements-openapi.txt
+	$(PYTHON) -m pip install --quiet -r scripts/requirements-openapi.txt
+	touch $@
+
 $(TORCHVISION_STAMP): $(TORCH_STAMP) $(BENCH_STAMP) scripts/requirements-torchvision.txt
 	$(PYTHON) -m pip install --quiet --no-deps -r scripts/requirements-torchvision.txt
 	touch $@
@@ -60,7 +66,7 @@ $(CHROMIUM):
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM)
+test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(OPENAPI_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test
