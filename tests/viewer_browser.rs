@@ -570,13 +570,3 @@ fn the_page_draws_the_tracks_and_frames_the_stream_sent_while_it_watched() {
     let shot = image::open(&png).unwrap();
     assert_eq!((shot.width(), shot.height()), (1600, 1000));
 }
-
-/// Makes docs/viewer.png: `cargo test --test viewer_browser -- --ignored`.
-#[test]
-#[ignore = "writes docs/viewer.png"]
-fn screenshot_for_the_docs() {
-    let dir = tempfile::tempdir().unwrap();
-    let steps = 40;
-    let dataset = synth(dir.path(), steps, 14, "C1,C2,C3,C4,C5,C6,C7");
-    watch_in_browser(&dataset, steps, &repo().join("docs/viewer.png"));
-}
