@@ -85,6 +85,50 @@ impl ApiError {
         )
     }
 
+    /// 409: a restore never replaces a session that is open.
+    pub fn session_exists(id: &str) -> Self {
+        Self::new(
+            StatusCode::CONFLICT,
+            "session_exists",
+            format!("a session `{id}` is open here already; delete it first to replace it"),
+        )
+        .with_field("session_id")
+    }
+
+    /// 409: a session's timesteps run in increasing order.
+    pub fn timestep_not_increasing(timestep: i64, last: i64) -> Self {
+        Self::new(
+            StatusCode::CONFLICT,
+            "timestep_not_increasing",
+            format!("timestep {timestep} is not after the session's last timestep {last}"),
+        )
+        .with_field("timestep")
+    }
+
+    pub fn too_many_sessions(max_sessions: usize) -> Self {
+        Self::new(
+            StatusCode::TOO_MANY_REQUESTS,
+            "too_many_sessions",
+            format!("{max_sessions} sessions are open, the configured maximum; delete one first"),
+        )
+    }
+
+    /// 503 while the server shuts down; `message` says what the client should do.
+    pub fn draining(message: &str) -> Self {
+        Self::new(StatusCode::SERVICE_UNAVAILABLE, "draining", message)
+    }
+
+    /// 500: with a `state_dir`, a request whose result cannot be saved is not taken.
+    pub fn state_not_saved(error: &anyhow::Error) -> Self {
+        Self::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "state_not_saved",
+            format!(
+                "the session's state could not be saved, so the request was not taken: {error:#}"
+            ),
+        )
+    }
+
     pub fn payload_too_large(limit: usize) -> Self {
         Self::new(
             StatusCode::PAYLOAD_TOO_LARGE,

@@ -7,8 +7,8 @@
 //!
 //! The version comes first because a later version may lay out the rest differently; the
 //! checksum is checked before the model, so a flipped byte is called corrupt, not foreign.
-use super::super::error::ApiError;
-use super::super::session::SessionRecord;
+use crate::serve::error::ApiError;
+use crate::serve::session_registry::SessionRecord;
 use crate::track::online::Association;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};

@@ -1,12 +1,11 @@
 //! The public record of every open session: what the HTTP side validates requests against
 //! and answers reads from. The model state of a session (scene cache, track queries) lives
 //! with the worker; the worker publishes each step's tracks here.
-use super::api::{CameraInfo, SessionInfo, TimestepEvent, TrackState, TrackView};
 use super::error::ApiError;
 use super::metrics::Metrics;
+use super::wire::{CameraInfo, SessionInfo, TimestepEvent, TrackState, TrackView};
 use crate::dataset::Area;
 use crate::geometry::Camera;
-use axum::http::StatusCode;
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -160,14 +159,7 @@ impl Sessions {
     pub fn reserve(self: &Arc<Self>) -> Result<Reservation, ApiError> {
         let mut table = self.lock();
         if table.records.len() + table.reserved >= self.max_sessions {
-            return Err(ApiError::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "too_many_sessions",
-                format!(
-                    "{} sessions are open, the configured maximum; delete one first",
-                    self.max_sessions
-                ),
-            ));
+            return Err(ApiError::too_many_sessions(self.max_sessions));
         }
         table.reserved += 1;
         Ok(Reservation {
@@ -176,7 +168,6 @@ impl Sessions {
         })
     }
 
-    /// The session's cameras, marking it as used now.
     /// Reads a session and counts the read as activity (it postpones idle expiry).
     fn read_active<T>(
         &self,
@@ -197,6 +188,13 @@ impl Sessions {
         self.lock().records.get(id).cloned()
     }
 
+    /// The last answered timestep of session `id`; `None` before its first, or when it is
+    /// gone. The worker orders a session's timesteps by it.
+    pub fn last_timestep(&self, id: &str) -> Option<i64> {
+        self.lock().records.get(id).and_then(|r| r.last_timestep)
+    }
+
+    /// The session's cameras, marking it as used now.
     pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
         self.read_active(id, |record| Arc::clone(&record.cameras))
     }
@@ -267,9 +265,7 @@ impl Sessions {
     ) -> Result<(TimestepEvent, broadcast::Receiver<Arc<str>>), ApiError> {
         let mut table = self.lock();
         if table.viewing_ended {
-            return Err(ApiError::new(
-                StatusCode::SERVICE_UNAVAILABLE,
-                "draining",
+            return Err(ApiError::draining(
                 "the server is shutting down; connect to another replica",
             ));
         }

@@ -1,0 +1,298 @@
+//! The worker's loop: each job in queue order, timesteps batched, a panicking job contained.
+use super::batching::Batching;
+use super::jobs::{Job, StepJob, StepOutcome};
+use super::model_sessions::ModelSessions;
+use super::persistence::Persistence;
+use crate::serve::error::ApiError;
+use crate::serve::metrics::Metrics;
+use crate::serve::persist::snapshot::SessionState;
+use crate::serve::queue::JobQueue;
+use crate::serve::session_registry::{Reservation, SessionRecord, Sessions};
+use crate::serve::wire::TrackView;
+use crate::track::online::Observation;
+use std::sync::Arc;
+use std::time::Instant;
+
+pub struct Worker {
+    models: ModelSessions,
+    persistence: Persistence,
+    batching: Batching,
+    /// The sessions of the batch being run: closed if it panics.
+    in_batch: Vec<String>,
+    registry: Arc<Sessions>,
+    metrics: Arc<Metrics>,
+}
+
+impl Worker {
+    pub fn new(
+        models: ModelSessions,
+        persistence: Persistence,
+        batching: Batching,
+        registry: Arc<Sessions>,
+        metrics: Arc<Metrics>,
+    ) -> Self {
+        Self {
+            models,
+            persistence,
+            batching,
+            in_batch: Vec::new(),
+            registry,
+            metrics,
+        }
+    }
+
+    pub fn models(&self) -> &ModelSessions {
+        &self.models
+    }
+
+    pub fn persistence(&self) -> &Persistence {
+        &self.persistence
+    }
+
+    /// Runs every job; a job that panics is dropped unanswered (its client gets 500), the
+    /// sessions it touched are closed (their state may be half-updated), and the worker goes
+    /// on with the next job.
+    pub fn run(mut self, queue: &JobQueue<Job>) {
+        while let Some(job) = queue.pop() {
+            let mut sessions = job.sessions();
+            let outcome =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.run_job(job, queue)));
+            sessions.append(&mut self.in_batch);
+            if outcome.is_err() {
+                tracing::error!(
+                    ?sessions,
+                    "the model worker panicked on a job; closing its sessions"
+                );
+                self.metrics
+                    .rejected_requests
+                    .with_label_values(&["worker_failed"])
+                    .inc();
+                for id in &sessions {
+                    self.close(id);
+                    self.registry.remove(id);
+                }
+            }
+        }
+        tracing::info!("model worker stopped");
+    }
+
+    fn run_job(&mut self, job: Job, queue: &JobQueue<Job>) {
+        match job {
+            Job::Open {
+                record,
+                area,
+                reservation,
+                reply,
+            } => {
+                if reply.is_closed() {
+                    self.skip_for_gone_client();
+                    return;
+                }
+                let _ = reply.send(self.open(record, area, reservation));
+            }
+            Job::Step(first) => {
+                let batch = self.batching.gather(first, queue, self.models.len());
+                self.run_batch(batch);
+            }
+            Job::Close { session_id } => self.close(&session_id),
+            Job::Snapshot { session_id, reply } => {
+                let _ = reply.send(self.snapshot(&session_id));
+            }
+            Job::Restore {
+                state,
+                reservation,
+                reply,
+            } => {
+                if reply.is_closed() {
+                    self.skip_for_gone_client();
+                    return;
+                }
+                let _ = reply.send(self.restore(*state, reservation));
+            }
+        }
+    }
+
+    fn skip_for_gone_client(&self) {
+        self.metrics
+            .rejected_requests
+            .with_label_values(&["client_gone"])
+            .inc();
+        tracing::debug!("skipped a job whose client went away");
+    }
+
+    fn open(
+        &mut self,
+        record: SessionRecord,
+        area: [f64; 4],
+        reservation: Reservation,
+    ) -> Result<(), ApiError> {
+        let session = self.models.open(&record.cameras, area)?;
+        self.persistence.save(&session, record.clone())?;
+        self.models.insert(record.id.clone(), session);
+        tracing::info!(session_id = %record.id, cameras = record.cameras.len(), "session opened");
+        reservation.commit(record);
+        Ok(())
+    }
+
+    /// A session from a snapshot, under its own id, which must not be open.
+    fn restore(&mut self, state: SessionState, reservation: Reservation) -> Result<(), ApiError> {
+        let SessionState { record, tracker } = state;
+        let id = record.id.clone();
+        if self.models.contains(&id) || self.registry.record(&id).is_some() {
+            return Err(ApiError::session_exists(&id));
+        }
+        let session = self.models.resume(&record, tracker)?;
+        // A session restored over HTTP must survive a restart from here on too.
+        self.persistence.save(&session, record.clone())?;
+        self.models.insert(id.clone(), session);
+        tracing::info!(session_id = %id, last_timestep = ?record.last_timestep, "session restored");
+        reservation.commit(record);
+        Ok(())
+    }
+
+    /// Forgets the session, and its saved state with it.
+    fn close(&mut self, id: &str) {
+        self.models.remove(id);
+        self.persistence.forget(id);
+    }
+
+    fn snapshot(&self, id: &str) -> Result<Vec<u8>, ApiError> {
+        let session = self
+            .models
+            .get(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
+        let record = self
+            .registry
+            .record(id)
+            .ok_or_else(|| ApiError::session_not_found(id))?;
+        Ok(self.persistence.snapshot(session, record))
+    }
+
+    /// Answers every job of the batch: those that can run share one model forward.
+    fn run_batch(&mut self, batch: Vec<StepJob>) {
+        let mut runnable = Vec::with_capacity(batch.len());
+        for job in batch {
+            if job.reply.is_closed() {
+                self.skip_for_gone_client();
+                continue;
+            }
+            match self.check_step(&job.session_id, job.timestep) {
+                Ok(()) => runnable.push(job),
+                Err(err) => {
+                    let _ = job.reply.send(Err(err));
+                }
+            }
+        }
+        if runnable.is_empty() {
+            return;
+        }
+        self.in_batch = runnable.iter().map(|j| j.session_id.clone()).collect();
+        self.metrics.batch_size.observe(runnable.len() as f64);
+        match self.step_batch(&runnable) {
+            Ok(outcomes) => {
+                for (job, outcome) in runnable.into_iter().zip(outcomes) {
+                    job.answer(outcome);
+                }
+            }
+            Err(err) => {
+                for job in runnable {
+                    let _ = job.reply.send(Err(err.clone()));
+                }
+            }
+        }
+        self.in_batch.clear();
+    }
+
+    /// Whether `timestep` may run for session `id` now: its timesteps increase, counted from
+    /// the last one the registry published.
+    fn check_step(&self, id: &str, timestep: i64) -> Result<(), ApiError> {
+        if !self.models.contains(id) {
+            return Err(ApiError::session_not_found(id));
+        }
+        match self.registry.last_timestep(id) {
+            Some(last) if timestep <= last => {
+                Err(ApiError::timestep_not_increasing(timestep, last))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// One timestep of each job's session (distinct sessions, checked), as one model forward:
+    /// the same two moves as `OnlineTracker::step` (observe, apply), timed apart. A failure of
+    /// the forward leaves every session as it was, and a failed tracker update its own session.
+    fn step_batch(
+        &mut self,
+        jobs: &[StepJob],
+    ) -> Result<Vec<Result<StepOutcome, ApiError>>, ApiError> {
+        let start = Instant::now();
+        let observations = self.models.observe(jobs)?;
+        let model_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(jobs
+            .iter()
+            .zip(&observations)
+            .map(|(job, observation)| self.apply_step(job, observation, model_ms))
+            .collect())
+    }
+
+    /// Updates the job's session with the model's observation, saves and publishes it.
+    fn apply_step(
+        &mut self,
+        job: &StepJob,
+        observation: &Observation,
+        model_ms: f64,
+    ) -> Result<StepOutcome, ApiError> {
+        let track_start = Instant::now();
+        let id = &job.session_id;
+        let session = self
+            .models
+            .get_mut(id)
+            .expect("checked sessions stay open within a batch");
+        // What a timestep whose state cannot be saved reverts to.
+        let before = self
+            .persistence
+            .is_durable()
+            .then(|| session.tracker.clone());
+        session
+            .tracker
+            .apply(observation)
+            .map_err(|e| ApiError::internal(format!("tracker update failed: {e:#}")))?;
+        let tracks = session.tracks();
+        if let Err(err) = self.save_step(id, job.timestep, &tracks) {
+            if let Some(tracker) = before {
+                self.models
+                    .get_mut(id)
+                    .expect("checked sessions stay open within a batch")
+                    .tracker = tracker;
+            }
+            return Err(err);
+        }
+        let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
+        self.metrics
+            .model_step_seconds
+            .observe((model_ms + track_ms) / 1e3);
+        self.registry.publish(id, job.timestep, tracks.clone());
+        self.metrics.timesteps.inc();
+        Ok(StepOutcome {
+            tracks,
+            model_ms,
+            track_ms,
+        })
+    }
+
+    /// Saves a session after its timestep `timestep` gave `tracks` (not yet published).
+    /// A session deleted meanwhile is not saved: its Close job is queued.
+    fn save_step(&self, id: &str, timestep: i64, tracks: &[TrackView]) -> Result<(), ApiError> {
+        if !self.persistence.is_durable() {
+            return Ok(());
+        }
+        let Some(mut record) = self.registry.record(id) else {
+            return Ok(());
+        };
+        record.advance(timestep, tracks.to_vec());
+        let session = self
+            .models
+            .get(id)
+            .expect("checked sessions stay open within a batch");
+        self.persistence.save(session, record)
+    }
+}
