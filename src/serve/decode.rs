@@ -1,10 +1,10 @@
 //! One timestep's image parts → the model's input tensor, on a blocking thread (never on the
 //! async runtime). Only JPEG and PNG are accepted; sizes are checked against the calibration
 //! from the header, before any pixel is decoded.
-use super::api::CameraFrame;
 use super::config::ImageSizePolicy;
 use super::error::ApiError;
 use super::viewer::preview::camera_frame;
+use super::wire::CameraFrame;
 use crate::geometry::Camera;
 use crate::preprocess::{resize_for_model, to_model_input};
 use axum::body::Bytes;

@@ -1,6 +1,6 @@
 //! The scenes sessions may name: every scene config in the configured directory that carries
 //! its own calibration, loaded once at start-up.
-use super::api::{CameraInfo, SceneInfo};
+use super::wire::{CameraInfo, SceneInfo};
 use crate::dataset::{Area, SceneConfig};
 use crate::geometry::Camera;
 use anyhow::{Context, Result};

@@ -2,7 +2,7 @@
 //! longer side and re-encoded as a small JPEG, so that a viewer's stream costs tens of
 //! kilobytes a camera and timestep, whatever the cameras send.
 use crate::preprocess::resize_for_model;
-use crate::serve::api::CameraFrame;
+use crate::serve::wire::CameraFrame;
 use anyhow::{Context, Result};
 use base64::Engine;
 use image::codecs::jpeg::JpegEncoder;

@@ -5,6 +5,12 @@ use crate::geometry::{Camera, Cylinder};
 use crate::track::{Track, TrackStatus};
 use serde::{Deserialize, Serialize};
 
+/// The form fields of `POST /v1/sessions/{id}/frames` beside its image parts, one per camera.
+pub const TIMESTEP_FIELD: &str = "timestep";
+pub const TIMESTAMP_FIELD: &str = "timestamp";
+/// Part names that can never be camera ids.
+pub const RESERVED_PARTS: [&str; 2] = [TIMESTEP_FIELD, TIMESTAMP_FIELD];
+
 /// `POST /v1/sessions`: a configured scene by name, or inline cameras with their ground area.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

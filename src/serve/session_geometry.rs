@@ -1,10 +1,10 @@
 //! A `POST /v1/sessions` body → the session's cameras (metres) and ground area, with every
 //! rejection naming the field at fault.
-use super::api::{CreateSession, InlineCamera, LengthUnit};
 use super::config::ServeConfig;
 use super::error::ApiError;
-use super::frames_api::RESERVED_PARTS;
+use super::limits::SessionLimits;
 use super::scenes::SceneCatalog;
+use super::wire::{CreateSession, InlineCamera, LengthUnit, RESERVED_PARTS};
 use crate::dataset::scene_check::CAMERA_HEIGHTS_M;
 use crate::dataset::Area;
 use crate::geometry::{Camera, GeometryError};
@@ -28,8 +28,9 @@ const MAX_ROTATION_RAD: f64 = 100.0;
 pub fn resolve(
     request: CreateSession,
     catalog: &SceneCatalog,
-    limits: &ServeConfig,
+    config: &ServeConfig,
 ) -> Result<SessionGeometry, ApiError> {
+    let limits = SessionLimits::of(config);
     match (request.scene, request.cameras) {
         (Some(_), Some(_)) => Err(ApiError::invalid(
             "ambiguous_session",
@@ -41,103 +42,10 @@ pub fn resolve(
             "scene",
             "give a configured `scene` name or inline `cameras` with an `area`",
         )),
-        (Some(name), None) => {
-            if request.area.is_some() {
-                return Err(ApiError::invalid(
-                    "unexpected_field",
-                    "area",
-                    "a configured scene has its own area; `area` goes with inline cameras",
-                ));
-            }
-            let scene = catalog.get(&name).ok_or_else(|| {
-                ApiError::invalid(
-                    "unknown_scene",
-                    "scene",
-                    format!(
-                        "no scene `{name}`; configured: {}",
-                        catalog.names().join(", ")
-                    ),
-                )
-            })?;
-            Ok(SessionGeometry {
-                scene: Some(scene.name.clone()),
-                cameras: scene.cameras.clone(),
-                area: scene.area,
-            })
-        }
+        (Some(name), None) => configured_scene(&name, request.area, catalog),
         (None, Some(inline)) => {
-            let area = request.area.ok_or_else(|| {
-                ApiError::invalid(
-                    "missing_field",
-                    "area",
-                    "inline cameras need the ground `area` in metres",
-                )
-            })?;
-            let finite = [area.xmin, area.xmax, area.ymin, area.ymax]
-                .iter()
-                .all(|v| v.is_finite());
-            if !finite || area.xmin >= area.xmax || area.ymin >= area.ymax {
-                return Err(ApiError::invalid(
-                    "invalid_area",
-                    "area",
-                    "needs finite xmin < xmax and ymin < ymax, metres",
-                ));
-            }
-            let side = (area.xmax - area.xmin).max(area.ymax - area.ymin);
-            if side > limits.max_area_m {
-                return Err(ApiError::invalid(
-                    "area_too_large",
-                    "area",
-                    format!(
-                        "the area's longer side is {side} m; this service takes at most {} m \
-                         (`max_area_m`)",
-                        limits.max_area_m
-                    ),
-                ));
-            }
-            if inline.is_empty() {
-                return Err(ApiError::invalid(
-                    "invalid_calibration",
-                    "cameras",
-                    "at least one camera is needed",
-                ));
-            }
-            if inline.len() > limits.max_cameras {
-                return Err(ApiError::invalid(
-                    "too_many_cameras",
-                    "cameras",
-                    format!(
-                        "{} cameras; this service takes at most {} a session (`max_cameras`)",
-                        inline.len(),
-                        limits.max_cameras
-                    ),
-                ));
-            }
-            let mut cameras = Vec::with_capacity(inline.len());
-            for (index, camera) in inline.iter().enumerate() {
-                if cameras.iter().any(|c: &Camera| c.name == camera.id) {
-                    return Err(ApiError::invalid(
-                        "duplicate_camera",
-                        format!("cameras[{index}].id"),
-                        format!("camera id `{}` appears twice", camera.id),
-                    ));
-                }
-                if camera.id.is_empty() || RESERVED_PARTS.contains(&camera.id.as_str()) {
-                    return Err(ApiError::invalid(
-                        "invalid_calibration",
-                        format!("cameras[{index}].id"),
-                        "a camera id must be non-empty and not a reserved part name",
-                    ));
-                }
-                check_ranges(camera, index, limits)?;
-                let built = build_camera(camera).map_err(|e| calibration_error(index, &e))?;
-                check_height(&built, camera.units, index)?;
-                cameras.push(if request.left_handed_world {
-                    built.in_left_handed_world()
-                } else {
-                    built
-                });
-            }
+            let area = inline_area(request.area, &limits)?;
+            let cameras = inline_cameras(&inline, request.left_handed_world, &limits)?;
             Ok(SessionGeometry {
                 scene: None,
                 cameras,
@@ -147,9 +55,133 @@ pub fn resolve(
     }
 }
 
+fn configured_scene(
+    name: &str,
+    area: Option<Area>,
+    catalog: &SceneCatalog,
+) -> Result<SessionGeometry, ApiError> {
+    if area.is_some() {
+        return Err(ApiError::invalid(
+            "unexpected_field",
+            "area",
+            "a configured scene has its own area; `area` goes with inline cameras",
+        ));
+    }
+    let scene = catalog.get(name).ok_or_else(|| {
+        ApiError::invalid(
+            "unknown_scene",
+            "scene",
+            format!(
+                "no scene `{name}`; configured: {}",
+                catalog.names().join(", ")
+            ),
+        )
+    })?;
+    Ok(SessionGeometry {
+        scene: Some(scene.name.clone()),
+        cameras: scene.cameras.clone(),
+        area: scene.area,
+    })
+}
+
+/// The ground area inline cameras need: finite, not empty, within `max_area_m`.
+fn inline_area(area: Option<Area>, limits: &SessionLimits) -> Result<Area, ApiError> {
+    let area = area.ok_or_else(|| {
+        ApiError::invalid(
+            "missing_field",
+            "area",
+            "inline cameras need the ground `area` in metres",
+        )
+    })?;
+    let finite = [area.xmin, area.xmax, area.ymin, area.ymax]
+        .iter()
+        .all(|v| v.is_finite());
+    if !finite || area.xmin >= area.xmax || area.ymin >= area.ymax {
+        return Err(ApiError::invalid(
+            "invalid_area",
+            "area",
+            "needs finite xmin < xmax and ymin < ymax, metres",
+        ));
+    }
+    if let Some(side) = limits.excess_side(&area) {
+        return Err(ApiError::invalid(
+            "area_too_large",
+            "area",
+            format!(
+                "the area's longer side is {side} m; this service takes at most {} m \
+                 (`max_area_m`)",
+                limits.max_area_m
+            ),
+        ));
+    }
+    Ok(area)
+}
+
+/// Inline calibrations → cameras in metres, in a right-handed world.
+fn inline_cameras(
+    inline: &[InlineCamera],
+    left_handed_world: bool,
+    limits: &SessionLimits,
+) -> Result<Vec<Camera>, ApiError> {
+    if inline.is_empty() {
+        return Err(ApiError::invalid(
+            "invalid_calibration",
+            "cameras",
+            "at least one camera is needed",
+        ));
+    }
+    if limits.too_many_cameras(inline.len()) {
+        return Err(ApiError::invalid(
+            "too_many_cameras",
+            "cameras",
+            format!(
+                "{} cameras; this service takes at most {} a session (`max_cameras`)",
+                inline.len(),
+                limits.max_cameras
+            ),
+        ));
+    }
+    let mut cameras = Vec::with_capacity(inline.len());
+    for (index, camera) in inline.iter().enumerate() {
+        check_id(camera, index, &cameras)?;
+        check_ranges(camera, index, limits)?;
+        let built = build_camera(camera).map_err(|e| calibration_error(index, &e))?;
+        check_height(&built, camera.units, index)?;
+        cameras.push(if left_handed_world {
+            built.in_left_handed_world()
+        } else {
+            built
+        });
+    }
+    Ok(cameras)
+}
+
+/// A camera id names an image part: unique, non-empty, and no other part's name.
+fn check_id(camera: &InlineCamera, index: usize, before: &[Camera]) -> Result<(), ApiError> {
+    if before.iter().any(|c| c.name == camera.id) {
+        return Err(ApiError::invalid(
+            "duplicate_camera",
+            format!("cameras[{index}].id"),
+            format!("camera id `{}` appears twice", camera.id),
+        ));
+    }
+    if camera.id.is_empty() || RESERVED_PARTS.contains(&camera.id.as_str()) {
+        return Err(ApiError::invalid(
+            "invalid_calibration",
+            format!("cameras[{index}].id"),
+            "a camera id must be non-empty and not a reserved part name",
+        ));
+    }
+    Ok(())
+}
+
 /// What a real camera's calibration can be: an image of bounded size, focal lengths within a
 /// hundred image widths, the principal point near the image, a rotation of a few turns.
-fn check_ranges(camera: &InlineCamera, index: usize, limits: &ServeConfig) -> Result<(), ApiError> {
+fn check_ranges(
+    camera: &InlineCamera,
+    index: usize,
+    limits: &SessionLimits,
+) -> Result<(), ApiError> {
     let invalid = |field: &str, message: String| {
         Err(ApiError::invalid(
             "invalid_calibration",
@@ -160,8 +192,7 @@ fn check_ranges(camera: &InlineCamera, index: usize, limits: &ServeConfig) -> Re
     if camera.width == 0 || camera.height == 0 {
         return Ok(()); // `Camera::new` names the empty side.
     }
-    let pixels = camera.width as u64 * camera.height as u64;
-    if pixels > limits.max_image_pixels {
+    if let Some(pixels) = limits.excess_pixels(camera.width, camera.height) {
         return invalid(
             "width",
             format!(

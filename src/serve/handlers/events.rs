@@ -2,8 +2,8 @@
 //! event per answered timestep (the first is the state at connecting), keep-alive comments in
 //! between. A viewer more than a few events behind skips to the newest rather than making
 //! the server hold more for it; the stream ends when the session closes or the server drains.
-use super::app::AppState;
-use super::error::ApiError;
+use crate::serve::error::ApiError;
+use crate::serve::session_registry::Sessions;
 use axum::extract::{Path, State};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use futures_util::stream::{self, Stream, StreamExt};
@@ -17,10 +17,10 @@ pub const EVENT_NAME: &str = "timestep";
 const KEEP_ALIVE: Duration = Duration::from_secs(10);
 
 pub async fn events(
-    State(state): State<AppState>,
+    State(sessions): State<Arc<Sessions>>,
     Path(id): Path<String>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
-    let (now, receiver) = state.sessions.watch(&id)?;
+    let (now, receiver) = sessions.watch(&id)?;
     let first = serde_json::to_string(&now)
         .map_err(|e| ApiError::internal(format!("cannot serialize the session's state: {e}")))?;
     let events = timesteps(first.into(), receiver)

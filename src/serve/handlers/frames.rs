@@ -1,0 +1,56 @@
+//! `POST /v1/sessions/{id}/frames`: one synchronized timestep (`frames_form`). Everything about
+//! the request is checked before the worker sees it; the worker checks the order of timesteps.
+use super::frames_form::read_form;
+use crate::serve::body::{read_limited, require_content_type};
+use crate::serve::config::ServeConfig;
+use crate::serve::decode_pool::DecodePool;
+use crate::serve::dispatch::Dispatcher;
+use crate::serve::error::ApiError;
+use crate::serve::session_registry::Sessions;
+use crate::serve::wire::{FrameAnswer, TimestepEvent};
+use crate::serve::worker::{Job, StepJob};
+use axum::extract::{Path, Request, State};
+use axum::Json;
+use std::sync::Arc;
+
+pub async fn post_frames(
+    State(config): State<Arc<ServeConfig>>,
+    State(sessions): State<Arc<Sessions>>,
+    State(worker): State<Arc<Dispatcher>>,
+    State(decoders): State<Arc<DecodePool>>,
+    Path(id): Path<String>,
+    request: Request,
+) -> Result<Json<FrameAnswer>, ApiError> {
+    // The whole body is read before any check, so an early rejection never closes the
+    // connection on a client that is still sending.
+    let (parts, body) = request.into_parts();
+    let body = read_limited(body, config.max_body_bytes).await?;
+    let cameras = sessions.touch(&id)?;
+    require_content_type(&parts.headers, "multipart/form-data")?;
+    let mut form = read_form(parts, body, &cameras).await?;
+    let images = form.images_in_order(&cameras);
+    // Decoding is the costly part of a request; skip it when the worker could not take the job.
+    worker.refuse_if_full()?;
+    let with_frames = sessions.frames_wanted(&id);
+    let decoded = decoders.decode(cameras, images, with_frames).await?;
+    let answer = worker
+        .ask(|reply| {
+            Job::Step(StepJob {
+                session_id: id.clone(),
+                timestep: form.timestep,
+                timestamp: form.timestamp,
+                images: decoded.timestep.input,
+                decode_ms: decoded.elapsed.as_secs_f64() * 1e3,
+                reply,
+            })
+        })
+        .await?;
+    sessions.broadcast(&TimestepEvent {
+        session_id: id,
+        timestep: Some(answer.timestep),
+        timestamp: answer.timestamp,
+        tracks: answer.tracks.clone(),
+        frames: decoded.timestep.frames,
+    });
+    Ok(Json(answer))
+}

@@ -1,0 +1,149 @@
+//! The multipart form of `POST /v1/sessions/{id}/frames`: one image part per camera id and a
+//! `timestep` field (a `timestamp` optional). Every part is checked against the session's
+//! cameras before any image is decoded.
+use crate::geometry::Camera;
+use crate::serve::error::ApiError;
+use crate::serve::wire::{TIMESTAMP_FIELD, TIMESTEP_FIELD};
+use axum::body::{Body, Bytes};
+use axum::extract::multipart::{Field, MultipartError};
+use axum::extract::{FromRequest, Multipart, Request};
+use axum::http::request::Parts;
+use std::collections::HashMap;
+
+/// One timestep's parts, as read from the form; public for tests/parsers_proptest.rs.
+pub struct Timestep {
+    pub timestep: i64,
+    pub timestamp: Option<f64>,
+    pub images: HashMap<String, Bytes>,
+}
+
+impl Timestep {
+    /// The images in the order of `cameras`, which `read_parts` checked are all present.
+    pub fn images_in_order(&mut self, cameras: &[Camera]) -> Vec<Bytes> {
+        cameras
+            .iter()
+            .map(|c| {
+                self.images
+                    .remove(&c.name)
+                    .expect("read_parts checked every camera is present")
+            })
+            .collect()
+    }
+}
+
+/// The form of a request already read whole (`parts` and `body`), for a session of `cameras`.
+pub async fn read_form(
+    parts: Parts,
+    body: Bytes,
+    cameras: &[Camera],
+) -> Result<Timestep, ApiError> {
+    // The parts keep the router's body limit, which the multipart reader honours.
+    let request = Request::from_parts(parts, Body::from(body));
+    let multipart = Multipart::from_request(request, &())
+        .await
+        .map_err(|e| ApiError::malformed("invalid_multipart", e.body_text()))?;
+    let camera_ids: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+    read_parts(multipart, &camera_ids).await
+}
+
+pub async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Timestep, ApiError> {
+    let mut timestep = None;
+    let mut timestamp = None;
+    let mut images: HashMap<String, Bytes> = HashMap::new();
+    while let Some(field) = multipart.next_field().await.map_err(multipart_error)? {
+        let Some(name) = field.name().map(str::to_owned) else {
+            return Err(ApiError::malformed(
+                "invalid_multipart",
+                "a part has no name",
+            ));
+        };
+        if (name == TIMESTEP_FIELD && timestep.is_some())
+            || (name == TIMESTAMP_FIELD && timestamp.is_some())
+            || images.contains_key(&name)
+        {
+            return Err(ApiError::invalid(
+                "duplicate_part",
+                name.as_str(),
+                format!("part `{name}` appears twice"),
+            ));
+        }
+        match name.as_str() {
+            TIMESTEP_FIELD => timestep = Some(parse_timestep(&text_of(field).await?)?),
+            TIMESTAMP_FIELD => timestamp = Some(parse_timestamp(&text_of(field).await?)?),
+            camera if cameras.contains(&camera) => {
+                let bytes = field.bytes().await.map_err(multipart_error)?;
+                images.insert(name, bytes);
+            }
+            other => {
+                return Err(ApiError::invalid(
+                    "unknown_camera",
+                    other,
+                    format!(
+                        "part `{other}` is not a camera of this session ({})",
+                        cameras.join(", ")
+                    ),
+                ))
+            }
+        }
+    }
+    let timestep = timestep.ok_or_else(|| {
+        ApiError::invalid(
+            "missing_field",
+            TIMESTEP_FIELD,
+            "the `timestep` field is required",
+        )
+    })?;
+    if let Some(missing) = cameras.iter().find(|c| !images.contains_key(**c)) {
+        return Err(ApiError::invalid(
+            "missing_camera",
+            *missing,
+            format!("no image part for camera `{missing}`; every camera of the session needs one"),
+        ));
+    }
+    Ok(Timestep {
+        timestep,
+        timestamp,
+        images,
+    })
+}
+
+fn parse_timestep(text: &str) -> Result<i64, ApiError> {
+    text.trim().parse::<i64>().map_err(|_| {
+        ApiError::invalid(
+            "invalid_field",
+            TIMESTEP_FIELD,
+            format!("`{text}` is not an integer timestep"),
+        )
+    })
+}
+
+fn parse_timestamp(text: &str) -> Result<f64, ApiError> {
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| {
+            ApiError::invalid(
+                "invalid_field",
+                TIMESTAMP_FIELD,
+                format!("`{text}` is not a finite number of seconds"),
+            )
+        })
+}
+
+async fn text_of(field: Field<'_>) -> Result<String, ApiError> {
+    let name = field.name().unwrap_or_default().to_owned();
+    let bytes = field.bytes().await.map_err(multipart_error)?;
+    String::from_utf8(bytes.to_vec()).map_err(|_| {
+        ApiError::invalid(
+            "invalid_field",
+            name.as_str(),
+            format!("part `{name}` is not UTF-8 text"),
+        )
+    })
+}
+
+/// The body is already in memory, so any error here is a malformed body.
+fn multipart_error(error: MultipartError) -> ApiError {
+    ApiError::malformed("invalid_multipart", error.body_text())
+}
