@@ -3,8 +3,8 @@
 //! writes, so `mcmot eval` scores the service end to end.
 use crate::cli::dataset_args::DatasetArgs;
 use crate::eval::dataset_eval::write_predictions;
-use crate::serve::api::CreateSession;
-use crate::serve::client::{read_timestep, ApiClient};
+use crate::serve::replay_client::{read_timestep, ApiClient};
+use crate::serve::wire::CreateSession;
 use crate::track::records::bev_rows;
 use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};

@@ -1,15 +1,10 @@
 //! Bearer tokens (`auth_tokens`): with any configured, every `/v1/...` request needs one, and
 //! a session belongs to the token that opened it. A token is only ever held as its SHA-256
 //! digest past start-up, compared in constant time, and never logged; a session's owner is the
-//! digest in hex, so a persisted session record holds no secret.
-use super::app::AppState;
-use super::body::read_limited;
-use super::error::ApiError;
+//! digest in hex, so a persisted session record holds no secret. The middleware that asks
+//! for a token is `middleware::require_token`.
 use anyhow::{bail, Result};
-use axum::extract::{Request, State};
-use axum::http::{header, HeaderValue};
-use axum::middleware::Next;
-use axum::response::{IntoResponse, Response};
+use axum::http::HeaderValue;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -59,7 +54,7 @@ fn hex(bytes: &[u8]) -> String {
 }
 
 /// Why a `/v1` request is refused; the `error` attribute of its WWW-Authenticate (RFC 6750).
-enum Refusal {
+pub enum Refusal {
     Missing,
     Invalid,
 }
@@ -77,7 +72,7 @@ impl Authenticator {
 
     /// Compares against every configured digest, with no early exit, so the time taken says
     /// nothing about which token (or how much of one) matched.
-    fn caller(&self, authorization: Option<&HeaderValue>) -> Result<Caller, Refusal> {
+    pub fn caller(&self, authorization: Option<&HeaderValue>) -> Result<Caller, Refusal> {
         let presented = authorization
             .and_then(|value| value.to_str().ok())
             .and_then(|value| {
@@ -98,63 +93,6 @@ impl Authenticator {
             Err(Refusal::Invalid)
         }
     }
-}
-
-/// The middleware: `/v1/...` needs a valid token when auth is on, and a session of another
-/// token is answered as if it did not exist (404, so ids of others' sessions leak nothing).
-/// Every request gets its [`Caller`] as an extension.
-pub async fn require_token(
-    State(state): State<AppState>,
-    mut request: Request,
-    next: Next,
-) -> Response {
-    let path = request.uri().path();
-    let guarded = path == "/v1" || path.starts_with("/v1/");
-    let caller = if state.auth.enabled() && guarded {
-        match state
-            .auth
-            .caller(request.headers().get(header::AUTHORIZATION))
-        {
-            Ok(caller) => caller,
-            Err(refusal) => return refuse(&state, request, unauthorized(refusal)).await,
-        }
-    } else {
-        Caller { owner: None }
-    };
-    if let Some(id) = super::app::session_id_in(path) {
-        if !state.sessions.reachable_by(id, caller.owner.as_deref()) {
-            let answer = ApiError::session_not_found(id).into_response();
-            return refuse(&state, request, answer).await;
-        }
-    }
-    request.extensions_mut().insert(caller);
-    next.run(request).await
-}
-
-/// Reads the body first (within the size limit), as the handlers do, so a client still
-/// sending gets the answer rather than a reset connection.
-async fn refuse(state: &AppState, request: Request, answer: Response) -> Response {
-    let _ = read_limited(request.into_body(), state.config.max_body_bytes).await;
-    answer
-}
-
-fn unauthorized(refusal: Refusal) -> Response {
-    let (message, challenge) = match refusal {
-        Refusal::Missing => (
-            "this endpoint needs an `Authorization: Bearer <token>` header",
-            r#"Bearer realm="mcmot""#,
-        ),
-        Refusal::Invalid => (
-            "the bearer token is not one this server accepts",
-            r#"Bearer realm="mcmot", error="invalid_token""#,
-        ),
-    };
-    let mut response = ApiError::unauthorized(message).into_response();
-    response.headers_mut().insert(
-        header::WWW_AUTHENTICATE,
-        HeaderValue::from_static(challenge),
-    );
-    response
 }
 
 #[cfg(test)]

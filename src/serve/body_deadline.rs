@@ -1,7 +1,7 @@
 //! `body_read_timeout_s`: a request body must have arrived this long after its headers. The
 //! deadline is for the whole body, not between chunks, so a client trickling a byte at a time
 //! cannot hold a connection either. A late body is answered 408 and its connection closed.
-use super::app::AppState;
+use super::config::ServeConfig;
 use super::error::ApiError;
 use axum::body::{Body, Bytes};
 use axum::extract::{Request, State};
@@ -18,8 +18,12 @@ use std::time::Duration;
 
 /// The middleware: the handler reads a body that fails at the deadline, and whatever it
 /// answered to that failure becomes the 408.
-pub async fn enforce(State(state): State<AppState>, request: Request, next: Next) -> Response {
-    let seconds = state.config.body_read_timeout_s;
+pub async fn enforce(
+    State(config): State<Arc<ServeConfig>>,
+    request: Request,
+    next: Next,
+) -> Response {
+    let seconds = config.body_read_timeout_s;
     let expired = Arc::new(AtomicBool::new(false));
     let deadline = tokio::time::sleep(Duration::from_secs(seconds));
     let flag = Arc::clone(&expired);

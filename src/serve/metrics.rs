@@ -89,32 +89,35 @@ impl Metrics {
             registry,
             process: Registry::new(),
         };
-        metrics
-            .process
-            .register(Box::new(ProcessCollector::for_self()))
-            .expect("the process collector registers once");
-        for collector in [
-            Box::new(metrics.request_seconds.clone()) as Box<dyn prometheus::core::Collector>,
-            Box::new(metrics.model_step_seconds.clone()),
-            Box::new(metrics.batch_size.clone()),
-            Box::new(metrics.timesteps.clone()),
-            Box::new(metrics.build_info.clone()),
-            Box::new(metrics.decode_seconds.clone()),
-            Box::new(metrics.queue_depth.clone()),
-            Box::new(metrics.active_sessions.clone()),
-            Box::new(metrics.active_tracks.clone()),
-            Box::new(metrics.rejected_requests.clone()),
-        ] {
-            metrics
-                .registry
-                .register(collector)
-                .expect("metric names are unique");
-        }
+        metrics.register();
         metrics
             .build_info
             .with_label_values(&[env!("CARGO_PKG_VERSION")])
             .set(1);
         metrics
+    }
+
+    /// Puts every metric on the service's registry, the process collector on its own.
+    fn register(&self) {
+        self.process
+            .register(Box::new(ProcessCollector::for_self()))
+            .expect("the process collector registers once");
+        for collector in [
+            Box::new(self.request_seconds.clone()) as Box<dyn prometheus::core::Collector>,
+            Box::new(self.model_step_seconds.clone()),
+            Box::new(self.batch_size.clone()),
+            Box::new(self.timesteps.clone()),
+            Box::new(self.build_info.clone()),
+            Box::new(self.decode_seconds.clone()),
+            Box::new(self.queue_depth.clone()),
+            Box::new(self.active_sessions.clone()),
+            Box::new(self.active_tracks.clone()),
+            Box::new(self.rejected_requests.clone()),
+        ] {
+            self.registry
+                .register(collector)
+                .expect("metric names are unique");
+        }
     }
 
     /// The text exposition format.

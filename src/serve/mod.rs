@@ -1,26 +1,54 @@
 //! The streaming tracking service (docs/design.md §11): sessions of calibrated cameras, one
 //! timestep of frames per request, tracks kept between timesteps by one model worker thread.
-pub mod api;
+//!
+//! Layers, each importing only from those below it:
+//! - server, listener: start-up, shutdown, connections;
+//! - app, middleware, body_deadline: the router, its state and its middleware;
+//! - handlers, viewer: one file per resource, each taking only the substate it needs;
+//! - dispatch, decode_pool, body, session_geometry, saved_sessions: what handlers and
+//!   start-up ask of the layers below;
+//! - worker: the model thread, which knows no HTTP;
+//! - session_registry, queue, persist, decode, scenes, limits, config, auth: sessions'
+//!   public records, the job queue, snapshots, images, settings, tokens;
+//! - wire, error, metrics: the wire types, the error answer, the metrics.
+//!
+//! `replay_client` is the other end: the client `mcmot replay` and `mcmot bench` use.
 pub mod app;
 pub mod auth;
 pub mod body;
 pub mod body_deadline;
-pub mod client;
 pub mod config;
 pub mod decode;
+pub mod decode_pool;
+pub mod dispatch;
 pub mod error;
-pub mod events_api;
-pub mod frames_api;
+pub mod handlers;
+pub mod limits;
 pub mod listener;
 pub mod metrics;
-pub mod ops_api;
+pub mod middleware;
 pub mod persist;
 pub mod queue;
+pub mod replay_client;
+pub mod saved_sessions;
 pub mod scenes;
 pub mod server;
-pub mod session;
-pub mod session_request;
-pub mod sessions_api;
-pub mod snapshot_api;
+pub mod session_geometry;
+pub mod session_registry;
 pub mod viewer;
+pub mod wire;
 pub mod worker;
+
+// The paths tests/ and src/bench name, from before the modules were named for what they own.
+pub use replay_client as client;
+pub use session_geometry as session_request;
+pub use session_registry as session;
+pub use wire as api;
+
+pub mod frames_api {
+    pub use super::handlers::frames_form::{read_parts, Timestep};
+}
+
+pub mod sessions_api {
+    pub use super::handlers::sessions::parse_json_body;
+}

@@ -1,19 +1,22 @@
 //! Start-up and shutdown: load the scenes and the model, listen, expire idle sessions, and on
 //! SIGINT/SIGTERM stop accepting, answer what is in flight, drain the worker and exit.
-use super::app::{router, Shared};
+use super::app::{router, AppState};
 use super::auth::Authenticator;
 use super::config::ServeConfig;
+use super::decode_pool::DecodePool;
+use super::dispatch::Dispatcher;
+use super::handlers::ops::Draining;
 use super::listener::{self, ConnectionLimits};
 use super::metrics::Metrics;
-use super::persist::restore::restore_saved_sessions;
 use super::persist::state_dir::StateDir;
 use super::queue::JobQueue;
+use super::saved_sessions::restore_saved_sessions;
 use super::scenes::SceneCatalog;
-use super::session::Sessions;
-use super::worker::{self, Batching, Job, WorkerSettings};
+use super::session_registry::Sessions;
+use super::worker::{self, Batching, Job, WorkerHandle, WorkerSettings};
 use anyhow::{Context, Result};
 use std::io::Write;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -26,15 +29,54 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         .clone()
         .context("no model to serve: pass --model or set `model` in the serve config")?;
     let catalog = SceneCatalog::load(&config.scenes_dir)?;
-    let draining = Arc::new(AtomicBool::new(false));
     let metrics = Arc::new(Metrics::new());
-    let idle_timeout = Duration::from_secs(config.session_idle_timeout_s);
     let sessions = Arc::new(Sessions::new(
         config.max_sessions,
-        idle_timeout,
+        Duration::from_secs(config.session_idle_timeout_s),
         Arc::clone(&metrics),
     ));
     let queue = Arc::new(JobQueue::new(config.queue_capacity, Arc::clone(&metrics)));
+    let worker = start_worker(
+        &config,
+        checkpoint,
+        torch_threads,
+        &queue,
+        &sessions,
+        &metrics,
+    )?;
+    let state = AppState {
+        config: Arc::new(config.clone()),
+        catalog: Arc::new(catalog),
+        sessions: Arc::clone(&sessions),
+        worker: Arc::new(Dispatcher::new(Arc::clone(&queue), config.retry_after_s)),
+        worker_status: Arc::new(worker.status.clone()),
+        decoders: Arc::new(DecodePool::new(
+            &config,
+            worker.status.model_image_size,
+            Arc::clone(&metrics),
+        )),
+        metrics,
+        draining: Draining::default(),
+        auth: Arc::new(Authenticator::new(&config.auth_tokens)),
+    };
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let served = runtime.block_on(serve(config, state, Arc::clone(&queue)));
+    // In-flight requests have their answers; let the worker finish what is queued.
+    queue.close();
+    worker.join();
+    tracing::info!("stopped");
+    served
+}
+
+/// The model worker, loaded, with the sessions of `state_dir` (if any) reopened on it.
+fn start_worker(
+    config: &ServeConfig,
+    checkpoint: PathBuf,
+    torch_threads: i32,
+    queue: &Arc<JobQueue<Job>>,
+    sessions: &Arc<Sessions>,
+    metrics: &Arc<Metrics>,
+) -> Result<WorkerHandle> {
     let device = config
         .device
         .resolve()
@@ -64,75 +106,61 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
             max_bev_cells: config.max_bev_cells,
             state_dir: state_dir.clone(),
         },
-        Arc::clone(&queue),
-        Arc::clone(&sessions),
-        Arc::clone(&metrics),
+        Arc::clone(queue),
+        Arc::clone(sessions),
+        Arc::clone(metrics),
     )?;
     if let Some(dir) = &state_dir {
-        restore_saved_sessions(dir, worker.status.model_identity, &queue, &sessions)?;
+        restore_saved_sessions(dir, worker.status.model_identity, queue, sessions)?;
     }
-    let state = Arc::new(Shared {
-        config: config.clone(),
-        catalog,
-        sessions: Arc::clone(&sessions),
-        queue: Arc::clone(&queue),
-        worker: worker.status.clone(),
-        metrics,
-        decodes: Arc::new(tokio::sync::Semaphore::new(config.max_concurrent_decodes)),
-        draining: Arc::clone(&draining),
-        auth: Authenticator::new(&config.auth_tokens),
-    });
+    Ok(worker)
+}
+
+/// Listens and answers until a shutdown signal, then until the requests in flight are
+/// answered or `shutdown_timeout_s` has passed (an error).
+async fn serve(config: ServeConfig, state: AppState, queue: Arc<JobQueue<Job>>) -> Result<()> {
+    let listener = tokio::net::TcpListener::bind(config.listen)
+        .await
+        .with_context(|| format!("cannot listen on {}", config.listen))?;
+    let address = listener.local_addr()?;
+    println!("{LISTENING_PREFIX}{address}");
+    std::io::stdout().flush()?;
+    tracing::info!(%address, scenes = ?state.catalog.names(), "serving");
+    let sessions = Arc::clone(&state.sessions);
+    let expiry = tokio::spawn(expire_idle_sessions(
+        Arc::clone(&sessions),
+        queue,
+        Duration::from_secs(config.session_idle_timeout_s),
+    ));
+    let signalled = Arc::new(tokio::sync::Notify::new());
     let connection_limits = ConnectionLimits {
         header_read_timeout: Duration::from_secs(config.header_read_timeout_s),
         keep_alive_timeout: Duration::from_secs(config.keep_alive_timeout_s),
         max_connections: config.max_connections,
     };
-    let worker_queue = Arc::clone(&queue);
+    let server = listener::serve(
+        listener,
+        router(state.clone()),
+        connection_limits,
+        shutdown_signal(state.draining.clone(), Arc::clone(&signalled)),
+    );
     let shutdown_deadline = Duration::from_secs(config.shutdown_timeout_s);
-    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
-    let served = runtime.block_on(async move {
-        let listener = tokio::net::TcpListener::bind(config.listen)
-            .await
-            .with_context(|| format!("cannot listen on {}", config.listen))?;
-        let address = listener.local_addr()?;
-        println!("{LISTENING_PREFIX}{address}");
-        std::io::stdout().flush()?;
-        tracing::info!(%address, scenes = ?state.catalog.names(), "serving");
-        let expiry = tokio::spawn(expire_idle_sessions(
-            Arc::clone(&sessions),
-            Arc::clone(&queue),
-            idle_timeout,
-        ));
-        let signalled = Arc::new(tokio::sync::Notify::new());
-        let server = listener::serve(
-            listener,
-            router(state),
-            connection_limits,
-            shutdown_signal(draining, Arc::clone(&signalled)),
-        );
-        let viewed = Arc::clone(&sessions);
-        let deadline = async {
-            signalled.notified().await;
-            // Event streams never finish by themselves; they must not hold the drain up.
-            viewed.end_viewing();
-            tokio::time::sleep(shutdown_deadline).await;
-        };
-        let result = tokio::select! {
-            () = server => Ok(()),
-            _ = deadline => Err(anyhow::anyhow!(
-                "requests still in flight {}s after the shutdown signal \
-                 (`shutdown_timeout_s`): exiting without them",
-                shutdown_deadline.as_secs()
-            )),
-        };
-        expiry.abort();
-        result
-    });
-    // In-flight requests have their answers; let the worker finish what is queued.
-    worker_queue.close();
-    worker.join();
-    tracing::info!("stopped");
-    served
+    let deadline = async {
+        signalled.notified().await;
+        // Event streams never finish by themselves; they must not hold the drain up.
+        sessions.end_viewing();
+        tokio::time::sleep(shutdown_deadline).await;
+    };
+    let result = tokio::select! {
+        () = server => Ok(()),
+        _ = deadline => Err(anyhow::anyhow!(
+            "requests still in flight {}s after the shutdown signal \
+             (`shutdown_timeout_s`): exiting without them",
+            shutdown_deadline.as_secs()
+        )),
+    };
+    expiry.abort();
+    result
 }
 
 async fn expire_idle_sessions(
@@ -152,7 +180,7 @@ async fn expire_idle_sessions(
 }
 
 /// Resolves on SIGINT or SIGTERM, after marking the server draining.
-async fn shutdown_signal(draining: Arc<AtomicBool>, signalled: Arc<tokio::sync::Notify>) {
+async fn shutdown_signal(draining: Draining, signalled: Arc<tokio::sync::Notify>) {
     let interrupt = async {
         if tokio::signal::ctrl_c().await.is_err() {
             std::future::pending::<()>().await;
@@ -170,6 +198,6 @@ async fn shutdown_signal(draining: Arc<AtomicBool>, signalled: Arc<tokio::sync::
         _ = interrupt => tracing::info!("SIGINT: finishing in-flight requests"),
         _ = terminate => tracing::info!("SIGTERM: finishing in-flight requests"),
     }
-    draining.store(true, Ordering::SeqCst);
+    draining.start();
     signalled.notify_one();
 }

@@ -1,7 +1,7 @@
 //! Durable sessions (docs/design.md §11): a session's whole state as one versioned,
 //! checksummed snapshot, kept in `state_dir` after every answered timestep, read back on
-//! start, and moved between servers by `GET .../snapshot` and `POST /v1/sessions/restore`.
+//! start (`saved_sessions`), and moved between servers by `GET .../snapshot` and
+//! `POST /v1/sessions/restore`.
 pub mod cameras;
-pub mod restore;
 pub mod snapshot;
 pub mod state_dir;

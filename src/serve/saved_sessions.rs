@@ -1,12 +1,12 @@
 //! On start, every session saved in `state_dir` is reopened on the worker, before the server
 //! listens, so a client goes on with its next timestep after a restart or a crash. A file
 //! that cannot be restored is logged by name and left where it is, for its operator.
-use super::snapshot::{self, ModelIdentity};
-use super::state_dir::StateDir;
-use crate::serve::error::ApiError;
-use crate::serve::queue::JobQueue;
-use crate::serve::session::Sessions;
-use crate::serve::worker::Job;
+use super::error::ApiError;
+use super::persist::snapshot::{self, ModelIdentity};
+use super::persist::state_dir::StateDir;
+use super::queue::JobQueue;
+use super::session_registry::Sessions;
+use super::worker::Job;
 use anyhow::{anyhow, bail, Context, Result};
 use std::path::Path;
 use std::sync::Arc;

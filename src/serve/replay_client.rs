@@ -1,7 +1,7 @@
 //! A blocking client of the service's API, for `mcmot replay` and `mcmot bench`: open a
 //! session, post one timestep of camera images, close it; opening and posting wait out a full
 //! queue.
-use super::api::{CreateSession, FrameAnswer, SessionInfo};
+use super::wire::{CreateSession, FrameAnswer, SessionInfo};
 use crate::dataset::Dataset;
 use anyhow::{bail, Context, Result};
 use reqwest::blocking::{multipart, Client, RequestBuilder, Response};
