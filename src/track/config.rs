@@ -1,10 +1,292 @@
-//! One config per association, each holding exactly the knobs its tracker reads; the
-//! checkpoint stores the config with the kind it was tuned for (`stored_config`).
-use super::sort::LookConfig;
-use super::tracker::QueriesConfig;
-use super::{SortConfig, TrackerKind};
+//! One config per association, each holding exactly the knobs its tracker reads, and the
+//! kind that names them; the checkpoint stores the config with the kind it was tuned for
+//! (`stored_config`).
+use crate::model::config::{Architecture, ModelConfig};
 use anyhow::{bail, Result};
+use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
+
+/// Which association turns detections into tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackerKind {
+    /// Trackformer's track queries: the model itself follows each track.
+    #[default]
+    Queries,
+    /// SORT: object-query detections, a Kalman filter and Hungarian matching.
+    Sort,
+    /// SORT on the BEV heatmap's peaks (the dense head alone, no decoder): what the
+    /// decoder's queries must beat (`bev` models only).
+    #[value(name = "sort-heatmap")]
+    #[serde(rename = "sort-heatmap")]
+    SortHeatmap,
+}
+
+impl TrackerKind {
+    /// The kind as the command line and the checkpoint spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackerKind::Queries => "queries",
+            TrackerKind::Sort => "sort",
+            TrackerKind::SortHeatmap => "sort-heatmap",
+        }
+    }
+
+    /// Whether the model's input depends on this association's state (its track queries),
+    /// so that the model's outputs cannot be recorded once for many configs.
+    pub fn feeds_back(self) -> bool {
+        self == TrackerKind::Queries
+    }
+
+    /// Whether this association can track with a model of `config`, checked before any
+    /// frame is run.
+    pub fn check_model(self, config: &ModelConfig) -> Result<()> {
+        if self == TrackerKind::SortHeatmap && config.architecture != Architecture::Bev {
+            bail!(
+                "the sort-heatmap tracker needs a `bev` model (heatmap proposals), and {} is `{:?}`",
+                config.name,
+                config.architecture
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Trackformer's knobs: when a track query keeps, loses or regains its track, and when an
+/// object query starts one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QueriesConfig {
+    /// An active track stays active while its score is above this.
+    pub track_thresh: f64,
+    /// An object query above this starts a new track.
+    pub det_thresh: f64,
+    /// An inactive track whose score passes this is revived under its old id.
+    pub reid_thresh: f64,
+    /// Steps an inactive track is kept before it is dropped.
+    pub inactive_patience: u32,
+    /// A new detection closer than this (metres) to a kept track is a duplicate.
+    pub nms_dist: f64,
+}
+
+impl Default for QueriesConfig {
+    fn default() -> Self {
+        Self {
+            track_thresh: 0.4,
+            det_thresh: 0.5,
+            reid_thresh: 0.4,
+            inactive_patience: 5,
+            nms_dist: 0.3,
+        }
+    }
+}
+
+impl QueriesConfig {
+    pub fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("track_thresh", self.track_thresh),
+            ("det_thresh", self.det_thresh),
+            ("reid_thresh", self.reid_thresh),
+        ] {
+            check_probability(field, value)?;
+        }
+        check_distance("nms_dist", self.nms_dist)
+    }
+
+    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
+        vec![
+            ("det_thresh", Knob::Number(&mut self.det_thresh)),
+            ("track_thresh", Knob::Number(&mut self.track_thresh)),
+            ("reid_thresh", Knob::Number(&mut self.reid_thresh)),
+            (
+                "inactive_patience",
+                Knob::Count(&mut self.inactive_patience),
+            ),
+            ("nms_dist", Knob::Number(&mut self.nms_dist)),
+        ]
+    }
+}
+
+/// A threshold on p(person).
+fn check_probability(field: &str, value: f64) -> Result<()> {
+    if !(0.0..=1.0).contains(&value) {
+        bail!("tracker field `{field}`: must be in [0, 1], got {value}");
+    }
+    Ok(())
+}
+
+/// A non-negative distance in metres.
+fn check_distance(field: &str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value >= 0.0) {
+        bail!("tracker field `{field}`: must be a non-negative distance in metres, got {value}");
+    }
+    Ok(())
+}
+
+/// SORT's knobs, on any detections. The names of the thresholds, the patience and the gate
+/// are those `mcmot tune` and the checkpoint use for every kind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SortConfig {
+    /// A detection above this may start a track.
+    pub det_thresh: f64,
+    /// A detection above this (and not above `det_thresh`) may only continue a track that
+    /// was detected the step before (ByteTrack's weak detections); at or above `det_thresh`
+    /// there is no second pass.
+    pub track_thresh: f64,
+    /// Of two detections closer than this on the ground (metres), the weaker is dropped.
+    pub nms_dist: f64,
+    /// Consecutive detections before a new track is reported (1: at once).
+    pub min_hits: u32,
+    /// Largest detection-to-prediction distance that may be associated, metres: the cap on
+    /// the Mahalanobis gate, which alone would reach far for a track seen once.
+    pub match_dist: f64,
+    /// Steps a track coasts on its prediction without a detection before it is dropped.
+    pub inactive_patience: u32,
+    /// Largest squared Mahalanobis distance from the predicted position that may be
+    /// associated (χ², 2 degrees of freedom: 9.21 is its 99 % quantile). A track whose
+    /// filter is sure of it gates near 1 m; a new or coasting one, whose velocity is
+    /// uncertain, up to `match_dist`.
+    pub gate_chi2: f64,
+    /// Time between timesteps, seconds (WILDTRACK: 0.5).
+    pub dt: f64,
+    /// The filter's process noise (m/s²) and detection noise (m).
+    pub accel_std: f64,
+    pub measure_std: f64,
+    /// Weak detections closer than this to the ground area's edge (metres) continue no
+    /// track: there they are mostly people on their way out, whom nobody annotates
+    /// (0: off).
+    pub edge_margin: f64,
+    /// Steps a confirmed track that missed its detection is still reported, at its filter's
+    /// prediction and with status `predicted`, while that lies inside the area by
+    /// `edge_margin`: a person the model misses for a step or two is still there (0: only
+    /// detected tracks are reported).
+    pub report_coasting: u32,
+}
+
+impl Default for SortConfig {
+    fn default() -> Self {
+        Self {
+            det_thresh: 0.5,
+            track_thresh: 0.4,
+            nms_dist: 0.3,
+            min_hits: 2,
+            match_dist: 2.0,
+            inactive_patience: 5,
+            gate_chi2: 9.21,
+            dt: 0.5,
+            accel_std: 1.0,
+            measure_std: 0.15,
+            edge_margin: 0.0,
+            report_coasting: 0,
+        }
+    }
+}
+
+impl SortConfig {
+    pub fn validate(&self) -> Result<()> {
+        check_probability("det_thresh", self.det_thresh)?;
+        check_probability("track_thresh", self.track_thresh)?;
+        check_distance("nms_dist", self.nms_dist)?;
+        if self.min_hits == 0 {
+            bail!("tracker field `min_hits`: must be at least 1");
+        }
+        check_distance("edge_margin", self.edge_margin)?;
+        for (field, value) in [
+            ("match_dist", self.match_dist),
+            ("gate_chi2", self.gate_chi2),
+            ("dt", self.dt),
+            ("accel_std", self.accel_std),
+            ("measure_std", self.measure_std),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                bail!("tracker field `{field}`: must be a positive number, got {value}");
+            }
+        }
+        Ok(())
+    }
+
+    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
+        vec![
+            ("det_thresh", Knob::Number(&mut self.det_thresh)),
+            ("track_thresh", Knob::Number(&mut self.track_thresh)),
+            ("nms_dist", Knob::Number(&mut self.nms_dist)),
+            ("min_hits", Knob::Count(&mut self.min_hits)),
+            ("match_dist", Knob::Number(&mut self.match_dist)),
+            (
+                "inactive_patience",
+                Knob::Count(&mut self.inactive_patience),
+            ),
+            ("gate_chi2", Knob::Number(&mut self.gate_chi2)),
+            ("dt", Knob::Number(&mut self.dt)),
+            ("accel_std", Knob::Number(&mut self.accel_std)),
+            ("measure_std", Knob::Number(&mut self.measure_std)),
+            ("edge_margin", Knob::Number(&mut self.edge_margin)),
+            ("report_coasting", Knob::Count(&mut self.report_coasting)),
+        ]
+    }
+}
+
+/// How SORT uses detections' looks (`sort-heatmap`), as DeepSORT uses its appearance
+/// embeddings: in the association cost, as a gate, and to re-identify lost tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LookConfig {
+    /// Metres of cost per unit of colour distance between a track's look and a detection's
+    /// (0: position alone decides).
+    pub look_weight: f64,
+    /// Largest colour distance that may be associated (colour distances never exceed
+    /// √6 ≈ 2.45, so 2.5 never binds).
+    pub look_gate: f64,
+    /// Steps after its last detection during which an unseen track may be re-identified by
+    /// its look, wherever it went (0: never; only tracks and detections with looks).
+    pub reid_patience: u32,
+    /// Largest colour distance at which a track is re-identified: tighter than `look_gate`,
+    /// since position no longer narrows the choice.
+    pub reid_gate: f64,
+    /// The fastest a person is taken to walk, m/s: how far from where a track was last seen
+    /// it may be re-identified.
+    pub reid_speed: f64,
+}
+
+impl Default for LookConfig {
+    fn default() -> Self {
+        Self {
+            look_weight: 0.0,
+            look_gate: 2.5,
+            reid_patience: 0,
+            reid_gate: 0.15,
+            reid_speed: 2.0,
+        }
+    }
+}
+
+impl LookConfig {
+    pub fn validate(&self) -> Result<()> {
+        if !(self.look_weight.is_finite() && self.look_weight >= 0.0) {
+            bail!("tracker field `look_weight`: must be a non-negative cost in metres");
+        }
+        for (field, value) in [("look_gate", self.look_gate), ("reid_gate", self.reid_gate)] {
+            if !(value.is_finite() && value > 0.0) {
+                bail!("tracker field `{field}`: must be a positive colour distance");
+            }
+        }
+        if !(self.reid_speed.is_finite() && self.reid_speed > 0.0) {
+            bail!("tracker field `reid_speed`: must be a positive speed in m/s");
+        }
+        Ok(())
+    }
+
+    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
+        vec![
+            ("look_weight", Knob::Number(&mut self.look_weight)),
+            ("look_gate", Knob::Number(&mut self.look_gate)),
+            ("reid_patience", Knob::Count(&mut self.reid_patience)),
+            ("reid_gate", Knob::Number(&mut self.reid_gate)),
+            ("reid_speed", Knob::Number(&mut self.reid_speed)),
+        ]
+    }
+}
 
 /// `sort-heatmap`: SORT on the heatmap's peaks, comparing their looks.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

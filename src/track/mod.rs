@@ -12,8 +12,10 @@ pub mod threshold_search;
 pub mod tracker;
 pub mod tune;
 
-pub use config::{SortHeatmapConfig, TrackerConfig};
+pub use config::{
+    LookConfig, QueriesConfig, SortConfig, SortHeatmapConfig, TrackerConfig, TrackerKind,
+};
 pub use detection::Detection;
-pub use online::{OnlineTracker, TrackerKind};
-pub use sort::{LookConfig, SortConfig, SortTracker};
-pub use tracker::{QueriesConfig, QueryOutput, Track, TrackQuery, TrackStatus, Tracker};
+pub use online::OnlineTracker;
+pub use sort::SortTracker;
+pub use tracker::{QueryOutput, Track, TrackQuery, TrackStatus, Tracker};

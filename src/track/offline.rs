@@ -1,7 +1,7 @@
 //! Offline tracking over a dataset split: images from disk, one `OnlineTracker` step per frame.
-use super::online::{Observation, OnlineTracker, TrackerKind};
+use super::online::{Observation, OnlineTracker};
 use super::records::bev_rows;
-use super::TrackerConfig;
+use super::{TrackerConfig, TrackerKind};
 use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use crate::model::cylinder_codec::CylinderCodec;

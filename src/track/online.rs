@@ -1,63 +1,15 @@
 //! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
-use super::{Detection, QueryOutput, SortTracker, Track, Tracker, TrackerConfig};
+use super::{Detection, QueryOutput, SortTracker, Track, Tracker, TrackerConfig, TrackerKind};
 use crate::appearance::{looks, Frames};
-use crate::model::config::{Architecture, ModelConfig};
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::{Mcmot, ModelOutput, StepInput};
 use crate::model::queries::TrackQueries;
 use crate::model::scene::SceneCache;
-use anyhow::{bail, Context, Result};
-use clap::ValueEnum;
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
-
-/// Which association turns detections into tracks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackerKind {
-    /// Trackformer's track queries: the model itself follows each track.
-    #[default]
-    Queries,
-    /// SORT: object-query detections, a Kalman filter and Hungarian matching.
-    Sort,
-    /// SORT on the BEV heatmap's peaks (the dense head alone, no decoder): what the
-    /// decoder's queries must beat (`bev` models only).
-    #[value(name = "sort-heatmap")]
-    #[serde(rename = "sort-heatmap")]
-    SortHeatmap,
-}
-
-impl TrackerKind {
-    /// The kind as the command line and the checkpoint spell it.
-    pub fn name(self) -> &'static str {
-        match self {
-            TrackerKind::Queries => "queries",
-            TrackerKind::Sort => "sort",
-            TrackerKind::SortHeatmap => "sort-heatmap",
-        }
-    }
-
-    /// Whether the model's input depends on this association's state (its track queries),
-    /// so that the model's outputs cannot be recorded once for many configs.
-    pub fn feeds_back(self) -> bool {
-        self == TrackerKind::Queries
-    }
-
-    /// Whether this association can track with a model of `config`, checked before any
-    /// frame is run.
-    pub fn check_model(self, config: &ModelConfig) -> Result<()> {
-        if self == TrackerKind::SortHeatmap && config.architecture != Architecture::Bev {
-            bail!(
-                "the sort-heatmap tracker needs a `bev` model (heatmap proposals), and {} is `{:?}`",
-                config.name,
-                config.architecture
-            );
-        }
-        Ok(())
-    }
-}
 
 /// The association's whole state: its tracks (embeddings, filters, looks) and id counter.
 #[derive(Debug, Clone, Serialize, Deserialize)]

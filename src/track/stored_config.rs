@@ -1,9 +1,7 @@
 //! The tracker config chosen on validation data travels inside the checkpoint, as JSON
 //! metadata beside the model config, with the association it was tuned for beside it, so
 //! `track`, `tune` and `serve` use what training measured.
-use super::sort::LookConfig;
-use super::tracker::QueriesConfig;
-use super::{SortConfig, SortHeatmapConfig, TrackerConfig, TrackerKind};
+use super::{LookConfig, QueriesConfig, SortConfig, SortHeatmapConfig, TrackerConfig, TrackerKind};
 use crate::model::checkpoint::{read_tensors, write_tensors};
 use crate::model::mcmot::Mcmot;
 use anyhow::{bail, Context, Result};

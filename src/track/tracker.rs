@@ -1,82 +1,11 @@
 //! Trackformer's state machine on the ground plane (docs/design.md §9). Per timestep the model
 //! scores every track query (active and inactive tracks) and every object query; this file
 //! decides which tracks stay, which sleep, which wake up, and which detections start new ids.
-use super::config::Knob;
+use super::config::QueriesConfig;
 use super::Detection;
 use crate::geometry::Cylinder;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
-
-/// Trackformer's knobs: when a track query keeps, loses or regains its track, and when an
-/// object query starts one.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct QueriesConfig {
-    /// An active track stays active while its score is above this.
-    pub track_thresh: f64,
-    /// An object query above this starts a new track.
-    pub det_thresh: f64,
-    /// An inactive track whose score passes this is revived under its old id.
-    pub reid_thresh: f64,
-    /// Steps an inactive track is kept before it is dropped.
-    pub inactive_patience: u32,
-    /// A new detection closer than this (metres) to a kept track is a duplicate.
-    pub nms_dist: f64,
-}
-
-impl Default for QueriesConfig {
-    fn default() -> Self {
-        Self {
-            track_thresh: 0.4,
-            det_thresh: 0.5,
-            reid_thresh: 0.4,
-            inactive_patience: 5,
-            nms_dist: 0.3,
-        }
-    }
-}
-
-impl QueriesConfig {
-    pub fn validate(&self) -> Result<()> {
-        for (field, value) in [
-            ("track_thresh", self.track_thresh),
-            ("det_thresh", self.det_thresh),
-            ("reid_thresh", self.reid_thresh),
-        ] {
-            check_probability(field, value)?;
-        }
-        check_distance("nms_dist", self.nms_dist)
-    }
-
-    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
-        vec![
-            ("det_thresh", Knob::Number(&mut self.det_thresh)),
-            ("track_thresh", Knob::Number(&mut self.track_thresh)),
-            ("reid_thresh", Knob::Number(&mut self.reid_thresh)),
-            (
-                "inactive_patience",
-                Knob::Count(&mut self.inactive_patience),
-            ),
-            ("nms_dist", Knob::Number(&mut self.nms_dist)),
-        ]
-    }
-}
-
-/// A threshold on p(person).
-pub(super) fn check_probability(field: &str, value: f64) -> Result<()> {
-    if !(0.0..=1.0).contains(&value) {
-        bail!("tracker field `{field}`: must be in [0, 1], got {value}");
-    }
-    Ok(())
-}
-
-/// A non-negative distance in metres.
-pub(super) fn check_distance(field: &str, value: f64) -> Result<()> {
-    if !(value.is_finite() && value >= 0.0) {
-        bail!("tracker field `{field}`: must be a non-negative distance in metres, got {value}");
-    }
-    Ok(())
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
