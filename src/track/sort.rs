@@ -39,6 +39,21 @@ pub struct SortTracker {
     next_id: u64,
 }
 
+/// Which tracks and which confident detections this step's passes matched, by index.
+struct Matched {
+    tracks: Vec<bool>,
+    strong: Vec<bool>,
+}
+
+impl Matched {
+    fn none(tracks: usize, strong: usize) -> Self {
+        Self {
+            tracks: vec![false; tracks],
+            strong: vec![false; strong],
+        }
+    }
+}
+
 /// How far `(x, y)` lies inside the ground area `[xmin, xmax, ymin, ymax]`, metres (negative
 /// outside).
 fn inside_by([xmin, xmax, ymin, ymax]: [f64; 4], x: f64, y: f64) -> f64 {
@@ -141,17 +156,19 @@ impl SortTracker {
         assign(tracks, cols, cost)
     }
 
-    /// Re-identification: the unseen `tracks` against the confident `detections` no track
-    /// took, by colour distance alone, gated by `reid_gate` and by how far a person walks at
-    /// `reid_speed` since the track was last seen (at least `match_dist`); the matched (track,
-    /// detection) index pairs. A track or detection without a look is never re-identified.
+    /// Re-identification: the unseen `tracks` against the confident `detections` of
+    /// `unclaimed` (those no track took), by colour distance alone, gated by `reid_gate` and
+    /// by how far a person walks at `reid_speed` since the track was last seen (at least
+    /// `match_dist`); the matched (track, detection) index pairs. A track or detection
+    /// without a look is never re-identified.
     fn reidentify(
         &self,
         looks: &LookConfig,
         tracks: &[usize],
         detections: &[&Detection],
+        unclaimed: &[usize],
     ) -> Result<Vec<(usize, usize)>> {
-        let cols = detections.len();
+        let cols = unclaimed.len();
         let mut cost = vec![GATED_COST; tracks.len() * cols];
         for (i, &t) in tracks.iter().enumerate() {
             let track = &self.tracks[t];
@@ -159,7 +176,7 @@ impl SortTracker {
             let unseen_steps = f64::from(track.track.inactive_steps + 1);
             let walked = looks.reid_speed * self.config.dt * unseen_steps;
             let reach = self.config.match_dist.max(walked);
-            for (j, d) in detections.iter().enumerate() {
+            for (j, d) in unclaimed.iter().map(|&d| detections[d]).enumerate() {
                 let Some(seen) = &d.look else { continue };
                 let colour = mine.distance(seen);
                 // The track's cylinder is where it was last seen or, while its coasting was
@@ -170,7 +187,8 @@ impl SortTracker {
                 }
             }
         }
-        assign(tracks, cols, cost)
+        let pairs = assign(tracks, cols, cost)?;
+        Ok(pairs.into_iter().map(|(t, c)| (t, unclaimed[c])).collect())
     }
 
     /// One step's detections of a ground area `[xmin, xmax, ymin, ymax]` (metres): the weak
@@ -207,52 +225,76 @@ impl SortTracker {
         for t in &mut self.tracks {
             t.filter.predict(self.config.dt);
         }
+        let mut matched = self.follow(&strong, &weak)?;
+        self.reidentify_unseen(&strong, &mut matched)?;
+        self.miss(&matched.tracks, area);
+        self.end_lost();
+        for (d, _) in strong.iter().zip(&matched.strong).filter(|(_, m)| !**m) {
+            self.start(d);
+        }
+        Ok(())
+    }
+
+    /// The passes on position: the confident detections against every track still coasting,
+    /// then (ByteTrack's second pass) the weak ones against the tracks seen the step before
+    /// that the first left unmatched. Each matched track takes its detection.
+    fn follow(&mut self, strong: &[&Detection], weak: &[&Detection]) -> Result<Matched> {
         // Tracks unseen for longer than they coast are only re-identified, never predicted.
         let patience = self.config.inactive_patience;
         let coasting: Vec<usize> = (0..self.tracks.len())
             .filter(|&t| self.tracks[t].track.inactive_steps <= patience)
             .collect();
-        let first = self.associate(&coasting, &strong)?;
-        let mut matched_track = vec![false; self.tracks.len()];
-        let mut matched_strong = vec![false; strong.len()];
+        let first = self.associate(&coasting, strong)?;
+        let mut matched = Matched::none(self.tracks.len(), strong.len());
         for &(t, d) in &first {
-            matched_track[t] = true;
-            matched_strong[d] = true;
+            matched.tracks[t] = true;
+            matched.strong[d] = true;
         }
-        // ByteTrack's second pass: only tracks seen the step before, so a weak detection
-        // cannot revive a coasting track somewhere it may never have been.
+        // Only tracks seen the step before, so a weak detection cannot revive a coasting
+        // track somewhere it may never have been.
         let followed: Vec<usize> = coasting
             .into_iter()
-            .filter(|&t| !matched_track[t] && self.tracks[t].track.status == TrackStatus::Active)
+            .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status == TrackStatus::Active)
             .collect();
-        let second = self.associate(&followed, &weak)?;
+        let second = self.associate(&followed, weak)?;
         for (t, d) in first
             .iter()
             .map(|&(t, d)| (t, strong[d]))
             .chain(second.iter().map(|&(t, d)| (t, weak[d])))
         {
-            matched_track[t] = true;
+            matched.tracks[t] = true;
             self.continue_track(t, d);
         }
-        let reid_patience = self.looks.map_or(0, |looks| looks.reid_patience);
-        if let Some(looks) = self.looks.filter(|_| reid_patience > 0) {
-            // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
-            let unseen: Vec<usize> = (0..self.tracks.len())
-                .filter(|&t| {
-                    !matched_track[t] && self.tracks[t].track.status != TrackStatus::Active
-                })
-                .collect();
-            let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched_strong[d]).collect();
-            let claims: Vec<&Detection> = unclaimed.iter().map(|&d| strong[d]).collect();
-            for (t, c) in self.reidentify(&looks, &unseen, &claims)? {
-                matched_track[t] = true;
-                matched_strong[unclaimed[c]] = true;
-                self.revive(t, claims[c]);
-            }
+        Ok(matched)
+    }
+
+    /// The pass on looks (`reid_patience`): the unseen tracks against the confident detections
+    /// no track took. Each re-identified track takes its detection.
+    fn reidentify_unseen(&mut self, strong: &[&Detection], matched: &mut Matched) -> Result<()> {
+        let Some(looks) = self.looks.filter(|looks| looks.reid_patience > 0) else {
+            return Ok(());
+        };
+        // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
+        let unseen: Vec<usize> = (0..self.tracks.len())
+            .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status != TrackStatus::Active)
+            .collect();
+        let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched.strong[d]).collect();
+        for (t, d) in self.reidentify(&looks, &unseen, strong, &unclaimed)? {
+            matched.tracks[t] = true;
+            matched.strong[d] = true;
+            self.revive(t, strong[d]);
         }
+        Ok(())
+    }
+
+    /// Every track no pass matched (`matched[t]` false) missed this step: it coasts, and a
+    /// confirmed one is reported at its prediction for `report_coasting` steps while that
+    /// lies inside `area` (when given) by `edge_margin`.
+    fn miss(&mut self, matched: &[bool], area: Option<[f64; 4]>) {
         let min_hits = self.config.min_hits;
+        let patience = self.config.inactive_patience;
         let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
-        for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
+        for (t, matched) in self.tracks.iter_mut().zip(matched) {
             if *matched {
                 continue;
             }
@@ -268,31 +310,40 @@ impl SortTracker {
                 t.track.status = TrackStatus::Predicted;
             }
         }
+    }
+
+    /// Ends the tracks unseen for longer than they may coast or be re-identified, and the
+    /// tentative tracks that missed.
+    fn end_lost(&mut self) {
+        let min_hits = self.config.min_hits;
+        let reid_patience = self.looks.map_or(0, |looks| looks.reid_patience);
+        let kept_for = self.config.inactive_patience.max(reid_patience);
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
-            t.track.inactive_steps <= patience.max(reid_patience) && !tentative_missed
+            t.track.inactive_steps <= kept_for && !tentative_missed
         });
-        for (d, _) in strong.iter().zip(&matched_strong).filter(|(_, m)| !**m) {
-            let filter = self.filter_at(d);
-            // Ids are given on confirmation, so tentative tracks that die use none up.
-            let confirmed = self.config.min_hits <= 1;
-            self.tracks.push(SortTrack {
-                track: Track {
-                    id: if confirmed { self.next_id } else { 0 },
-                    status: TrackStatus::Active,
-                    score: d.score,
-                    cylinder: d.cylinder,
-                    inactive_steps: 0,
-                },
-                filter,
-                hits: 1,
-                look: d.look,
-            });
-            if confirmed {
-                self.next_id += 1;
-            }
+    }
+
+    /// A new track at confident detection `d`, which no track took.
+    fn start(&mut self, d: &Detection) {
+        let filter = self.filter_at(d);
+        // Ids are given on confirmation, so tentative tracks that die use none up.
+        let confirmed = self.config.min_hits <= 1;
+        self.tracks.push(SortTrack {
+            track: Track {
+                id: if confirmed { self.next_id } else { 0 },
+                status: TrackStatus::Active,
+                score: d.score,
+                cylinder: d.cylinder,
+                inactive_steps: 0,
+            },
+            filter,
+            hits: 1,
+            look: d.look,
+        });
+        if confirmed {
+            self.next_id += 1;
         }
-        Ok(())
     }
 
     /// A new filter at detection `d`, its velocity unknown.
