@@ -62,7 +62,7 @@ pub fn export(inputs: &StepInputs, cache: &SceneCache, dir: &Path) -> Result<()>
         ("images".to_string(), inputs.images.shallow_clone()),
         ("lift_grid".to_string(), grid.grid.shallow_clone()),
         ("lift_mask".to_string(), grid.mask.shallow_clone()),
-        ("area".to_string(), Tensor::from_slice(&bev.area)),
+        ("area".to_string(), Tensor::from_slice(&bev.area.bounds())),
         (
             "cell_size".to_string(),
             Tensor::from_slice(&[bev.cell_size]),

@@ -9,9 +9,10 @@ pub mod targets;
 pub mod wildtrack;
 pub mod writer;
 
+pub use crate::geometry::Area;
 pub use annotation::{FrameAnnotation, PersonAnnotation};
 pub use grid::Grid;
-pub use scene::{Area, SceneCamera, SceneConfig};
+pub use scene::{SceneCamera, SceneConfig};
 pub use split::Split;
 pub use wildtrack::Dataset;
 pub use writer::DatasetWriter;

@@ -3,7 +3,7 @@
 use super::scene_check::check_calibration;
 use super::Grid;
 use crate::geometry::calibration::{read_extrinsics, read_intrinsics};
-use crate::geometry::Camera;
+use crate::geometry::{Area, Camera};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -18,30 +18,6 @@ pub struct SceneCamera {
     pub id: String,
     /// The calibration file stem: `intr_{file}.xml`, `extr_{file}.xml`.
     pub file: String,
-}
-
-/// The ground area people walk in, metres.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Area {
-    pub xmin: f64,
-    pub xmax: f64,
-    pub ymin: f64,
-    pub ymax: f64,
-}
-
-impl Area {
-    pub fn width(&self) -> f64 {
-        self.xmax - self.xmin
-    }
-
-    pub fn depth(&self) -> f64 {
-        self.ymax - self.ymin
-    }
-
-    pub fn contains(&self, x: f64, y: f64) -> bool {
-        (self.xmin..=self.xmax).contains(&x) && (self.ymin..=self.ymax).contains(&y)
-    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -111,11 +87,7 @@ impl SceneConfig {
         if self.image_width == 0 || self.image_height == 0 {
             bail!("fields `image_width`/`image_height`: must be positive");
         }
-        let a = &self.area;
-        let finite = [a.xmin, a.xmax, a.ymin, a.ymax]
-            .iter()
-            .all(|v| v.is_finite());
-        if !finite || a.xmin >= a.xmax || a.ymin >= a.ymax {
+        if !self.area.is_valid() {
             bail!("field `area`: needs finite xmin < xmax and ymin < ymax");
         }
         self.grid.validate()

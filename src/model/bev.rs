@@ -2,45 +2,45 @@
 //! at several heights are projected into every camera and sampled bilinearly there. The sampling
 //! grid depends only on the calibration, so it is built once per session and cached.
 use super::config::ViewPooling;
-use crate::geometry::Camera;
+use crate::geometry::{Area, Camera};
 use nalgebra::Point3;
 use tch::{Device, Kind, Tensor};
 
 /// The ground grid over the scene area: `columns` along x, `rows` along y, square cells.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BevGrid {
-    /// [xmin, xmax, ymin, ymax] in metres.
-    pub area: [f64; 4],
+    pub area: Area,
     pub cell_size: f64,
     pub columns: i64,
     pub rows: i64,
 }
 
 impl BevGrid {
-    pub fn new(area: [f64; 4], cell_size: f64) -> Self {
+    pub fn new(area: impl Into<Area>, cell_size: f64) -> Self {
+        let area = area.into();
         // The tolerance keeps an exact multiple (12 m / 0.25 m) from gaining a cell.
         let cells = |extent: f64| ((extent / cell_size) - 1e-9).ceil().max(1.0) as i64;
         Self {
             area,
             cell_size,
-            columns: cells(area[1] - area[0]),
-            rows: cells(area[3] - area[2]),
+            columns: cells(area.width()),
+            rows: cells(area.depth()),
         }
     }
 
     /// World (x, y) of a cell's centre.
     pub fn cell_center(&self, row: i64, column: i64) -> (f64, f64) {
         (
-            self.area[0] + (column as f64 + 0.5) * self.cell_size,
-            self.area[2] + (row as f64 + 0.5) * self.cell_size,
+            self.area.xmin + (column as f64 + 0.5) * self.cell_size,
+            self.area.ymin + (row as f64 + 0.5) * self.cell_size,
         )
     }
 
     /// `grid_sample` coordinates (align_corners = false) of normalized area points [N, 2]:
     /// the grid may extend past the area by less than one cell, so x_n ≠ the grid fraction.
     pub fn sample_coordinates(&self, points: &Tensor) -> Tensor {
-        let width = self.area[1] - self.area[0];
-        let height = self.area[3] - self.area[2];
+        let width = self.area.width();
+        let height = self.area.depth();
         let gx = points.select(1, 0) * (2.0 * width / (self.cell_size * self.columns as f64)) - 1.0;
         let gy = points.select(1, 1) * (2.0 * height / (self.cell_size * self.rows as f64)) - 1.0;
         Tensor::stack(&[gx, gy], -1)

@@ -1,24 +1,28 @@
 //! Normalized cylinders (the model's output, in [0,1]⁴) ↔ metres (docs/design.md §4): x and y are
 //! min-max scaled by the scene's ground area, h and r by the configured bounds.
 use super::config::CylinderBounds;
-use crate::geometry::Cylinder;
+use crate::geometry::{Area, Cylinder};
 use tch::{Kind, Tensor};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct CylinderCodec {
-    /// [xmin, xmax, ymin, ymax] in metres.
-    pub area: [f64; 4],
+    pub area: Area,
     pub bounds: CylinderBounds,
 }
 
 impl CylinderCodec {
-    pub fn new(area: [f64; 4], bounds: CylinderBounds) -> Self {
+    pub fn new(area: Area, bounds: CylinderBounds) -> Self {
         Self { area, bounds }
     }
 
     /// (min, span) per component x, y, h, r.
     fn ranges(&self) -> [(f64, f64); 4] {
-        let [xmin, xmax, ymin, ymax] = self.area;
+        let Area {
+            xmin,
+            xmax,
+            ymin,
+            ymax,
+        } = self.area;
         let [hmin, hmax] = self.bounds.height;
         let [rmin, rmax] = self.bounds.radius;
         [
@@ -88,7 +92,7 @@ mod tests {
 
     #[test]
     fn decode_inverts_encode_in_metres_and_tensors() {
-        let codec = CylinderCodec::new([-3.0, 9.0, -9.0, 27.0], CylinderBounds::default());
+        let codec = CylinderCodec::new(Area::new(-3.0, 9.0, -9.0, 27.0), CylinderBounds::default());
         let cylinder = Cylinder {
             x: 1.5,
             y: 20.0,

@@ -112,8 +112,8 @@ pub fn top_k_proposals(maps: &DenseMaps, bev: &BevGrid, k: i64) -> Proposals {
     let cell = bev.cell_size;
     let x = (column.to_kind(Kind::Float) + 0.5 + offset.get(0)) * cell;
     let y = (row.to_kind(Kind::Float) + 0.5 + offset.get(1)) * cell;
-    let x_n = (x / (bev.area[1] - bev.area[0])).clamp(EDGE, 1.0 - EDGE);
-    let y_n = (y / (bev.area[3] - bev.area[2])).clamp(EDGE, 1.0 - EDGE);
+    let x_n = (x / bev.area.width()).clamp(EDGE, 1.0 - EDGE);
+    let y_n = (y / bev.area.depth()).clamp(EDGE, 1.0 - EDGE);
     let h_n = gather(&maps.height).sigmoid().clamp(EDGE, 1.0 - EDGE);
     let r_n = gather(&maps.radius).sigmoid().clamp(EDGE, 1.0 - EDGE);
     Proposals {

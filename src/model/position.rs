@@ -1,7 +1,7 @@
 //! Positional encodings (docs/design.md §7), each switchable and summed: DETR's `sine2d`, a learned
 //! `camera` embedding, and the `ground` encoding of each token's viewing ray.
 use super::mlp::Mlp;
-use crate::geometry::Camera;
+use crate::geometry::{Area, Camera};
 use nalgebra::Point2;
 use tch::{nn, nn::Module, Device, Kind, Tensor};
 
@@ -101,11 +101,11 @@ impl GroundEncoding {
     }
 
     /// Casts the ray through every token's pixel centre (token (i, j) of a stride-s map sits at
-    /// pixel (s·j, s·i)) for each camera; `area` = [xmin, xmax, ymin, ymax].
+    /// pixel (s·j, s·i)) for each camera.
     pub fn rays(
         &self,
         cameras: &[Camera],
-        area: [f64; 4],
+        area: Area,
         feature_hw: [i64; 2],
         stride: i64,
         device: Device,
@@ -123,8 +123,8 @@ impl GroundEncoding {
                         .iter()
                         .map(|&z| {
                             camera.back_project_to_plane(&pixel, z).and_then(|p| {
-                                let x = (p.x - area[0]) / (area[1] - area[0]);
-                                let y = (p.y - area[2]) / (area[3] - area[2]);
+                                let x = (p.x - area.xmin) / area.width();
+                                let y = (p.y - area.ymin) / area.depth();
                                 let inside =
                                     |v: f64| (-GROUND_MARGIN..=1.0 + GROUND_MARGIN).contains(&v);
                                 (inside(x) && inside(y)).then_some((x, y))

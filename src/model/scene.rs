@@ -3,7 +3,7 @@
 use super::bev::BevSamplingGrid;
 use super::config::Architecture;
 use super::position::GroundRays;
-use crate::geometry::Camera;
+use crate::geometry::{Area, Camera};
 use tch::Tensor;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -19,8 +19,8 @@ pub enum SceneError {
 #[derive(Debug, Clone)]
 pub struct SceneGeometry {
     pub cameras: Vec<Camera>,
-    /// [xmin, xmax, ymin, ymax] in metres: the bounds of normalized x and y.
-    pub area: [f64; 4],
+    /// The bounds of normalized x and y.
+    pub area: Area,
     /// Row of the camera embedding each camera uses; cameras keep their identity under
     /// reordering by keeping their slot.
     pub camera_slots: Vec<i64>,
@@ -28,25 +28,28 @@ pub struct SceneGeometry {
 
 impl SceneGeometry {
     /// Slots 0..V in the given order.
-    pub fn new(cameras: Vec<Camera>, area: [f64; 4]) -> Result<Self, SceneError> {
+    pub fn new(cameras: Vec<Camera>, area: impl Into<Area>) -> Result<Self, SceneError> {
         let slots = (0..cameras.len() as i64).collect();
         Self::with_camera_slots(cameras, area, slots)
     }
 
     pub fn with_camera_slots(
         cameras: Vec<Camera>,
-        area: [f64; 4],
+        area: impl Into<Area>,
         camera_slots: Vec<i64>,
     ) -> Result<Self, SceneError> {
+        let area = area.into();
         let invalid = |field, message: String| Err(SceneError::Invalid { field, message });
         if cameras.is_empty() {
             return invalid("cameras", "a scene needs at least one camera".into());
         }
-        let [xmin, xmax, ymin, ymax] = area;
-        if !area.iter().all(|v| v.is_finite()) || xmin >= xmax || ymin >= ymax {
+        if !area.is_valid() {
             return invalid(
                 "area",
-                format!("needs finite xmin < xmax and ymin < ymax, got {area:?}"),
+                format!(
+                    "needs finite xmin < xmax and ymin < ymax, got {:?}",
+                    area.bounds()
+                ),
             );
         }
         if camera_slots.len() != cameras.len() {
@@ -82,7 +85,7 @@ pub struct SceneCache {
     /// [h, w] of the backbone's feature maps.
     pub feature_hw: [i64; 2],
     pub num_cameras: i64,
-    pub area: [f64; 4],
+    pub area: Area,
     /// [V] int64 camera-embedding rows.
     pub camera_slots: Tensor,
     /// [h·w, d] DETR's sine encoding, when enabled.

@@ -25,13 +25,12 @@ pub fn camera_indices(dataset: &Dataset, ids: Option<&[String]>) -> Result<Vec<u
 /// The model's view of a dataset through some of its cameras; each camera keeps its own
 /// embedding slot (its index in the dataset), so a subset is the same cameras, fewer.
 pub fn scene_geometry(dataset: &Dataset, cameras: &[usize]) -> Result<SceneGeometry> {
-    let a = &dataset.scene.area;
     Ok(SceneGeometry::with_camera_slots(
         cameras
             .iter()
             .map(|&i| dataset.cameras[i].clone())
             .collect(),
-        [a.xmin, a.xmax, a.ymin, a.ymax],
+        dataset.scene.area,
         cameras.iter().map(|&i| i as i64).collect(),
     )?)
 }

@@ -17,6 +17,7 @@ use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
 use super::{Detection, Track, TrackStatus};
 use crate::appearance::Look;
+use crate::geometry::Area;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
@@ -52,12 +53,6 @@ impl Matched {
             strong: vec![false; strong],
         }
     }
-}
-
-/// How far `(x, y)` lies inside the ground area `[xmin, xmax, ymin, ymax]`, metres (negative
-/// outside).
-fn inside_by([xmin, xmax, ymin, ymax]: [f64; 4], x: f64, y: f64) -> f64 {
-    (x - xmin).min(xmax - x).min(y - ymin).min(ymax - y)
 }
 
 /// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
@@ -191,10 +186,15 @@ impl SortTracker {
         Ok(pairs.into_iter().map(|(t, c)| (t, unclaimed[c])).collect())
     }
 
-    /// One step's detections of a ground area `[xmin, xmax, ymin, ymax]` (metres): the weak
-    /// ones within `edge_margin` of its edge are dropped, then `update`; tracks coast
-    /// reported (`report_coasting`) only while predicted that far inside it.
-    pub fn update_in_area(&mut self, detections: &[Detection], area: [f64; 4]) -> Result<()> {
+    /// One step's detections of a ground area: the weak ones within `edge_margin` of its
+    /// edge are dropped, then `update`; tracks coast reported (`report_coasting`) only while
+    /// predicted that far inside it.
+    pub fn update_in_area(
+        &mut self,
+        detections: &[Detection],
+        area: impl Into<Area>,
+    ) -> Result<()> {
+        let area = area.into();
         let margin = self.config.edge_margin;
         if margin <= 0.0 {
             return self.step(detections, Some(area));
@@ -203,7 +203,7 @@ impl SortTracker {
             .iter()
             .filter(|d| {
                 d.score > self.config.det_thresh
-                    || inside_by(area, d.cylinder.x, d.cylinder.y) >= margin
+                    || area.inside_by(d.cylinder.x, d.cylinder.y) >= margin
             })
             .cloned()
             .collect();
@@ -217,7 +217,7 @@ impl SortTracker {
 
     /// `update`, with coasting tracks reported only inside `area` (when given) by
     /// `edge_margin`.
-    fn step(&mut self, detections: &[Detection], area: Option<[f64; 4]>) -> Result<()> {
+    fn step(&mut self, detections: &[Detection], area: Option<Area>) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
             .detections(detections)
             .into_iter()
@@ -290,7 +290,7 @@ impl SortTracker {
     /// Every track no pass matched (`matched[t]` false) missed this step: it coasts, and a
     /// confirmed one is reported at its prediction for `report_coasting` steps while that
     /// lies inside `area` (when given) by `edge_margin`.
-    fn miss(&mut self, matched: &[bool], area: Option<[f64; 4]>) {
+    fn miss(&mut self, matched: &[bool], area: Option<Area>) {
         let min_hits = self.config.min_hits;
         let patience = self.config.inactive_patience;
         let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
@@ -304,7 +304,7 @@ impl SortTracker {
                 continue;
             }
             let (x, y) = t.filter.position();
-            if area.is_none_or(|area| inside_by(area, x, y) >= margin) {
+            if area.is_none_or(|area| area.inside_by(x, y) >= margin) {
                 t.track.cylinder.x = x;
                 t.track.cylinder.y = y;
                 t.track.status = TrackStatus::Predicted;

@@ -158,8 +158,8 @@ pub fn dense_targets(grid: &BevGrid, targets: &[[f64; 4]], sigma: f64) -> DenseT
     let (rows, columns) = (grid.rows as usize, grid.columns as usize);
     let mut heat = vec![0f32; rows * columns];
     let (mut cells, mut offsets, mut heights, mut radii) = (vec![], vec![], vec![], vec![]);
-    let width = grid.area[1] - grid.area[0];
-    let depth = grid.area[3] - grid.area[2];
+    let width = grid.area.width();
+    let depth = grid.area.depth();
     for t in targets {
         let (fx, fy) = (t[0] * width / grid.cell_size, t[1] * depth / grid.cell_size);
         let column = (fx.floor() as i64).clamp(0, grid.columns - 1);

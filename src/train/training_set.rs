@@ -128,7 +128,7 @@ impl TrainingSet {
         let indices: Vec<usize> = view.positions.iter().map(|&p| self.cameras[p]).collect();
         let scene = SceneGeometry::with_camera_slots(
             view.cameras,
-            [area.xmin, area.xmax, area.ymin, area.ymax],
+            *area,
             indices.iter().map(|&i| i as i64).collect(),
         )?;
         let positions: Vec<i64> = view.positions.iter().map(|&p| p as i64).collect();
