@@ -111,45 +111,45 @@ impl BenchReport {
 
     /// The human-readable table.
     pub fn table(&self) -> String {
+        let mut rows = Rows::default();
+        self.model_rows(&mut rows);
+        self.peak_rows(&mut rows);
+        self.service_rows(&mut rows);
+        rows.table()
+    }
+
+    /// Our model step in each variant, against PyTorch's.
+    fn model_rows(&self, rows: &mut Rows) {
         let m = &self.measurements;
-        let mut rows: Vec<(String, String)> = Vec::new();
-        let mut row = |name: String, value: String| rows.push((name, value));
-        let step = |s: &ModelStep| {
-            format!(
-                "{} cameras {}x{}, {} threads",
-                s.cameras, s.image_size[0], s.image_size[1], s.threads
-            )
-        };
         let ours = &m.ours;
-        let median = |t: &Timings| format!("median {:.1} ms, p90 {:.1} ms", t.median_ms, t.p90_ms);
         let absent = || "not timed: no native bf16 (AMX / AVX512-BF16) here".to_string();
-        row(
+        rows.push(
             format!("model step, ours fp32 ({}, {})", ours.config, step(ours)),
             median(&ours.no_grad),
         );
-        row(
-            "model step, ours bf16".into(),
+        rows.push(
+            "model step, ours bf16",
             m.ours_bf16
                 .as_ref()
                 .map_or_else(absent, |b| median(&b.no_grad)),
         );
         let torch = &m.pytorch.summary.torch_version;
-        row(
+        rows.push(
             format!("model step, PyTorch {torch} eager fp32, same model and inputs"),
             median(&m.pytorch.no_grad),
         );
-        row(
+        rows.push(
             format!("model step, PyTorch {torch} eager bf16 autocast"),
             m.pytorch_bf16
                 .as_ref()
                 .map_or_else(absent, |p| median(&p.no_grad)),
         );
-        row(
-            "ratio ours / PyTorch (each at its best precision)".into(),
+        rows.push(
+            "ratio ours / PyTorch (each at its best precision)",
             format!("{:.3}", self.ratio_vs_pytorch),
         );
-        row(
-            "model step with batch norms apart (before folding)".into(),
+        rows.push(
+            "model step with batch norms apart (before folding)",
             format!(
                 "median {:.1} ms (folding: {:.2}x)",
                 m.ours_unfolded.no_grad.median_ms, self.fold_speedup
@@ -162,28 +162,25 @@ impl BenchReport {
             .values()
             .copied()
             .fold(0.0, f64::max);
-        row(
-            "outputs, max |ours − PyTorch|".into(),
-            format!("{worst_diff:.2e}"),
-        );
-        row(
-            "model step with autograd recording (not served)".into(),
+        rows.push("outputs, max |ours − PyTorch|", format!("{worst_diff:.2e}"));
+        rows.push(
+            "model step with autograd recording (not served)",
             format!("median {:.1} ms", m.ours_with_grad.median_ms),
         );
-        row(
-            "model step in the NCHW layout (served: channels-last)".into(),
+        rows.push(
+            "model step in the NCHW layout (served: channels-last)",
             format!("median {:.1} ms", m.ours_contiguous.no_grad.median_ms),
         );
-        row(
-            "model step on 1 thread".into(),
+        rows.push(
+            "model step on 1 thread",
             format!("median {:.1} ms", m.ours_one_thread.no_grad.median_ms),
         );
-        row(
-            "scene cache build (once per session, not per step)".into(),
+        rows.push(
+            "scene cache build (once per session, not per step)",
             format!("{:.1} ms", ours.prepare_ms),
         );
         if let Some(large) = &m.large {
-            row(
+            rows.push(
                 format!("model step, {} ({})", large.config, step(large)),
                 format!(
                     "median {:.0} ms, p90 {:.0} ms",
@@ -191,19 +188,25 @@ impl BenchReport {
                 ),
             );
         }
-        row(
-            "fp32 matmul peak (same threads)".into(),
+    }
+
+    /// The machine's matmul peaks, bf16's cost in tracking quality, and the share of the
+    /// peak our model step reaches.
+    fn peak_rows(&self, rows: &mut Rows) {
+        let m = &self.measurements;
+        rows.push(
+            "fp32 matmul peak (same threads)",
             format!("{:.1} GFLOP/s", self.matmul_gflops),
         );
-        row(
+        rows.push(
             format!(
                 "bf16 matmul peak ({})",
                 if m.bf16_native { "native" } else { "emulated" }
             ),
             format!("{:.1} GFLOP/s", self.bf16_matmul_gflops),
         );
-        row(
-            "bf16 vs fp32 tracking, held-out sequence (IDF1 / MOTA points lost)".into(),
+        rows.push(
+            "bf16 vs fp32 tracking, held-out sequence (IDF1 / MOTA points lost)",
             match m.precision_quality {
                 Some(q) => {
                     let (idf1, mota) = q.points_lost();
@@ -216,7 +219,7 @@ impl BenchReport {
                 None => "not measured: needs --model and native bf16".into(),
             },
         );
-        row(
+        rows.push(
             format!(
                 "model GFLOP/s ({:.2} GFLOP per step)",
                 m.pytorch.summary.forward_flops / 1e9
@@ -227,20 +230,25 @@ impl BenchReport {
                 100.0 * self.model_gflops / self.matmul_gflops
             ),
         );
+    }
+
+    /// What the service adds: decoding the frames, and HTTP end to end.
+    fn service_rows(&self, rows: &mut Rows) {
+        let m = &self.measurements;
         let d = &m.decode;
-        row(
+        rows.push(
             format!(
                 "decode + resize per frame ({}x{} JPEG -> {}x{})",
                 d.source_size[0], d.source_size[1], d.model_size[0], d.model_size[1]
             ),
             format!("median {:.1} ms", d.per_frame.median_ms),
         );
-        row(
+        rows.push(
             format!("decode + resize per timestep ({} cameras)", d.cameras),
             format!("median {:.1} ms", d.per_timestep.median_ms),
         );
         for load in [&m.http_one_session, &m.http_concurrent] {
-            row(
+            rows.push(
                 format!("HTTP timestep, {} session(s)", load.sessions),
                 format!(
                     "median {:.1} ms, p90 {:.1} ms; server decode {:.1} / model {:.1} / track {:.1} ms; {:.2} timesteps/s",
@@ -253,21 +261,48 @@ impl BenchReport {
                 ),
             );
         }
-        row(
+        rows.push(
             format!("batching gain ({CONCURRENT_SESSIONS} sessions / 1 session)"),
             format!("{:.2}x", self.batching_gain),
         );
-        row(
-            "HTTP overhead (end to end − model step) / model step".into(),
+        rows.push(
+            "HTTP overhead (end to end − model step) / model step",
             format!("{:.1}%", 100.0 * self.http_overhead_fraction),
         );
-        let width = rows
+    }
+}
+
+/// A model step's setting: cameras, image size, threads.
+fn step(s: &ModelStep) -> String {
+    format!(
+        "{} cameras {}x{}, {} threads",
+        s.cameras, s.image_size[0], s.image_size[1], s.threads
+    )
+}
+
+fn median(t: &Timings) -> String {
+    format!("median {:.1} ms, p90 {:.1} ms", t.median_ms, t.p90_ms)
+}
+
+/// The table's (name, value) rows, in order.
+#[derive(Default)]
+struct Rows(Vec<(String, String)>);
+
+impl Rows {
+    fn push(&mut self, name: impl Into<String>, value: String) {
+        self.0.push((name.into(), value));
+    }
+
+    /// The rows with their values aligned in one column.
+    fn table(self) -> String {
+        let width = self
+            .0
             .iter()
             .map(|(name, _)| name.chars().count())
             .max()
             .unwrap_or(0);
         let mut table = String::new();
-        for (name, value) in rows {
+        for (name, value) in self.0 {
             let _ = writeln!(table, "{name:<width$}  {value}");
         }
         table
