@@ -1,8 +1,9 @@
-//! `mcmot bench` (issue 8): our model step against the same model in PyTorch eager mode and
+//! `mcmot bench`: our model step against the same model in PyTorch eager mode and
 //! against the machine's matmul peak, the service's decode cost, and the end-to-end HTTP
 //! latency and throughput, all measured in one run on the same machine and threads.
 pub mod decode_cost;
 pub mod http_load;
+pub mod interleaved;
 pub mod matmul_peak;
 pub mod model_step;
 pub mod precision_quality;
@@ -16,19 +17,18 @@ use crate::model::checkpoint;
 use crate::model::config::{Architecture, ModelConfig};
 use crate::model::mcmot::Mcmot;
 use crate::model::precision::bf16_is_native;
+use crate::model::scene::SceneGeometry;
 use crate::preprocess::scene_geometry;
 use crate::preprocess::to_model_input;
 use crate::synth::{rendered_cameras, write_dataset, SynthConfig};
 use anyhow::{bail, Context, Result};
-use model_step::StepInputs;
-use pytorch_reference::{PytorchStep, ReferenceProcess};
+use http_load::HttpLoad;
+use interleaved::Variants;
+use model_step::{ModelStep, StepInputs};
+use precision_quality::PrecisionQuality;
 use report::{BenchReport, Measurements};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tch::Kind;
-use timing::Timings;
-
-/// Alternating blocks of our steps and PyTorch's (each `runs / ROUNDS` steps long).
-const INTERLEAVED_ROUNDS: usize = 5;
 
 /// The rendered sequence every timing uses.
 const SERVED_SEED: u64 = 8;
@@ -65,15 +65,8 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
     pytorch_reference::check_python(&plan.python)?;
     tch::set_num_threads(plan.threads);
     let bf16_native = bf16_is_native(plan.device);
-    // As served (BN folded, channels-last, fp32); as served before folding; in NCHW unfolded.
-    let model = load_model(plan, Some(Kind::Float))?;
-    let mut unfolded_model = load_model(plan, None)?;
-    unfolded_model.use_channels_last();
-    let contiguous_model = load_model(plan, None)?;
-    let bf16_model = bf16_native
-        .then(|| load_model(plan, Some(Kind::BFloat16)))
-        .transpose()?;
-    let config = model.config().clone();
+    let variants = Variants::load(plan, bf16_native)?;
+    let config = variants.served.config().clone();
     let served = synth(
         plan,
         "data-model-size",
@@ -83,124 +76,21 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
 
     let scene = scene_geometry(&served, &(0..served.cameras.len()).collect::<Vec<_>>())?;
     let images = first_timestep(&served, config.image_size)?;
-    let inputs = StepInputs {
-        model: &model,
-        scene: &scene,
-        images: &images,
-    };
     tracing::info!(config = %config.name, threads = plan.threads, bf16_native, "ours vs PyTorch eager, interleaved");
-    let (cache, prepare_ms) = inputs.cache()?;
     let reference_dir = plan.out.join("pytorch");
-    pytorch_reference::export(&inputs, &cache, &reference_dir)?;
-    let mut reference = ReferenceProcess::start(
-        &plan.python,
-        &reference_dir,
-        plan.threads,
-        plan.warmup,
-        Kind::Float,
-        plan.device,
-    )?;
-    let mut reference_bf16 = bf16_native
-        .then(|| {
-            ReferenceProcess::start(
-                &plan.python,
-                &reference_dir,
-                plan.threads,
-                plan.warmup,
-                Kind::BFloat16,
-                plan.device,
-            )
-        })
-        .transpose()?;
-    let unfolded = StepInputs {
-        model: &unfolded_model,
-        ..inputs
-    };
-    let contiguous = StepInputs {
-        model: &contiguous_model,
-        ..inputs
-    };
-    let bf16 = bf16_model
-        .as_ref()
-        .map(|model| StepInputs { model, ..inputs });
-    for variant in [&inputs, &unfolded, &contiguous]
-        .into_iter()
-        .chain(bf16.as_ref())
-    {
-        variant.forward_times(&cache, plan.warmup, false)?;
-    }
-    // Every variant runs in each round, so a slow phase of the machine hits all of them.
-    let per_round = plan.runs.div_ceil(INTERLEAVED_ROUNDS);
-    let mut samples: [Vec<f64>; 7] = Default::default();
-    for _ in 0..INTERLEAVED_ROUNDS {
-        samples[0].extend(inputs.forward_times(&cache, per_round, false)?);
-        samples[1].extend(reference.forward_times(per_round)?);
-        samples[2].extend(unfolded.forward_times(&cache, per_round, false)?);
-        samples[3].extend(contiguous.forward_times(&cache, per_round, false)?);
-        samples[4].extend(inputs.forward_times(&cache, per_round, true)?);
-        if let (Some(bf16), Some(reference_bf16)) = (&bf16, &mut reference_bf16) {
-            samples[5].extend(bf16.forward_times(&cache, per_round, false)?);
-            samples[6].extend(reference_bf16.forward_times(per_round)?);
-        }
-    }
-    let [ours_ms, pytorch_ms, unfolded_ms, contiguous_ms, with_grad_ms, bf16_ms, pytorch_bf16_ms] =
-        samples;
-    let pytorch = PytorchStep {
-        summary: reference.summary.clone(),
-        no_grad: Timings::from_samples(pytorch_ms),
-    };
-    let pytorch_bf16 = reference_bf16.as_ref().map(|r| PytorchStep {
-        summary: r.summary.clone(),
-        no_grad: Timings::from_samples(pytorch_bf16_ms),
-    });
-    drop(reference);
-    drop(reference_bf16);
-    let ours = inputs.step(Timings::from_samples(ours_ms), prepare_ms);
-    let ours_unfolded = unfolded.step(Timings::from_samples(unfolded_ms), prepare_ms);
-    let ours_contiguous = contiguous.step(Timings::from_samples(contiguous_ms), prepare_ms);
-    let ours_bf16 = bf16
-        .as_ref()
-        .map(|b| b.step(Timings::from_samples(bf16_ms), prepare_ms));
-    let ours_with_grad = Timings::from_samples(with_grad_ms);
-    tch::set_num_threads(1);
-    let ours_one_thread = inputs.measure(1, per_round)?;
-    tch::set_num_threads(plan.threads);
+    let steps = interleaved::measure(plan, &variants, &scene, &images, &reference_dir)?;
 
     let matmul_gflops =
         matmul_peak::matmul_gflops(plan.runs, Kind::Float, plan.device, bf16_native)?;
     let bf16_matmul_gflops =
         matmul_peak::matmul_gflops(plan.runs, Kind::BFloat16, plan.device, bf16_native)?;
-
-    let large = match &plan.large_config {
-        Some(path) => {
-            let large_config = ModelConfig::from_file(path)?;
-            tracing::info!(config = %large_config.name, "timing the large model");
-            tch::manual_seed(0);
-            let mut large_model = Mcmot::new(large_config.clone(), plan.device)?;
-            large_model.prepare_for_inference(Kind::Float);
-            let large_images = first_timestep(&served, large_config.image_size)?;
-            let large_inputs = StepInputs {
-                model: &large_model,
-                scene: &scene,
-                images: &large_images,
-            };
-            Some(large_inputs.measure(1, 3)?)
-        }
-        None => None,
-    };
-
+    let large = plan
+        .large_config
+        .as_ref()
+        .map(|path| large_step(plan, path, &served, &scene))
+        .transpose()?;
     let precision_quality = match (&plan.model, bf16_native) {
-        (Some(path), true) => {
-            tracing::info!("tracking a held-out sequence in fp32 and bf16");
-            let held_out = synth_seeded(
-                plan,
-                "data-quality",
-                config.image_size,
-                QUALITY_FRAMES,
-                QUALITY_SEED,
-            )?;
-            Some(precision_quality::compare(path, &held_out)?)
-        }
+        (Some(path), true) => Some(held_out_quality(plan, path, config.image_size)?),
         _ => None,
     };
 
@@ -213,26 +103,17 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         Some(path) => path.clone(),
         None => reference_dir.join("model.safetensors"),
     };
-    let server =
-        server_process::ServerProcess::start(&plan.serve_config, &served_model, plan.threads)?;
-    let http_one_session = http_load::run(&server.url, &served, 1, plan.http_steps)?;
-    let http_concurrent = http_load::run(
-        &server.url,
-        &served,
-        CONCURRENT_SESSIONS,
-        plan.http_steps.div_ceil(2),
-    )?;
-    drop(server);
+    let (http_one_session, http_concurrent) = http_loads(plan, &served_model, &served)?;
 
     Ok(BenchReport::new(Measurements {
-        ours,
-        ours_unfolded,
-        ours_with_grad,
-        ours_contiguous,
-        ours_one_thread,
-        ours_bf16,
-        pytorch,
-        pytorch_bf16,
+        ours: steps.ours,
+        ours_unfolded: steps.ours_unfolded,
+        ours_with_grad: steps.ours_with_grad,
+        ours_contiguous: steps.ours_contiguous,
+        ours_one_thread: steps.ours_one_thread,
+        ours_bf16: steps.ours_bf16,
+        pytorch: steps.pytorch,
+        pytorch_bf16: steps.pytorch_bf16,
         bf16_native,
         matmul_gflops,
         bf16_matmul_gflops,
@@ -242,6 +123,48 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         http_one_session,
         http_concurrent,
     }))
+}
+
+/// The large model's step (a seeded random init: speed does not depend on the weights).
+fn large_step(
+    plan: &BenchPlan,
+    config: &Path,
+    served: &Dataset,
+    scene: &SceneGeometry,
+) -> Result<ModelStep> {
+    let large_config = ModelConfig::from_file(config)?;
+    tracing::info!(config = %large_config.name, "timing the large model");
+    tch::manual_seed(0);
+    let mut large_model = Mcmot::new(large_config.clone(), plan.device)?;
+    large_model.prepare_for_inference(Kind::Float);
+    let large_images = first_timestep(served, large_config.image_size)?;
+    let large_inputs = StepInputs {
+        model: &large_model,
+        scene,
+        images: &large_images,
+    };
+    large_inputs.measure(1, 3)
+}
+
+/// The trained `model` tracking a held-out sequence in fp32 and in bf16.
+fn held_out_quality(plan: &BenchPlan, model: &Path, size: [u32; 2]) -> Result<PrecisionQuality> {
+    tracing::info!("tracking a held-out sequence in fp32 and bf16");
+    let held_out = synth_seeded(plan, "data-quality", size, QUALITY_FRAMES, QUALITY_SEED)?;
+    precision_quality::compare(model, &held_out)
+}
+
+/// The service on `model`, end to end: one session, then `CONCURRENT_SESSIONS` at once.
+fn http_loads(plan: &BenchPlan, model: &Path, served: &Dataset) -> Result<(HttpLoad, HttpLoad)> {
+    let server = server_process::ServerProcess::start(&plan.serve_config, model, plan.threads)?;
+    let one_session = http_load::run(&server.url, served, 1, plan.http_steps)?;
+    let concurrent = http_load::run(
+        &server.url,
+        served,
+        CONCURRENT_SESSIONS,
+        plan.http_steps.div_ceil(2),
+    )?;
+    drop(server);
+    Ok((one_session, concurrent))
 }
 
 /// The bench's model, laid out for inference in `kind`, or as trained (NCHW, BN apart).

@@ -1,4 +1,4 @@
-//! `mcmot bench`: the performance table (issue 8), or its numbers as JSON with `--json`.
+//! `mcmot bench`: the performance table, or its numbers as JSON with `--json`.
 use crate::bench::{self, BenchPlan};
 use crate::model::DeviceSpec;
 use anyhow::{Context, Result};
