@@ -22,7 +22,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use tch::{Device, Kind, Tensor};
@@ -253,94 +253,118 @@ impl Trainer {
             .stop_at
             .unwrap_or(self.config.steps)
             .min(self.config.steps);
-        // Every training frame of every set, as (set, index in its training split).
-        let frames: Vec<(usize, usize)> = self
-            .sets
-            .iter()
-            .enumerate()
-            .flat_map(|(s, set)| (0..set.train_frames().len()).map(move |i| (s, i)))
-            .collect();
+        let frames = self.training_frames();
         let mut log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(self.out.join(LOG))?;
-        let bar = if options.progress {
-            ProgressBar::new(self.config.steps).with_style(
-                ProgressStyle::with_template(
-                    "training {bar:30} {pos}/{len} steps {per_sec} eta {eta} {msg}",
-                )
-                .expect("a valid template"),
-            )
-        } else {
-            ProgressBar::hidden()
-        };
+        let bar = progress_bar(options.progress, self.config.steps);
         bar.set_position(state.step);
         let mut validations = Vec::new();
         let started = std::time::Instant::now();
         while state.step < end {
-            let step = state.step;
-            // Seeded per step, so a resumed run draws exactly what an uninterrupted one would.
-            tch::manual_seed((self.config.seed.wrapping_mul(1_000_003) ^ step) as i64);
-            let mut rng = ChaCha8Rng::seed_from_u64(
-                self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
-            optimizer.zero_grad();
-            let mut sums: HashMap<&'static str, f64> = HashMap::new();
-            let mut sets_drawn = Vec::new();
-            for _ in 0..self.config.batch {
-                let (set, index) = frames[rng.random_range(0..frames.len())];
-                sets_drawn.push(set);
-                let terms = self.sample_loss(set, index, &mut rng)?;
-                let total = terms.total(&self.config.loss) / self.config.batch as f64;
-                total.backward();
-                *sums.entry("loss").or_default() += total.double_value(&[]);
-                for (name, value) in terms.values() {
-                    *sums.entry(name).or_default() += value / self.config.batch as f64;
-                }
-            }
-            let learning_rates = optimizer.learning_rates();
-            let grad_norm = optimizer.step();
+            let batch = self.train_step(state.step, &frames, &mut optimizer)?;
             state.step += 1;
             let record = serde_json::json!({
-                "step": state.step, "losses": sums, "lr": learning_rates,
-                "grad_norm": grad_norm, "elapsed_s": started.elapsed().as_secs_f64(),
-                "sets": sets_drawn,
+                "step": state.step, "losses": batch.losses, "lr": batch.learning_rates,
+                "grad_norm": batch.grad_norm, "elapsed_s": started.elapsed().as_secs_f64(),
+                "sets": batch.sets,
             });
             writeln!(log, "{record}")?;
-            bar.set_message(format!("loss {:.3}", sums["loss"]));
+            bar.set_message(format!("loss {:.3}", batch.losses["loss"]));
             bar.inc(1);
-            if state.step.is_multiple_of(self.config.validate_every)
-                || state.step == self.config.steps
-            {
-                let truth = BevTruth::new(&self.sets[0].dataset, self.validation_split());
-                let (idf1, mota) = self.validate(state.tracker, &truth)?;
-                let validation = Validation {
-                    step: state.step,
-                    idf1,
-                    mota,
-                    det_thresh: state.tracker.det_thresh(),
-                };
-                writeln!(log, "{}", serde_json::json!({ "validation": validation }))?;
-                log.flush()?;
-                plot_curves(&self.out.join(LOG), &self.out.join(CURVES_FILE))?;
-                bar.println(format!(
-                    "step {}: validation IDF1 {idf1:.3} MOTA {mota:.3}",
-                    state.step
-                ));
-                if idf1 > state.best_idf1 {
-                    state.best_idf1 = idf1;
-                    save_with_tracker(&self.model, &state.tracker, &self.out.join(BEST))?;
-                }
+            if self.validates_at(state.step) {
+                let validation = self.validate_step(&mut state, &mut log, &bar)?;
                 validations.push(validation);
                 self.save_state(&optimizer, &state)?;
             }
         }
-        if !state.step.is_multiple_of(self.config.validate_every) && state.step != self.config.steps
-        {
+        if !self.validates_at(state.step) {
             self.save_state(&optimizer, &state)?;
         }
         bar.finish_and_clear();
         Ok(validations)
+    }
+
+    /// Every training frame of every set, as (set, index in its training split).
+    fn training_frames(&self) -> Vec<(usize, usize)> {
+        self.sets
+            .iter()
+            .enumerate()
+            .flat_map(|(s, set)| (0..set.train_frames().len()).map(move |i| (s, i)))
+            .collect()
+    }
+
+    /// Whether the run validates (and saves its state) after `step`: every `validate_every`
+    /// steps, and at the last.
+    fn validates_at(&self, step: u64) -> bool {
+        step.is_multiple_of(self.config.validate_every) || step == self.config.steps
+    }
+
+    /// Optimizer step `step`: a batch of timesteps drawn from `frames`, their losses'
+    /// gradients accumulated, one AdamW step.
+    fn train_step(
+        &mut self,
+        step: u64,
+        frames: &[(usize, usize)],
+        optimizer: &mut AdamW,
+    ) -> Result<BatchStep> {
+        // Seeded per step, so a resumed run draws exactly what an uninterrupted one would.
+        tch::manual_seed((self.config.seed.wrapping_mul(1_000_003) ^ step) as i64);
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(self.config.seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        optimizer.zero_grad();
+        let mut losses: HashMap<&'static str, f64> = HashMap::new();
+        let mut sets = Vec::new();
+        for _ in 0..self.config.batch {
+            let (set, index) = frames[rng.random_range(0..frames.len())];
+            sets.push(set);
+            let terms = self.sample_loss(set, index, &mut rng)?;
+            let total = terms.total(&self.config.loss) / self.config.batch as f64;
+            total.backward();
+            *losses.entry("loss").or_default() += total.double_value(&[]);
+            for (name, value) in terms.values() {
+                *losses.entry(name).or_default() += value / self.config.batch as f64;
+            }
+        }
+        let learning_rates = optimizer.learning_rates();
+        let grad_norm = optimizer.step();
+        Ok(BatchStep {
+            losses,
+            learning_rates,
+            grad_norm,
+            sets,
+        })
+    }
+
+    /// Validates the model at `state`'s step, logs and plots it, and keeps the model as the
+    /// best checkpoint when it beats the best so far.
+    fn validate_step(
+        &self,
+        state: &mut RunState,
+        log: &mut std::fs::File,
+        bar: &ProgressBar,
+    ) -> Result<Validation> {
+        let truth = BevTruth::new(&self.sets[0].dataset, self.validation_split());
+        let (idf1, mota) = self.validate(state.tracker, &truth)?;
+        let validation = Validation {
+            step: state.step,
+            idf1,
+            mota,
+            det_thresh: state.tracker.det_thresh(),
+        };
+        writeln!(log, "{}", serde_json::json!({ "validation": validation }))?;
+        log.flush()?;
+        plot_curves(&self.out.join(LOG), &self.out.join(CURVES_FILE))?;
+        bar.println(format!(
+            "step {}: validation IDF1 {idf1:.3} MOTA {mota:.3}",
+            state.step
+        ));
+        if idf1 > state.best_idf1 {
+            state.best_idf1 = idf1;
+            save_with_tracker(&self.model, &state.tracker, &self.out.join(BEST))?;
+        }
+        Ok(validation)
     }
 
     /// Loads the checkpoint at `path` (the best one), chooses `det_thresh` for it on the
@@ -362,6 +386,30 @@ impl Trainer {
         save_with_tracker(&self.model, &chosen, path)?;
         Ok(chosen)
     }
+}
+
+/// What one optimizer step did, for the log.
+struct BatchStep {
+    /// Each loss term's mean over the batch, and their weighted total as `loss`.
+    losses: HashMap<&'static str, f64>,
+    /// The learning rate of each parameter group this step.
+    learning_rates: BTreeMap<&'static str, f64>,
+    grad_norm: f64,
+    /// The set each of the batch's timesteps was drawn from.
+    sets: Vec<usize>,
+}
+
+/// The run's progress bar, hidden unless `progress`.
+fn progress_bar(progress: bool, steps: u64) -> ProgressBar {
+    if !progress {
+        return ProgressBar::hidden();
+    }
+    ProgressBar::new(steps).with_style(
+        ProgressStyle::with_template(
+            "training {bar:30} {pos}/{len} steps {per_sec} eta {eta} {msg}",
+        )
+        .expect("a valid template"),
+    )
 }
 
 /// A clip's frame indices in the training split, oldest first, ending at `index`: with
