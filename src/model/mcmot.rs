@@ -1,19 +1,21 @@
 //! The MCMOT model (thesis §5.3, docs/design.md §7): one forward pass per timestep over all cameras,
 //! shared by training, offline tracking and the service.
+mod bev_path;
+mod global_path;
+
 use super::backbone::{feature_size, Backbone};
 use super::bev::{BevGrid, BevSamplingGrid};
-use super::bev_decoder::{sample_memory, BevDecoderLayer};
-use super::bev_encoder::BevEncoder;
 use super::config::{Architecture, ModelConfig};
 use super::cylinder_codec::CylinderCodec;
-use super::dense_head::{top_k_proposals, DenseHead, DenseMaps, Proposals};
-use super::heads::{inverse_sigmoid, Heads, LayerOutput};
+use super::dense_head::{DenseMaps, Proposals};
+use super::heads::{Heads, LayerOutput};
 use super::memory_format;
-use super::position::{sine2d, CameraEmbedding, GroundEncoding, PointEncoding};
-use super::queries::{LearnedQueries, TrackQueries};
+use super::position::sine2d;
+use super::queries::TrackQueries;
 use super::scene::{SceneCache, SceneGeometry};
-use super::transformer::Transformer;
-use anyhow::{bail, Context};
+use anyhow::bail;
+use bev_path::BevModules;
+use global_path::GlobalModules;
 use tch::{nn, Device, Kind, Tensor};
 
 /// Everything one step produces.
@@ -49,33 +51,6 @@ pub struct StepInput<'a> {
     pub decode: bool,
 }
 
-/// How a query with a ground reference gets its positional part in `global`.
-#[derive(Debug)]
-enum ReferenceEncoding {
-    /// The `ground` encoding of the vertical line at the point, in the tokens' own space.
-    Ground,
-    /// `query_pos_head`, when the `ground` encoding is off.
-    Sine(PointEncoding),
-}
-
-#[derive(Debug)]
-struct GlobalModules {
-    input_proj: nn::Conv2D,
-    transformer: Transformer,
-    camera_embed: Option<CameraEmbedding>,
-    ground_embed: Option<GroundEncoding>,
-    queries: LearnedQueries,
-    reference: ReferenceEncoding,
-}
-
-#[derive(Debug)]
-struct BevModules {
-    encoder: BevEncoder,
-    head: DenseHead,
-    decoder: Vec<BevDecoderLayer>,
-    query_pos_head: PointEncoding,
-}
-
 #[derive(Debug)]
 enum Modules {
     Global(Box<GlobalModules>),
@@ -104,58 +79,16 @@ impl Mcmot {
         let d = config.d_model;
         let backbone = Backbone::new(&root, &config.backbone);
         let modules = match config.architecture {
-            Architecture::Global => {
-                let pos = &config.positional;
-                let ground_embed = pos
-                    .ground
-                    .then(|| GroundEncoding::new(&root / "ground_embed", &pos.ground_heights, d));
-                let reference = if pos.ground {
-                    ReferenceEncoding::Ground
-                } else {
-                    ReferenceEncoding::Sine(PointEncoding::new(&root / "query_pos_head", d))
-                };
-                Modules::Global(Box::new(GlobalModules {
-                    input_proj: nn::conv2d(
-                        &root / "input_proj",
-                        backbone.out_channels(),
-                        d,
-                        1,
-                        Default::default(),
-                    ),
-                    transformer: Transformer::new(&(&root / "transformer"), &config),
-                    camera_embed: pos
-                        .camera
-                        .then(|| CameraEmbedding::new(&root / "camera_embed", pos.max_cameras, d)),
-                    ground_embed,
-                    queries: LearnedQueries::new(
-                        &root,
-                        config.queries.mode,
-                        config.queries.count,
-                        d,
-                    )
-                    .expect("validated global configs use learned or anchor queries"),
-                    reference,
-                }))
-            }
-            Architecture::Bev => {
-                let bev = config.bev();
-                let lifted =
-                    bev.heights.len() as i64 * bev.view_pooling.channels(backbone.out_channels());
-                let decoder = (0..config.decoder_layers)
-                    .map(|i| {
-                        BevDecoderLayer::new(
-                            &(&root / "transformer" / "decoder" / "layers" / i),
-                            &config,
-                        )
-                    })
-                    .collect();
-                Modules::Bev(Box::new(BevModules {
-                    encoder: BevEncoder::new(&(&root / "bev"), lifted, d, &bev.encoder_dilations),
-                    head: DenseHead::new(&(&root / "bev" / "head"), d, bev.heatmap_prior),
-                    decoder,
-                    query_pos_head: PointEncoding::new(&root / "query_pos_head", d),
-                }))
-            }
+            Architecture::Global => Modules::Global(Box::new(GlobalModules::new(
+                &root,
+                &config,
+                backbone.out_channels(),
+            ))),
+            Architecture::Bev => Modules::Bev(Box::new(BevModules::new(
+                &root,
+                &config,
+                backbone.out_channels(),
+            ))),
         };
         let heads = Heads::new(&root, d, config.architecture == Architecture::Bev);
         Ok(Self {
@@ -393,147 +326,6 @@ impl Mcmot {
             );
         }
         Ok(())
-    }
-
-    fn forward_global(
-        &self,
-        global: &GlobalModules,
-        features: &Tensor,
-        cache: &SceneCache,
-        tracks: &TrackQueries,
-        train: bool,
-    ) -> ModelOutput {
-        let d = self.config.d_model;
-        let x = features.apply(&global.input_proj);
-        let v = x.size()[0];
-        // Per camera: [d, h, w] → [h·w, d]; then cameras one after another. Channels never mix.
-        let src = x.flatten(2, 3).transpose(1, 2);
-        let tokens = src.size()[1];
-        let mut pos = Tensor::zeros([v, tokens, d], (Kind::Float, x.device()));
-        if let Some(sine) = &cache.sine2d {
-            pos += sine.unsqueeze(0);
-        }
-        if let Some(camera_embed) = &global.camera_embed {
-            pos += camera_embed.forward(&cache.camera_slots).unsqueeze(1);
-        }
-        if let (Some(ground_embed), Some(rays)) = (&global.ground_embed, &cache.ground) {
-            pos += ground_embed.forward(rays);
-        }
-        let src = src.reshape([1, v * tokens, d]);
-        let pos = pos.reshape([1, v * tokens, d]);
-        let memory = global.transformer.encode(&src, &pos, train);
-
-        let encode_reference = |points: &Tensor| match (&global.reference, &global.ground_embed) {
-            (ReferenceEncoding::Sine(head), _) => head.forward(points),
-            (ReferenceEncoding::Ground, Some(ground)) => ground.vertical_lines(points),
-            (ReferenceEncoding::Ground, None) => {
-                unreachable!("ground references need the ground encoding")
-            }
-        };
-        let track_xy = tracks.cylinders.narrow(1, 0, 2);
-        let track_pos = encode_reference(&track_xy);
-        let track_reference = inverse_sigmoid(&tracks.cylinders);
-        let n = self.config.queries.count;
-        let options = (Kind::Float, x.device());
-        let (object_pos, object_reference) = match &global.queries {
-            LearnedQueries::Embeddings(embed) => {
-                (embed.shallow_clone(), Tensor::zeros([n, 4], options))
-            }
-            LearnedQueries::Anchors(logits) => (
-                encode_reference(&logits.sigmoid()),
-                Tensor::cat(&[logits.shallow_clone(), Tensor::zeros([n, 2], options)], 1),
-            ),
-        };
-        let tgt = Tensor::cat(
-            &[
-                tracks.embeddings.shallow_clone(),
-                Tensor::zeros([n, d], options),
-            ],
-            0,
-        );
-        let query_pos = Tensor::cat(&[track_pos, object_pos], 0);
-        let reference = Tensor::cat(&[track_reference, object_reference], 0);
-        let hs = global.transformer.decode(
-            &tgt.unsqueeze(0),
-            &memory,
-            &pos,
-            &query_pos.unsqueeze(0),
-            train,
-        );
-        let layers: Vec<LayerOutput> = hs
-            .iter()
-            .map(|h| self.heads.forward(&h.squeeze_dim(0), &reference).0)
-            .collect();
-        ModelOutput {
-            layers,
-            embeddings: hs
-                .last()
-                .expect("at least one decoder layer")
-                .squeeze_dim(0),
-            num_track_queries: tracks.len(),
-            dense: None,
-            proposals: None,
-        }
-    }
-
-    fn forward_bev(
-        &self,
-        bev: &BevModules,
-        features: &Tensor,
-        cache: &SceneCache,
-        tracks: &TrackQueries,
-        decode: bool,
-        train: bool,
-    ) -> anyhow::Result<ModelOutput> {
-        let grid = cache
-            .bev
-            .as_ref()
-            .context("scene cache was prepared by a `global` model")?;
-        // The lift averages cameras in fp32 (its sampling coordinates must stay exact); the
-        // encoder and dense head convolve in the compute kind.
-        let lifted = grid.lift(features, self.config.bev().view_pooling);
-        let memory = bev
-            .encoder
-            .forward_t(&lifted.to_kind(self.compute_kind), train);
-        let dense = bev.head.forward(&memory).to_kind(Kind::Float);
-        let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
-        if !decode {
-            return Ok(ModelOutput {
-                layers: Vec::new(),
-                embeddings: Tensor::zeros([0, self.config.d_model], (Kind::Float, memory.device())),
-                num_track_queries: 0,
-                dense: Some(dense),
-                proposals: Some(proposals),
-            });
-        }
-        let memory = memory.to_kind(Kind::Float);
-        let proposal_content =
-            sample_memory(&memory, &grid.bev, &proposals.cylinders.narrow(1, 0, 2));
-        let mut tgt = Tensor::cat(&[tracks.embeddings.shallow_clone(), proposal_content], 0);
-        let mut reference = Tensor::cat(
-            &[
-                inverse_sigmoid(&tracks.cylinders),
-                inverse_sigmoid(&proposals.cylinders),
-            ],
-            0,
-        );
-        let mut layers = Vec::with_capacity(bev.decoder.len());
-        for layer in &bev.decoder {
-            let points = reference.narrow(1, 0, 2).sigmoid();
-            let sampled = sample_memory(&memory, &grid.bev, &points);
-            tgt = layer.forward_t(&tgt, &sampled, &bev.query_pos_head.forward(&points), train);
-            let (output, refined) = self.heads.forward(&tgt, &reference);
-            layers.push(output);
-            // Each layer refines the last one's cylinder; gradients stay within a layer.
-            reference = refined.detach();
-        }
-        Ok(ModelOutput {
-            layers,
-            embeddings: tgt,
-            num_track_queries: tracks.len(),
-            dense: Some(dense),
-            proposals: Some(proposals),
-        })
     }
 
     /// (name, shape) of every saved tensor (parameters and batch-norm statistics), sorted.
