@@ -238,6 +238,40 @@ pub fn perturb_dataset(
         write_jittered_calibration(&dataset, out, pixels, config.seed, &mut cameras)?;
     }
 
+    let jobs = image_jobs(&camera_dirs, &ids, out)?;
+    let transforms: Vec<Photometric> = cameras.iter().map(|c| c.photometric(config)).collect();
+    let rewritten = AtomicUsize::new(0);
+    parallel_for(jobs.len(), threads, |i| {
+        let job = &jobs[i];
+        if job.write(&transforms[job.camera], config.seed)? {
+            rewritten.fetch_add(1, Ordering::Relaxed);
+        }
+        on_image();
+        Ok(())
+    })?;
+    let images_rewritten = rewritten.into_inner();
+    let report = PerturbReport {
+        options: config.clone(),
+        cameras,
+        images_rewritten,
+        images_copied: jobs.len() - images_rewritten,
+    };
+    let file = out.join(REPORT_FILE);
+    std::fs::write(&file, serde_json::to_string_pretty(&report)? + "\n")
+        .with_context(|| format!("cannot write {}", file.display()))?;
+    Ok(report)
+}
+
+/// One camera image to write under `target`, perturbed by its camera's transform.
+struct ImageJob {
+    camera: usize,
+    path: PathBuf,
+    target: PathBuf,
+}
+
+/// Every image under `camera_dirs` (camera `ids[i]`'s under `camera_dirs[i]`) as a job, its
+/// camera's directory created under `out`; other files there are copied as they are.
+fn image_jobs(camera_dirs: &[PathBuf], ids: &[String], out: &Path) -> Result<Vec<ImageJob>> {
     let mut jobs = Vec::new();
     for (index, dir) in camera_dirs.iter().enumerate() {
         if !dir.is_dir() {
@@ -256,48 +290,44 @@ pub fn perturb_dataset(
                 .context("a file without a name")?
                 .to_owned();
             if is_image {
-                jobs.push((index, path, target.clone()));
+                jobs.push(ImageJob {
+                    camera: index,
+                    path,
+                    target: target.clone(),
+                });
             } else {
                 std::fs::copy(&path, target.join(&name))
                     .with_context(|| format!("cannot copy {}", path.display()))?;
             }
         }
     }
-    let transforms: Vec<Photometric> = cameras.iter().map(|c| c.photometric(config)).collect();
-    let rewritten = AtomicUsize::new(0);
-    parallel_for(jobs.len(), threads, |i| {
-        let (camera, path, target) = &jobs[i];
-        let transform = &transforms[*camera];
+    Ok(jobs)
+}
+
+impl ImageJob {
+    /// Copies the image where `transform` changes nothing, else writes it perturbed (as PNG,
+    /// its noise drawn from `seed`'s stream for this camera and frame); whether it did.
+    fn write(&self, transform: &Photometric, seed: u64) -> Result<bool> {
+        let path = &self.path;
         if transform.is_identity() {
-            let to = target.join(path.file_name().expect("listed files have names"));
+            let to = self
+                .target
+                .join(path.file_name().expect("listed files have names"));
             std::fs::copy(path, &to).with_context(|| format!("cannot copy {}", path.display()))?;
-        } else {
-            let image = image::open(path)
-                .with_context(|| format!("cannot decode {}", path.display()))?
-                .to_rgb8();
-            let stem = path.file_stem().expect("listed files have names");
-            let mut rng = stream(config.seed, *camera, Stream::Noise, frame_key(stem));
-            let perturbed = transform.apply(&image, &mut rng)?;
-            let to = target.join(stem).with_extension("png");
-            perturbed
-                .save_with_format(&to, image::ImageFormat::Png)
-                .with_context(|| format!("cannot write {}", to.display()))?;
-            rewritten.fetch_add(1, Ordering::Relaxed);
+            return Ok(false);
         }
-        on_image();
-        Ok(())
-    })?;
-    let images_rewritten = rewritten.into_inner();
-    let report = PerturbReport {
-        options: config.clone(),
-        cameras,
-        images_rewritten,
-        images_copied: jobs.len() - images_rewritten,
-    };
-    let file = out.join(REPORT_FILE);
-    std::fs::write(&file, serde_json::to_string_pretty(&report)? + "\n")
-        .with_context(|| format!("cannot write {}", file.display()))?;
-    Ok(report)
+        let image = image::open(path)
+            .with_context(|| format!("cannot decode {}", path.display()))?
+            .to_rgb8();
+        let stem = path.file_stem().expect("listed files have names");
+        let mut rng = stream(seed, self.camera, Stream::Noise, frame_key(stem));
+        let perturbed = transform.apply(&image, &mut rng)?;
+        let to = self.target.join(stem).with_extension("png");
+        perturbed
+            .save_with_format(&to, image::ImageFormat::Png)
+            .with_context(|| format!("cannot write {}", to.display()))?;
+        Ok(true)
+    }
 }
 
 /// Jitters every camera's pose (`calibration_noise`), writes the extrinsics in the units and
