@@ -13,7 +13,7 @@ use crate::track::offline::OfflineRun;
 use crate::track::stored_config::{read_tracker_config, store_tracker_config};
 use crate::track::threshold_search::ScoredConfig;
 use crate::track::tune::{describe, grid, search, AXES};
-use crate::track::TrackerKind;
+use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 
@@ -103,14 +103,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
         bail!("field `--candidates`: give at least one threshold");
     }
     let dataset = args.dataset.open()?;
-    let extra = args
-        .extra_data
-        .iter()
-        .map(|path| {
-            Dataset::open(path, None)
-                .with_context(|| format!("field `--extra-data`: cannot open {}", path.display()))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let extra = open_extra_data(&args.extra_data)?;
     let (device, precision) = args.compute.resolve()?;
     let model = checkpoint::load_for_inference(&args.model, device, precision)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
@@ -153,19 +146,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
         kind.name()
     );
     let best = search(&mut runs, configs, |config, idf1, mota| {
-        let cells: Vec<String> = columns
-            .iter()
-            .map(|knob| {
-                let value = config.knob(knob).expect("every candidate is of one kind");
-                format!("{value:>width$}", width = knob.len())
-            })
-            .collect();
-        println!(
-            "{}  {:>5.1}%  {:>5.1}%",
-            cells.join("  "),
-            100.0 * idf1,
-            100.0 * mota
-        );
+        println!("{}", score_row(&columns, config, idf1, mota));
     })?;
     let ScoredConfig { config, idf1, mota } =
         best.context("no candidate threshold gave a finite IDF1")?;
@@ -179,4 +160,33 @@ pub fn run(args: TuneArgs) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// The `--extra-data` sequences, every frame of each held out.
+fn open_extra_data(paths: &[PathBuf]) -> Result<Vec<Dataset>> {
+    paths
+        .iter()
+        .map(|path| {
+            Dataset::open(path, None)
+                .with_context(|| format!("field `--extra-data`: cannot open {}", path.display()))
+        })
+        .collect()
+}
+
+/// One candidate's row of the table: its knobs of `columns`, each as wide as its name, then
+/// its scores.
+fn score_row(columns: &[&str], config: &TrackerConfig, idf1: f64, mota: f64) -> String {
+    let cells: Vec<String> = columns
+        .iter()
+        .map(|knob| {
+            let value = config.knob(knob).expect("every candidate is of one kind");
+            format!("{value:>width$}", width = knob.len())
+        })
+        .collect();
+    format!(
+        "{}  {:>5.1}%  {:>5.1}%",
+        cells.join("  "),
+        100.0 * idf1,
+        100.0 * mota
+    )
 }
