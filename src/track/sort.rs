@@ -13,178 +13,13 @@
 //! and as far as a person walks in that time. A confirmed track may also be reported for a
 //! step or two after a miss, at its prediction (`report_coasting`): the person is still there,
 //! the model missed them.
-use super::config::Knob;
+use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
-use super::tracker::{check_distance, check_probability};
 use super::{Detection, Track, TrackStatus};
 use crate::appearance::Look;
-use anyhow::{bail, Result};
+use crate::geometry::Area;
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
-
-/// SORT's knobs, on any detections. The names of the thresholds, the patience and the gate
-/// are those `mcmot tune` and the checkpoint use for every kind.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SortConfig {
-    /// A detection above this may start a track.
-    pub det_thresh: f64,
-    /// A detection above this (and not above `det_thresh`) may only continue a track that
-    /// was detected the step before (ByteTrack's weak detections); at or above `det_thresh`
-    /// there is no second pass.
-    pub track_thresh: f64,
-    /// Of two detections closer than this on the ground (metres), the weaker is dropped.
-    pub nms_dist: f64,
-    /// Consecutive detections before a new track is reported (1: at once).
-    pub min_hits: u32,
-    /// Largest detection-to-prediction distance that may be associated, metres: the cap on
-    /// the Mahalanobis gate, which alone would reach far for a track seen once.
-    pub match_dist: f64,
-    /// Steps a track coasts on its prediction without a detection before it is dropped.
-    pub inactive_patience: u32,
-    /// Largest squared Mahalanobis distance from the predicted position that may be
-    /// associated (χ², 2 degrees of freedom: 9.21 is its 99 % quantile). A track whose
-    /// filter is sure of it gates near 1 m; a new or coasting one, whose velocity is
-    /// uncertain, up to `match_dist`.
-    pub gate_chi2: f64,
-    /// Time between timesteps, seconds (WILDTRACK: 0.5).
-    pub dt: f64,
-    /// The filter's process noise (m/s²) and detection noise (m).
-    pub accel_std: f64,
-    pub measure_std: f64,
-    /// Weak detections closer than this to the ground area's edge (metres) continue no
-    /// track: there they are mostly people on their way out, whom nobody annotates
-    /// (0: off).
-    pub edge_margin: f64,
-    /// Steps a confirmed track that missed its detection is still reported, at its filter's
-    /// prediction and with status `predicted`, while that lies inside the area by
-    /// `edge_margin`: a person the model misses for a step or two is still there (0: only
-    /// detected tracks are reported).
-    pub report_coasting: u32,
-}
-
-impl Default for SortConfig {
-    fn default() -> Self {
-        Self {
-            det_thresh: 0.5,
-            track_thresh: 0.4,
-            nms_dist: 0.3,
-            min_hits: 2,
-            match_dist: 2.0,
-            inactive_patience: 5,
-            gate_chi2: 9.21,
-            dt: 0.5,
-            accel_std: 1.0,
-            measure_std: 0.15,
-            edge_margin: 0.0,
-            report_coasting: 0,
-        }
-    }
-}
-
-impl SortConfig {
-    pub fn validate(&self) -> Result<()> {
-        check_probability("det_thresh", self.det_thresh)?;
-        check_probability("track_thresh", self.track_thresh)?;
-        check_distance("nms_dist", self.nms_dist)?;
-        if self.min_hits == 0 {
-            bail!("tracker field `min_hits`: must be at least 1");
-        }
-        check_distance("edge_margin", self.edge_margin)?;
-        for (field, value) in [
-            ("match_dist", self.match_dist),
-            ("gate_chi2", self.gate_chi2),
-            ("dt", self.dt),
-            ("accel_std", self.accel_std),
-            ("measure_std", self.measure_std),
-        ] {
-            if !(value.is_finite() && value > 0.0) {
-                bail!("tracker field `{field}`: must be a positive number, got {value}");
-            }
-        }
-        Ok(())
-    }
-
-    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
-        vec![
-            ("det_thresh", Knob::Number(&mut self.det_thresh)),
-            ("track_thresh", Knob::Number(&mut self.track_thresh)),
-            ("nms_dist", Knob::Number(&mut self.nms_dist)),
-            ("min_hits", Knob::Count(&mut self.min_hits)),
-            ("match_dist", Knob::Number(&mut self.match_dist)),
-            (
-                "inactive_patience",
-                Knob::Count(&mut self.inactive_patience),
-            ),
-            ("gate_chi2", Knob::Number(&mut self.gate_chi2)),
-            ("dt", Knob::Number(&mut self.dt)),
-            ("accel_std", Knob::Number(&mut self.accel_std)),
-            ("measure_std", Knob::Number(&mut self.measure_std)),
-            ("edge_margin", Knob::Number(&mut self.edge_margin)),
-            ("report_coasting", Knob::Count(&mut self.report_coasting)),
-        ]
-    }
-}
-
-/// How SORT uses detections' looks (`sort-heatmap`), as DeepSORT uses its appearance
-/// embeddings: in the association cost, as a gate, and to re-identify lost tracks.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LookConfig {
-    /// Metres of cost per unit of colour distance between a track's look and a detection's
-    /// (0: position alone decides).
-    pub look_weight: f64,
-    /// Largest colour distance that may be associated (colour distances never exceed
-    /// √6 ≈ 2.45, so 2.5 never binds).
-    pub look_gate: f64,
-    /// Steps after its last detection during which an unseen track may be re-identified by
-    /// its look, wherever it went (0: never; only tracks and detections with looks).
-    pub reid_patience: u32,
-    /// Largest colour distance at which a track is re-identified: tighter than `look_gate`,
-    /// since position no longer narrows the choice.
-    pub reid_gate: f64,
-    /// The fastest a person is taken to walk, m/s: how far from where a track was last seen
-    /// it may be re-identified.
-    pub reid_speed: f64,
-}
-
-impl Default for LookConfig {
-    fn default() -> Self {
-        Self {
-            look_weight: 0.0,
-            look_gate: 2.5,
-            reid_patience: 0,
-            reid_gate: 0.15,
-            reid_speed: 2.0,
-        }
-    }
-}
-
-impl LookConfig {
-    pub fn validate(&self) -> Result<()> {
-        if !(self.look_weight.is_finite() && self.look_weight >= 0.0) {
-            bail!("tracker field `look_weight`: must be a non-negative cost in metres");
-        }
-        for (field, value) in [("look_gate", self.look_gate), ("reid_gate", self.reid_gate)] {
-            if !(value.is_finite() && value > 0.0) {
-                bail!("tracker field `{field}`: must be a positive colour distance");
-            }
-        }
-        if !(self.reid_speed.is_finite() && self.reid_speed > 0.0) {
-            bail!("tracker field `reid_speed`: must be a positive speed in m/s");
-        }
-        Ok(())
-    }
-
-    pub fn knobs_mut(&mut self) -> Vec<(&'static str, Knob<'_>)> {
-        vec![
-            ("look_weight", Knob::Number(&mut self.look_weight)),
-            ("look_gate", Knob::Number(&mut self.look_gate)),
-            ("reid_patience", Knob::Count(&mut self.reid_patience)),
-            ("reid_gate", Knob::Number(&mut self.reid_gate)),
-            ("reid_speed", Knob::Number(&mut self.reid_speed)),
-        ]
-    }
-}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct SortTrack {
@@ -205,10 +40,19 @@ pub struct SortTracker {
     next_id: u64,
 }
 
-/// How far `(x, y)` lies inside the ground area `[xmin, xmax, ymin, ymax]`, metres (negative
-/// outside).
-fn inside_by([xmin, xmax, ymin, ymax]: [f64; 4], x: f64, y: f64) -> f64 {
-    (x - xmin).min(xmax - x).min(y - ymin).min(ymax - y)
+/// Which tracks and which confident detections this step's passes matched, by index.
+struct Matched {
+    tracks: Vec<bool>,
+    strong: Vec<bool>,
+}
+
+impl Matched {
+    fn none(tracks: usize, strong: usize) -> Self {
+        Self {
+            tracks: vec![false; tracks],
+            strong: vec![false; strong],
+        }
+    }
 }
 
 /// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
@@ -307,17 +151,19 @@ impl SortTracker {
         assign(tracks, cols, cost)
     }
 
-    /// Re-identification: the unseen `tracks` against the confident `detections` no track
-    /// took, by colour distance alone, gated by `reid_gate` and by how far a person walks at
-    /// `reid_speed` since the track was last seen (at least `match_dist`); the matched (track,
-    /// detection) index pairs. A track or detection without a look is never re-identified.
+    /// Re-identification: the unseen `tracks` against the confident `detections` of
+    /// `unclaimed` (those no track took), by colour distance alone, gated by `reid_gate` and
+    /// by how far a person walks at `reid_speed` since the track was last seen (at least
+    /// `match_dist`); the matched (track, detection) index pairs. A track or detection
+    /// without a look is never re-identified.
     fn reidentify(
         &self,
         looks: &LookConfig,
         tracks: &[usize],
         detections: &[&Detection],
+        unclaimed: &[usize],
     ) -> Result<Vec<(usize, usize)>> {
-        let cols = detections.len();
+        let cols = unclaimed.len();
         let mut cost = vec![GATED_COST; tracks.len() * cols];
         for (i, &t) in tracks.iter().enumerate() {
             let track = &self.tracks[t];
@@ -325,7 +171,7 @@ impl SortTracker {
             let unseen_steps = f64::from(track.track.inactive_steps + 1);
             let walked = looks.reid_speed * self.config.dt * unseen_steps;
             let reach = self.config.match_dist.max(walked);
-            for (j, d) in detections.iter().enumerate() {
+            for (j, d) in unclaimed.iter().map(|&d| detections[d]).enumerate() {
                 let Some(seen) = &d.look else { continue };
                 let colour = mine.distance(seen);
                 // The track's cylinder is where it was last seen or, while its coasting was
@@ -336,13 +182,19 @@ impl SortTracker {
                 }
             }
         }
-        assign(tracks, cols, cost)
+        let pairs = assign(tracks, cols, cost)?;
+        Ok(pairs.into_iter().map(|(t, c)| (t, unclaimed[c])).collect())
     }
 
-    /// One step's detections of a ground area `[xmin, xmax, ymin, ymax]` (metres): the weak
-    /// ones within `edge_margin` of its edge are dropped, then `update`; tracks coast
-    /// reported (`report_coasting`) only while predicted that far inside it.
-    pub fn update_in_area(&mut self, detections: &[Detection], area: [f64; 4]) -> Result<()> {
+    /// One step's detections of a ground area: the weak ones within `edge_margin` of its
+    /// edge are dropped, then `update`; tracks coast reported (`report_coasting`) only while
+    /// predicted that far inside it.
+    pub fn update_in_area(
+        &mut self,
+        detections: &[Detection],
+        area: impl Into<Area>,
+    ) -> Result<()> {
+        let area = area.into();
         let margin = self.config.edge_margin;
         if margin <= 0.0 {
             return self.step(detections, Some(area));
@@ -351,7 +203,7 @@ impl SortTracker {
             .iter()
             .filter(|d| {
                 d.score > self.config.det_thresh
-                    || inside_by(area, d.cylinder.x, d.cylinder.y) >= margin
+                    || area.inside_by(d.cylinder.x, d.cylinder.y) >= margin
             })
             .cloned()
             .collect();
@@ -365,7 +217,7 @@ impl SortTracker {
 
     /// `update`, with coasting tracks reported only inside `area` (when given) by
     /// `edge_margin`.
-    fn step(&mut self, detections: &[Detection], area: Option<[f64; 4]>) -> Result<()> {
+    fn step(&mut self, detections: &[Detection], area: Option<Area>) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
             .detections(detections)
             .into_iter()
@@ -373,52 +225,76 @@ impl SortTracker {
         for t in &mut self.tracks {
             t.filter.predict(self.config.dt);
         }
+        let mut matched = self.follow(&strong, &weak)?;
+        self.reidentify_unseen(&strong, &mut matched)?;
+        self.miss(&matched.tracks, area);
+        self.end_lost();
+        for (d, _) in strong.iter().zip(&matched.strong).filter(|(_, m)| !**m) {
+            self.start(d);
+        }
+        Ok(())
+    }
+
+    /// The passes on position: the confident detections against every track still coasting,
+    /// then (ByteTrack's second pass) the weak ones against the tracks seen the step before
+    /// that the first left unmatched. Each matched track takes its detection.
+    fn follow(&mut self, strong: &[&Detection], weak: &[&Detection]) -> Result<Matched> {
         // Tracks unseen for longer than they coast are only re-identified, never predicted.
         let patience = self.config.inactive_patience;
         let coasting: Vec<usize> = (0..self.tracks.len())
             .filter(|&t| self.tracks[t].track.inactive_steps <= patience)
             .collect();
-        let first = self.associate(&coasting, &strong)?;
-        let mut matched_track = vec![false; self.tracks.len()];
-        let mut matched_strong = vec![false; strong.len()];
+        let first = self.associate(&coasting, strong)?;
+        let mut matched = Matched::none(self.tracks.len(), strong.len());
         for &(t, d) in &first {
-            matched_track[t] = true;
-            matched_strong[d] = true;
+            matched.tracks[t] = true;
+            matched.strong[d] = true;
         }
-        // ByteTrack's second pass: only tracks seen the step before, so a weak detection
-        // cannot revive a coasting track somewhere it may never have been.
+        // Only tracks seen the step before, so a weak detection cannot revive a coasting
+        // track somewhere it may never have been.
         let followed: Vec<usize> = coasting
             .into_iter()
-            .filter(|&t| !matched_track[t] && self.tracks[t].track.status == TrackStatus::Active)
+            .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status == TrackStatus::Active)
             .collect();
-        let second = self.associate(&followed, &weak)?;
+        let second = self.associate(&followed, weak)?;
         for (t, d) in first
             .iter()
             .map(|&(t, d)| (t, strong[d]))
             .chain(second.iter().map(|&(t, d)| (t, weak[d])))
         {
-            matched_track[t] = true;
+            matched.tracks[t] = true;
             self.continue_track(t, d);
         }
-        let reid_patience = self.looks.map_or(0, |looks| looks.reid_patience);
-        if let Some(looks) = self.looks.filter(|_| reid_patience > 0) {
-            // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
-            let unseen: Vec<usize> = (0..self.tracks.len())
-                .filter(|&t| {
-                    !matched_track[t] && self.tracks[t].track.status != TrackStatus::Active
-                })
-                .collect();
-            let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched_strong[d]).collect();
-            let claims: Vec<&Detection> = unclaimed.iter().map(|&d| strong[d]).collect();
-            for (t, c) in self.reidentify(&looks, &unseen, &claims)? {
-                matched_track[t] = true;
-                matched_strong[unclaimed[c]] = true;
-                self.revive(t, claims[c]);
-            }
+        Ok(matched)
+    }
+
+    /// The pass on looks (`reid_patience`): the unseen tracks against the confident detections
+    /// no track took. Each re-identified track takes its detection.
+    fn reidentify_unseen(&mut self, strong: &[&Detection], matched: &mut Matched) -> Result<()> {
+        let Some(looks) = self.looks.filter(|looks| looks.reid_patience > 0) else {
+            return Ok(());
+        };
+        // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
+        let unseen: Vec<usize> = (0..self.tracks.len())
+            .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status != TrackStatus::Active)
+            .collect();
+        let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched.strong[d]).collect();
+        for (t, d) in self.reidentify(&looks, &unseen, strong, &unclaimed)? {
+            matched.tracks[t] = true;
+            matched.strong[d] = true;
+            self.revive(t, strong[d]);
         }
+        Ok(())
+    }
+
+    /// Every track no pass matched (`matched[t]` false) missed this step: it coasts, and a
+    /// confirmed one is reported at its prediction for `report_coasting` steps while that
+    /// lies inside `area` (when given) by `edge_margin`.
+    fn miss(&mut self, matched: &[bool], area: Option<Area>) {
         let min_hits = self.config.min_hits;
+        let patience = self.config.inactive_patience;
         let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
-        for (t, matched) in self.tracks.iter_mut().zip(&matched_track) {
+        for (t, matched) in self.tracks.iter_mut().zip(matched) {
             if *matched {
                 continue;
             }
@@ -428,37 +304,46 @@ impl SortTracker {
                 continue;
             }
             let (x, y) = t.filter.position();
-            if area.is_none_or(|area| inside_by(area, x, y) >= margin) {
+            if area.is_none_or(|area| area.inside_by(x, y) >= margin) {
                 t.track.cylinder.x = x;
                 t.track.cylinder.y = y;
                 t.track.status = TrackStatus::Predicted;
             }
         }
+    }
+
+    /// Ends the tracks unseen for longer than they may coast or be re-identified, and the
+    /// tentative tracks that missed.
+    fn end_lost(&mut self) {
+        let min_hits = self.config.min_hits;
+        let reid_patience = self.looks.map_or(0, |looks| looks.reid_patience);
+        let kept_for = self.config.inactive_patience.max(reid_patience);
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
-            t.track.inactive_steps <= patience.max(reid_patience) && !tentative_missed
+            t.track.inactive_steps <= kept_for && !tentative_missed
         });
-        for (d, _) in strong.iter().zip(&matched_strong).filter(|(_, m)| !**m) {
-            let filter = self.filter_at(d);
-            // Ids are given on confirmation, so tentative tracks that die use none up.
-            let confirmed = self.config.min_hits <= 1;
-            self.tracks.push(SortTrack {
-                track: Track {
-                    id: if confirmed { self.next_id } else { 0 },
-                    status: TrackStatus::Active,
-                    score: d.score,
-                    cylinder: d.cylinder,
-                    inactive_steps: 0,
-                },
-                filter,
-                hits: 1,
-                look: d.look,
-            });
-            if confirmed {
-                self.next_id += 1;
-            }
+    }
+
+    /// A new track at confident detection `d`, which no track took.
+    fn start(&mut self, d: &Detection) {
+        let filter = self.filter_at(d);
+        // Ids are given on confirmation, so tentative tracks that die use none up.
+        let confirmed = self.config.min_hits <= 1;
+        self.tracks.push(SortTrack {
+            track: Track {
+                id: if confirmed { self.next_id } else { 0 },
+                status: TrackStatus::Active,
+                score: d.score,
+                cylinder: d.cylinder,
+                inactive_steps: 0,
+            },
+            filter,
+            hits: 1,
+            look: d.look,
+        });
+        if confirmed {
+            self.next_id += 1;
         }
-        Ok(())
     }
 
     /// A new filter at detection `d`, its velocity unknown.
