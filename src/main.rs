@@ -1,3 +1,5 @@
+//! The `mcmot` command line; everything it does lives in the library (`mcmot::cli`).
+#![deny(clippy::too_many_lines)]
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {

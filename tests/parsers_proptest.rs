@@ -13,12 +13,12 @@ use mcmot::geometry::calibration::{
     Extrinsics, Intrinsics,
 };
 use mcmot::geometry::BBox;
-use mcmot::serve::api::{CreateSession, InlineCamera};
 use mcmot::serve::config::ServeConfig;
-use mcmot::serve::frames_api::read_parts;
+use mcmot::serve::handlers::frames_form::read_parts;
+use mcmot::serve::handlers::sessions::parse_json_body;
 use mcmot::serve::scenes::SceneCatalog;
-use mcmot::serve::session_request::resolve;
-use mcmot::serve::sessions_api::parse_json_body;
+use mcmot::serve::session_geometry::resolve;
+use mcmot::serve::wire::{CreateSession, InlineCamera};
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
@@ -295,7 +295,7 @@ fn multipart_body(parts: &[(&str, &[u8])]) -> Vec<u8> {
 fn read_form(
     runtime: &tokio::runtime::Runtime,
     body: Vec<u8>,
-) -> Option<mcmot::serve::frames_api::Timestep> {
+) -> Option<mcmot::serve::handlers::frames_form::Timestep> {
     runtime.block_on(async {
         let request = Request::builder()
             .method("POST")

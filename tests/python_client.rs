@@ -5,7 +5,7 @@
 mod serve_support;
 
 use mcmot::dataset::Dataset;
-use mcmot::serve::api::CreateSession;
+use mcmot::serve::wire::CreateSession;
 use serve_support::Server;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

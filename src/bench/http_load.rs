@@ -2,8 +2,8 @@
 //! several sessions posting at once (each its own client thread, as separate cameras rigs).
 use super::timing::Timings;
 use crate::dataset::Dataset;
-use crate::serve::api::CreateSession;
-use crate::serve::client::{read_timestep, ApiClient, CameraImage};
+use crate::serve::replay_client::{read_timestep, ApiClient, CameraImage};
+use crate::serve::wire::CreateSession;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::sync::Barrier;

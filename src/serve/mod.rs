@@ -38,17 +38,3 @@ pub mod session_registry;
 pub mod viewer;
 pub mod wire;
 pub mod worker;
-
-// The paths tests/ and src/bench name, from before the modules were named for what they own.
-pub use replay_client as client;
-pub use session_geometry as session_request;
-pub use session_registry as session;
-pub use wire as api;
-
-pub mod frames_api {
-    pub use super::handlers::frames_form::{read_parts, Timestep};
-}
-
-pub mod sessions_api {
-    pub use super::handlers::sessions::parse_json_body;
-}

@@ -4,7 +4,7 @@
 pub mod spec;
 
 use mcmot::dataset::Dataset;
-use mcmot::serve::api::CreateSession;
+use mcmot::serve::wire::CreateSession;
 use reqwest::blocking::{multipart, Client, Response};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};

@@ -45,11 +45,9 @@ pub async fn create(
     record.viewer_frames = viewer_frames;
     record.owner = caller.owner;
     let id = record.id.clone();
-    let a = geometry.area;
     worker
         .ask(|reply| Job::Open {
             record,
-            area: [a.xmin, a.xmax, a.ymin, a.ymax],
             reservation,
             reply,
         })

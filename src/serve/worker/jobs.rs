@@ -12,7 +12,6 @@ pub type Reply<T> = oneshot::Sender<Result<T, ApiError>>;
 pub enum Job {
     Open {
         record: SessionRecord,
-        area: [f64; 4],
         reservation: Reservation,
         reply: Reply<()>,
     },

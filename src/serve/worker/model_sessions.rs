@@ -2,7 +2,7 @@
 //! served model from the session's cameras and area. The public side of a session (its
 //! record, last timestep and tracks) is in `session_registry`.
 use super::jobs::StepJob;
-use crate::geometry::Camera;
+use crate::geometry::{Area, Camera};
 use crate::model::bev::BevGrid;
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::{Architecture, Mcmot, SceneCache, SceneGeometry};
@@ -90,11 +90,7 @@ impl ModelSessions {
     }
 
     /// A new session's model state, tracking from scratch.
-    pub fn open(
-        &self,
-        cameras: &Arc<Vec<Camera>>,
-        area: [f64; 4],
-    ) -> Result<ModelSession, ApiError> {
+    pub fn open(&self, cameras: &Arc<Vec<Camera>>, area: Area) -> Result<ModelSession, ApiError> {
         let (cache, codec) = self.prepare_scene(cameras, area)?;
         Ok(ModelSession {
             cache,
@@ -122,9 +118,7 @@ impl ModelSessions {
                 ),
             ));
         }
-        let a = record.area;
-        let area = [a.xmin, a.xmax, a.ymin, a.ymax];
-        let (cache, codec) = self.prepare_scene(&record.cameras, area)?;
+        let (cache, codec) = self.prepare_scene(&record.cameras, record.area)?;
         Ok(ModelSession {
             cache,
             tracker: OnlineTracker::resume(association, codec),
@@ -151,7 +145,7 @@ impl ModelSessions {
     fn prepare_scene(
         &self,
         cameras: &[Camera],
-        area: [f64; 4],
+        area: Area,
     ) -> Result<(SceneCache, CylinderCodec), ApiError> {
         let scene = SceneGeometry::new(cameras.to_vec(), area)
             .map_err(|e| ApiError::invalid("invalid_calibration", "cameras", e.to_string()))?;
@@ -179,7 +173,7 @@ impl ModelSessions {
     }
 
     /// A BEV model's grid over `area` has at most `max_bev_cells` cells.
-    fn check_bev_cells(&self, area: [f64; 4]) -> Result<(), ApiError> {
+    fn check_bev_cells(&self, area: Area) -> Result<(), ApiError> {
         if self.model.config().architecture != Architecture::Bev {
             return Ok(());
         }

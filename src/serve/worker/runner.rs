@@ -80,7 +80,6 @@ impl Worker {
         match job {
             Job::Open {
                 record,
-                area,
                 reservation,
                 reply,
             } => {
@@ -88,7 +87,7 @@ impl Worker {
                     self.skip_for_gone_client();
                     return;
                 }
-                let _ = reply.send(self.open(record, area, reservation));
+                let _ = reply.send(self.open(record, reservation));
             }
             Job::Step(first) => {
                 let batch = self.batching.gather(first, queue, self.models.len());
@@ -120,13 +119,8 @@ impl Worker {
         tracing::debug!("skipped a job whose client went away");
     }
 
-    fn open(
-        &mut self,
-        record: SessionRecord,
-        area: [f64; 4],
-        reservation: Reservation,
-    ) -> Result<(), ApiError> {
-        let session = self.models.open(&record.cameras, area)?;
+    fn open(&mut self, record: SessionRecord, reservation: Reservation) -> Result<(), ApiError> {
+        let session = self.models.open(&record.cameras, record.area)?;
         self.persistence.save(&session, record.clone())?;
         self.models.insert(record.id.clone(), session);
         tracing::info!(session_id = %record.id, cameras = record.cameras.len(), "session opened");

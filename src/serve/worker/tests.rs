@@ -75,11 +75,9 @@ fn open(
         .iter()
         .map(|c| c.scaled_to(96, 64))
         .collect();
-    let a = scene.area;
     let (reply, opened) = oneshot::channel();
     queue.push_control(Job::Open {
-        record: SessionRecord::new(id.into(), None, cameras, a),
-        area: [a.xmin, a.xmax, a.ymin, a.ymax],
+        record: SessionRecord::new(id.into(), None, cameras, scene.area),
         reservation: registry.reserve().unwrap(),
         reply,
     });
