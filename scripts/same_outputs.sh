@@ -3,7 +3,7 @@
 # sequence: `mcmot track` for every tracker kind (and the checkpoint's default), `mcmot replay`'s
 # files, and the service's answers apart from `timings_ms` and `session_id`. For refactors
 # that must not change behaviour.
-#   scripts/same_outputs.sh OLD_BIN NEW_BIN [MODEL] [OUT]
+#   [FRAMES=12] scripts/same_outputs.sh OLD_BIN NEW_BIN [MODEL] [OUT]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OLD=$1
@@ -11,9 +11,10 @@ NEW=$2
 MODEL=${3:-models/default.safetensors}
 OUT=${4:-out/same-outputs}
 PYTHON=${PYTHON:-.venv/bin/python}
+FRAMES=${FRAMES:-12}
 rm -rf "$OUT"
 mkdir -p "$OUT"
-"$NEW" synth --scene configs/scenes/wildtrack.toml --out "$OUT/data" --frames 12 --seed 9001 \
+"$NEW" synth --scene configs/scenes/wildtrack.toml --out "$OUT/data" --frames "$FRAMES" --seed 9001 \
     > /dev/null 2>&1
 
 outputs() {

@@ -1,6 +1,6 @@
 //! The worker's loop: each job in queue order, timesteps batched, a panicking job contained.
 use super::batching::Batching;
-use super::jobs::{Job, StepJob, StepOutcome};
+use super::jobs::{Job, Reply, StepJob, StepOutcome};
 use super::model_sessions::ModelSessions;
 use super::persistence::Persistence;
 use crate::serve::error::ApiError;
@@ -82,13 +82,7 @@ impl Worker {
                 record,
                 reservation,
                 reply,
-            } => {
-                if reply.is_closed() {
-                    self.skip_for_gone_client();
-                    return;
-                }
-                let _ = reply.send(self.open(record, reservation));
-            }
+            } => self.answer_unless_gone(reply, |worker| worker.open(record, reservation)),
             Job::Step(first) => {
                 let batch = self.batching.gather(first, queue, self.models.len());
                 self.run_batch(batch);
@@ -101,14 +95,22 @@ impl Worker {
                 state,
                 reservation,
                 reply,
-            } => {
-                if reply.is_closed() {
-                    self.skip_for_gone_client();
-                    return;
-                }
-                let _ = reply.send(self.restore(*state, reservation));
-            }
+            } => self.answer_unless_gone(reply, |worker| worker.restore(*state, reservation)),
         }
+    }
+
+    /// Does `work` and sends its answer, unless the client that asked has already gone away:
+    /// then nothing is opened that nobody would know of.
+    fn answer_unless_gone<T>(
+        &mut self,
+        reply: Reply<T>,
+        work: impl FnOnce(&mut Self) -> Result<T, ApiError>,
+    ) {
+        if reply.is_closed() {
+            self.skip_for_gone_client();
+            return;
+        }
+        let _ = reply.send(work(self));
     }
 
     fn skip_for_gone_client(&self) {
