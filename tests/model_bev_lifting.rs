@@ -8,7 +8,7 @@ use model_support::*;
 use nalgebra::Point3;
 use tch::{Device, Kind, Tensor};
 
-const AREA: [f64; 4] = [-4.0, 4.0, -4.0, 4.0];
+const AREA: mcmot::geometry::Area = mcmot::geometry::Area::new(-4.0, 4.0, -4.0, 4.0);
 const CELL: f64 = 0.25;
 const HEIGHTS: [f64; 3] = [0.2, 0.9, 1.6];
 const STRIDE: i64 = 2;
@@ -77,7 +77,12 @@ fn samples_behind_the_camera_or_outside_the_image_are_masked() {
         STRIDE,
         Device::Cpu,
     );
-    let cell = |x: f64, y: f64| (((y - AREA[2]) / CELL) as i64, ((x - AREA[0]) / CELL) as i64);
+    let cell = |x: f64, y: f64| {
+        (
+            ((y - AREA.ymin) / CELL) as i64,
+            ((x - AREA.xmin) / CELL) as i64,
+        )
+    };
     let mask_at =
         |(r, c): (i64, i64), z: i64| sampling.mask.double_value(&[0, 0, z * grid.rows + r, c]);
     // Behind: projecting these would land inside the image, mirrored, if not masked.

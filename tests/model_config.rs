@@ -1,6 +1,7 @@
 //! Model configs: the shipped ones parse and build; bad ones fail naming the field.
 mod model_support;
 
+use mcmot::geometry::Area;
 use mcmot::model::{Mcmot, ModelConfig, SceneGeometry};
 use model_support::*;
 use tch::Device;
@@ -78,8 +79,8 @@ fn unknown_fields_and_mismatched_architectures_are_rejected() {
 #[test]
 fn too_many_proposals_for_the_grid_are_rejected_at_prepare() {
     let model = Mcmot::new(config("tiny-bev"), Device::Cpu).expect("model builds");
-    let scene =
-        SceneGeometry::new(corner_cameras(96, 64), [0.0, 1.0, 0.0, 1.0]).expect("valid scene");
+    let scene = SceneGeometry::new(corner_cameras(96, 64), Area::new(0.0, 1.0, 0.0, 1.0))
+        .expect("valid scene");
     let message = format!(
         "{:#}",
         model.prepare(&scene).expect_err("4 cells < 20 proposals")
@@ -92,19 +93,19 @@ fn bad_scenes_are_rejected() {
     let cams = corner_cameras(96, 64);
     let message = format!(
         "{}",
-        SceneGeometry::new(cams.clone(), [1.0, 0.0, 0.0, 1.0]).expect_err("empty area")
+        SceneGeometry::new(cams.clone(), Area::new(1.0, 0.0, 0.0, 1.0)).expect_err("empty area")
     );
     assert!(message.contains("`area`"), "{message}");
     let message = format!(
         "{}",
-        SceneGeometry::with_camera_slots(cams, [0.0, 1.0, 0.0, 1.0], vec![0, 0, 1, 2])
+        SceneGeometry::with_camera_slots(cams, Area::new(0.0, 1.0, 0.0, 1.0), vec![0, 0, 1, 2])
             .expect_err("dup")
     );
     assert!(message.contains("`camera_slots`"), "{message}");
     let model = Mcmot::new(config("tiny-global"), Device::Cpu).expect("model builds");
     let scene = SceneGeometry::with_camera_slots(
         corner_cameras(96, 64),
-        [0.0, 1.0, 0.0, 1.0],
+        Area::new(0.0, 1.0, 0.0, 1.0),
         vec![0, 1, 2, 7],
     )
     .expect("valid scene");

@@ -7,7 +7,7 @@ use mcmot::model::{Mcmot, SceneGeometry, TrackQueries};
 use model_support::*;
 use tch::{Device, Kind, Tensor};
 
-const AREA: [f64; 4] = [-4.0, 4.0, -4.0, 4.0];
+const AREA: mcmot::geometry::Area = mcmot::geometry::Area::new(-4.0, 4.0, -4.0, 4.0);
 
 fn scene() -> SceneGeometry {
     SceneGeometry::new(corner_cameras(192, 128), AREA).expect("valid scene")

@@ -38,8 +38,12 @@ fn copy_of(model: &Mcmot) -> Mcmot {
     copy
 }
 
-fn scene(area: [f64; 4], cameras: usize) -> SceneGeometry {
-    SceneGeometry::new(corner_cameras(192, 128)[..cameras].to_vec(), area).expect("valid scene")
+fn scene([xmin, xmax, ymin, ymax]: [f64; 4], cameras: usize) -> SceneGeometry {
+    SceneGeometry::new(
+        corner_cameras(192, 128)[..cameras].to_vec(),
+        mcmot::geometry::Area::new(xmin, xmax, ymin, ymax),
+    )
+    .expect("valid scene")
 }
 
 fn forward(model: &Mcmot, images: &Tensor, cache: &SceneCache) -> ModelOutput {

@@ -18,7 +18,7 @@ fn detect(model: &Mcmot, scene: &SceneGeometry, images: &Tensor) -> ModelOutput 
 fn assert_same_detections(
     config_name: &str,
     cameras: Vec<mcmot::geometry::Camera>,
-    area: [f64; 4],
+    area: mcmot::geometry::Area,
 ) {
     tch::manual_seed(11);
     let model = Mcmot::new(config(config_name), Device::Cpu).expect("model builds");

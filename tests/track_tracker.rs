@@ -336,7 +336,7 @@ fn sort_reports_the_detection_it_took_not_the_filters_smoothed_position() {
 fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
     // A walker leaves a 10 x 10 m area through x = 10, fading as the model stops seeing
     // an annotated person; another fades the same way in the middle.
-    let area = [0.0, 10.0, 0.0, 10.0];
+    let area = mcmot::geometry::Area::new(0.0, 10.0, 0.0, 10.0);
     let run = |edge_margin: f64| -> Vec<Vec<u64>> {
         let config = SortConfig {
             det_thresh: 0.5,
@@ -377,7 +377,7 @@ fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
 fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
     // A walker at 1 m/s along x (0.5 m a step), in the middle of a 20 x 10 m area, whom the
     // model misses from step 3 on; another stands near the edge at x 19.8 and is missed too.
-    let area = [0.0, 20.0, 0.0, 10.0];
+    let area = mcmot::geometry::Area::new(0.0, 20.0, 0.0, 10.0);
     let run = |report_coasting: u32| -> Vec<Vec<(u64, TrackStatus, f64)>> {
         let config = SortConfig {
             min_hits: 1,

@@ -3,6 +3,7 @@
 //! (Trackformer's pair) the first frame gets no gradient.
 mod model_support;
 
+use mcmot::geometry::Area;
 use mcmot::model::{Mcmot, SceneGeometry, TrackQueries};
 use mcmot::train::config::TrackQueryConfig;
 use mcmot::train::criterion::{layer_loss, LossWeights};
@@ -18,7 +19,8 @@ use tch::{Device, Kind, Tensor};
 fn first_frame_gradient(clip_gradient: bool) -> Option<f64> {
     tch::manual_seed(3);
     let model = Mcmot::new(config("tiny-bev"), Device::Cpu).expect("model builds");
-    let scene = SceneGeometry::new(corner_cameras(192, 128), [-4.0, 4.0, -4.0, 4.0]).unwrap();
+    let scene =
+        SceneGeometry::new(corner_cameras(192, 128), Area::new(-4.0, 4.0, -4.0, 4.0)).unwrap();
     let cache = model.prepare(&scene).expect("cache builds");
     let first = Tensor::rand([4, 3, 64, 96], (Kind::Float, Device::Cpu)).set_requires_grad(true);
     let second = Tensor::rand([4, 3, 64, 96], (Kind::Float, Device::Cpu));

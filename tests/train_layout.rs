@@ -3,6 +3,7 @@
 //! the default layout to float precision.
 mod model_support;
 
+use mcmot::geometry::Area;
 use mcmot::model::{Mcmot, SceneGeometry, TrackQueries};
 use mcmot::train::criterion::{layer_loss, LossWeights};
 use mcmot::train::matcher::MatcherWeights;
@@ -18,7 +19,8 @@ fn loss_and_gradients(channels_last: bool) -> (f64, BTreeMap<String, Tensor>) {
     if channels_last {
         model.use_channels_last();
     }
-    let scene = SceneGeometry::new(corner_cameras(192, 128), [-4.0, 4.0, -4.0, 4.0]).unwrap();
+    let scene =
+        SceneGeometry::new(corner_cameras(192, 128), Area::new(-4.0, 4.0, -4.0, 4.0)).unwrap();
     let cache = model.prepare(&scene).expect("cache builds");
     tch::manual_seed(6);
     let images = Tensor::rand([4, 3, 64, 96], (Kind::Float, Device::Cpu));

@@ -54,10 +54,3 @@ impl Area {
         [self.xmin, self.xmax, self.ymin, self.ymax]
     }
 }
-
-/// `[xmin, xmax, ymin, ymax]`, as the model's constructors have always taken an area.
-impl From<[f64; 4]> for Area {
-    fn from([xmin, xmax, ymin, ymax]: [f64; 4]) -> Self {
-        Self::new(xmin, xmax, ymin, ymax)
-    }
-}

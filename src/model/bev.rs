@@ -16,8 +16,7 @@ pub struct BevGrid {
 }
 
 impl BevGrid {
-    pub fn new(area: impl Into<Area>, cell_size: f64) -> Self {
-        let area = area.into();
+    pub fn new(area: Area, cell_size: f64) -> Self {
         // The tolerance keeps an exact multiple (12 m / 0.25 m) from gaining a cell.
         let cells = |extent: f64| ((extent / cell_size) - 1e-9).ceil().max(1.0) as i64;
         Self {

@@ -28,17 +28,16 @@ pub struct SceneGeometry {
 
 impl SceneGeometry {
     /// Slots 0..V in the given order.
-    pub fn new(cameras: Vec<Camera>, area: impl Into<Area>) -> Result<Self, SceneError> {
+    pub fn new(cameras: Vec<Camera>, area: Area) -> Result<Self, SceneError> {
         let slots = (0..cameras.len() as i64).collect();
         Self::with_camera_slots(cameras, area, slots)
     }
 
     pub fn with_camera_slots(
         cameras: Vec<Camera>,
-        area: impl Into<Area>,
+        area: Area,
         camera_slots: Vec<i64>,
     ) -> Result<Self, SceneError> {
-        let area = area.into();
         let invalid = |field, message: String| Err(SceneError::Invalid { field, message });
         if cameras.is_empty() {
             return invalid("cameras", "a scene needs at least one camera".into());

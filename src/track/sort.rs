@@ -189,12 +189,7 @@ impl SortTracker {
     /// One step's detections of a ground area: the weak ones within `edge_margin` of its
     /// edge are dropped, then `update`; tracks coast reported (`report_coasting`) only while
     /// predicted that far inside it.
-    pub fn update_in_area(
-        &mut self,
-        detections: &[Detection],
-        area: impl Into<Area>,
-    ) -> Result<()> {
-        let area = area.into();
+    pub fn update_in_area(&mut self, detections: &[Detection], area: Area) -> Result<()> {
         let margin = self.config.edge_margin;
         if margin <= 0.0 {
             return self.step(detections, Some(area));

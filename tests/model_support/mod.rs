@@ -68,14 +68,14 @@ pub fn cameras(scene: &serde_json::Value) -> Vec<Camera> {
         .collect()
 }
 
-pub fn area(scene: &serde_json::Value) -> [f64; 4] {
+pub fn area(scene: &serde_json::Value) -> mcmot::geometry::Area {
     let a: Vec<f64> = scene["area"]
         .as_array()
         .expect("area")
         .iter()
         .map(|x| x.as_f64().expect("number"))
         .collect();
-    [a[0], a[1], a[2], a[3]]
+    mcmot::geometry::Area::new(a[0], a[1], a[2], a[3])
 }
 
 pub fn max_abs_diff(a: &Tensor, b: &Tensor) -> f64 {
