@@ -6,9 +6,9 @@
 mod serve_support;
 
 use serde_json::Value;
-use serve_support::{client, path, repo, Fixture};
+use serve_support::{checked, client, path, repo, Fixture};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 const TOKEN: &str = "openapi-client-token";
 /// The fixture's frame posted: the tiny model starts tracks on it, so the generated client
@@ -34,17 +34,6 @@ fn python() -> Command {
     let mut command = Command::new(python);
     command.current_dir(repo());
     command
-}
-
-fn checked(what: &str, output: Output) -> String {
-    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
-    assert!(
-        output.status.success(),
-        "{what} failed ({}):\n{stdout}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    stdout
 }
 
 /// Generates the client from api/openapi.yaml into `dir`; the package's directory.

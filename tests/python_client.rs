@@ -6,33 +6,14 @@ mod serve_support;
 
 use mcmot::dataset::Dataset;
 use mcmot::serve::wire::CreateSession;
-use serve_support::Server;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use serve_support::{checked, path, repo, Server};
+use std::path::Path;
+use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
 const SCENE: &str = "synth-trio";
 /// The auth server's two tokens, comma-separated as MCMOT_SERVE_AUTH_TOKENS takes them.
 const AUTH_TOKENS: &str = "client-test-token-a,client-test-token-b";
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn path(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn checked(what: &str, output: Output) -> String {
-    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
-    assert!(
-        output.status.success(),
-        "{what} failed ({}):\n{stdout}\n{}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
-    stdout
-}
 
 fn mcmot(args: &[&str]) -> String {
     let output = Command::new(BIN)

@@ -16,7 +16,7 @@ fn the_overfit_checkpoint_reproduces_its_training_scene() {
     let repo = common::repo();
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    common::render_overfit_scene(&data);
+    common::render_tiny_scene(&data, 10, 5);
 
     let fixture = repo.join("tests/fixtures/model/tiny-overfit.safetensors");
     let model = checkpoint::load(&fixture, tch::Device::Cpu).unwrap();

@@ -18,7 +18,7 @@ fn training_on_a_tiny_scene_drives_the_loss_down() {
     let repo = common::repo();
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    common::render_overfit_scene(&data);
+    common::render_tiny_scene(&data, 10, 5);
 
     let out = dir.path().join("run");
     let options = TrainOptions {

@@ -1,43 +1,19 @@
 //! Training is deterministic per seed and a stopped run resumes to identical parameters;
 //! bad training input gives clear errors.
+use common::repo;
 use mcmot::train::{TrainConfig, TrainOptions, Trainer};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
 
+mod common;
+
 /// torch's RNG is process-global: a model built by one test while the other trains would draw
 /// from the trainer's seeded stream (seen as a flaky resume mismatch on a loaded machine).
 static SERIAL: Mutex<()> = Mutex::new(());
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn synth(out: &Path, frames: u32) {
-    let status = Command::new(env!("CARGO_BIN_EXE_mcmot"))
-        .args([
-            "synth",
-            "--frames",
-            &frames.to_string(),
-            "--seed",
-            "3",
-            "--people",
-            "3",
-        ])
-        .args([
-            "--cameras",
-            "C1,C5",
-            "--width",
-            "192",
-            "--height",
-            "108",
-            "--out",
-        ])
-        .arg(out)
-        .current_dir(repo())
-        .status()
-        .unwrap();
-    assert!(status.success());
+    common::render_tiny_scene(out, frames, 3);
 }
 
 /// A copy of the overfit recipe cut down to a few steps.

@@ -74,16 +74,21 @@ pub fn files_under(root: &Path) -> Vec<(String, Vec<u8>)> {
     files
 }
 
-/// Renders the overfit scene into `out`: 2 cameras, 3 people who stay in view, 10 frames at
-/// 192 x 108 (what configs/train/tiny-overfit.toml and the committed overfit checkpoint use).
-pub fn render_overfit_scene(out: &Path) {
-    let out = out.to_str().expect("a UTF-8 path");
+/// Renders a tiny scene into `out`: cameras C1 and C5 at 192 x 108, 3 people who stay in view.
+/// Seed 5 with 10 frames is the overfit scene (configs/train/tiny-overfit.toml and the
+/// committed overfit checkpoint).
+pub fn render_tiny_scene(out: &Path, frames: u32, seed: u64) {
+    let (out, frames, seed) = (
+        out.to_str().expect("a UTF-8 path"),
+        frames.to_string(),
+        seed.to_string(),
+    );
     let rendered = mcmot(&[
         "synth",
         "--frames",
-        "10",
+        &frames,
         "--seed",
-        "5",
+        &seed,
         "--people",
         "3",
         "--cameras",

@@ -9,7 +9,7 @@ use reqwest::blocking::{multipart, Client, Response};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_mcmot");
@@ -120,6 +120,18 @@ impl Fixture {
     pub fn serve(&self, settings: &[(&str, &str)]) -> Server {
         Server::start(self, settings)
     }
+}
+
+/// A finished command's stdout; a failure shows its status, stdout and stderr.
+pub fn checked(what: &str, output: Output) -> String {
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{what} failed ({}):\n{stdout}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
 }
 
 pub fn path(p: &Path) -> &str {
