@@ -32,7 +32,7 @@ impl SessionLimits {
     /// The area's longer side in metres, when it is longer than a session's may be (or is
     /// not finite).
     pub fn excess_side(&self, area: &Area) -> Option<f64> {
-        let side = (area.xmax - area.xmin).max(area.ymax - area.ymin);
+        let side = area.width().max(area.depth());
         (!(side.is_finite() && side <= self.max_area_m)).then_some(side)
     }
 }

@@ -93,10 +93,7 @@ fn inline_area(area: Option<Area>, limits: &SessionLimits) -> Result<Area, ApiEr
             "inline cameras need the ground `area` in metres",
         )
     })?;
-    let finite = [area.xmin, area.xmax, area.ymin, area.ymax]
-        .iter()
-        .all(|v| v.is_finite());
-    if !finite || area.xmin >= area.xmax || area.ymin >= area.ymax {
+    if !area.is_valid() {
         return Err(ApiError::invalid(
             "invalid_area",
             "area",
