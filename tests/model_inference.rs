@@ -146,6 +146,8 @@ fn a_batch_of_sessions_equals_each_session_alone() {
             cache: &caches[i],
             tracks: &tracks[i],
             decode: true,
+            previous: None,
+            gap: 1.0,
         })
         .collect();
     let batched = tch::no_grad(|| model.forward_batch(&steps, false)).unwrap();
@@ -169,6 +171,8 @@ fn without_the_decoder_the_dense_maps_and_proposals_are_unchanged() {
         cache: &cache,
         tracks: &tracks,
         decode: false,
+        previous: None,
+        gap: 1.0,
     };
     let dense_only = tch::no_grad(|| model.forward_batch(&[step], false))
         .unwrap()

@@ -44,6 +44,7 @@ fn sort_reporting_at_once() -> SortTracker {
             ..sort_config()
         },
         None,
+        None,
     )
 }
 
@@ -206,7 +207,7 @@ fn each_kind_has_exactly_its_knobs_and_an_override_of_another_kinds_is_refused()
 
 #[test]
 fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
-    let mut sort = SortTracker::new(sort_config(), None);
+    let mut sort = SortTracker::new(sort_config(), None, None);
     let mut seen = Vec::new();
     for step in 0..12 {
         let s = step as f64 * 0.65; // 1.3 m/s at 0.5 s per step
@@ -241,7 +242,7 @@ fn sort_keeps_identities_of_two_walkers_through_a_missed_detection() {
 
 #[test]
 fn sort_reports_no_one_frame_flicker_and_suppresses_duplicate_detections() {
-    let mut sort = SortTracker::new(sort_config(), None);
+    let mut sort = SortTracker::new(sort_config(), None, None);
     let mut ids_seen = std::collections::BTreeSet::new();
     for step in 0..6 {
         let s = step as f64 * 0.65;
@@ -266,7 +267,7 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
         track_thresh: 0.2,
         ..sort_config()
     };
-    let mut sort = SortTracker::new(config, None);
+    let mut sort = SortTracker::new(config, None, None);
     let active_ids = |sort: &SortTracker| -> Vec<u64> {
         sort.tracks()
             .filter(|t| t.status == TrackStatus::Active)
@@ -296,7 +297,7 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
 
     // A track that missed a step is coasting: a weak detection does not revive it, a
     // strong one does.
-    let mut sort = SortTracker::new(config, None);
+    let mut sort = SortTracker::new(config, None, None);
     for step in 0..6 {
         let s = step as f64 * 0.65;
         let dets = match step {
@@ -323,6 +324,7 @@ fn sort_reports_the_detection_it_took_not_the_filters_smoothed_position() {
             ..sort_config()
         },
         None,
+        None,
     );
     let path = [(0.0, 0.0), (0.7, 0.0), (1.4, 0.0), (2.1, 0.0), (2.1, 0.7)];
     for &(x, y) in &path {
@@ -345,7 +347,7 @@ fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
             edge_margin,
             ..sort_config()
         };
-        let mut sort = SortTracker::new(config, None);
+        let mut sort = SortTracker::new(config, None, None);
         (0..4)
             .map(|step| {
                 let score = if step < 2 { 0.9 } else { 0.3 };
@@ -387,7 +389,7 @@ fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
             report_coasting,
             ..sort_config()
         };
-        let mut sort = SortTracker::new(config, None);
+        let mut sort = SortTracker::new(config, None, None);
         (0..6)
             .map(|step| {
                 let dets = if step < 3 {
@@ -466,7 +468,7 @@ fn sort_coasts_for_the_configs_patience_and_gates_at_its_match_distance() {
         match_dist: 2.0,
         ..SortConfig::default()
     };
-    let mut sort = SortTracker::new(config, None);
+    let mut sort = SortTracker::new(config, None, None);
     sort.update(&[det(0.9, 0.0, 0.0)]).unwrap();
     sort.update(&[]).unwrap();
     // 1.5 m from where it stood: inside the 2 m gate, so the coasting track takes it.
@@ -552,6 +554,7 @@ fn red_track_x_after_crossing(look_weight: f64) -> f64 {
             look_weight,
             ..LookConfig::default()
         }),
+        None,
     );
     sort.update(&[seen_in(0.9, 0.0, 0.0, RED), seen_in(0.9, 3.0, 0.0, BLUE)])
         .unwrap();
@@ -586,6 +589,7 @@ fn sort_look_gate_starts_a_new_id_for_other_colours_and_ignores_a_missing_look()
             look_gate: 0.35,
             ..LookConfig::default()
         }),
+        None,
     );
     sort.update(&[seen_in(0.9, 0.0, 0.0, RED)]).unwrap();
     sort.update(&[det(0.9, 0.2, 0.0)]).unwrap();
@@ -614,6 +618,7 @@ fn after_a_return(reid_patience: u32, unseen: usize, shirt: [f32; 3]) -> SortTra
             reid_patience,
             ..LookConfig::default()
         }),
+        None,
     );
     for step in 0..3 {
         sort.update(&[seen_in(0.9, 0.7 * step as f64, 0.0, RED)])

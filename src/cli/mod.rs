@@ -1,5 +1,6 @@
 //! The `mcmot` command line: one file per subcommand, each with its clap `Args` and a `run`.
 pub mod bench;
+pub mod cache_features;
 pub mod compute_args;
 pub mod dataset_args;
 pub mod draw;
@@ -16,6 +17,7 @@ pub mod serve;
 pub mod synth;
 pub mod track;
 pub mod train;
+pub mod train_heads;
 pub mod tune;
 
 use clap::{Parser, Subcommand};
@@ -44,6 +46,12 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Train a model with a recipe on a WILDTRACK-format dataset.
     Train(train::TrainArgs),
+    /// Cache a checkpoint's frozen backbone-and-lift features of a dataset, for several
+    /// augmented renders of every frame (what `train-heads` reads).
+    CacheFeatures(cache_features::CacheFeaturesArgs),
+    /// Train the association heads (motion, re-identification) of a frozen checkpoint on
+    /// feature caches.
+    TrainHeads(train_heads::TrainHeadsArgs),
     /// Track a dataset split offline with a checkpoint; writes files `mcmot eval` scores.
     Track(track::TrackArgs),
     /// Choose a checkpoint's detection threshold for one tracker on validation frames.
@@ -81,6 +89,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Track(args) => track::run(args),
         Command::Train(args) => train::run(args),
+        Command::CacheFeatures(args) => cache_features::run(args),
+        Command::TrainHeads(args) => train_heads::run(args),
         Command::Tune(args) => tune::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),

@@ -131,6 +131,24 @@ pub struct BevConfig {
     /// How each lifted point combines the cameras that see it.
     #[serde(default)]
     pub view_pooling: ViewPooling,
+    /// The learned association heads (motion and identity) on the BEV memory; none when
+    /// absent, as in checkpoints made before them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub association: Option<AssociationConfig>,
+}
+
+/// The association heads (docs/design.md §7, `bev` step 5): a motion head that predicts each
+/// person's offset to where they were a few steps before (TrackTacular), from this step's and
+/// the previous step's motion features, and a re-identification embedding (EarlyBird).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssociationConfig {
+    /// Channels of the motion features a session keeps from one step to the next.
+    pub motion_channels: i64,
+    /// Dimension of the re-identification embedding.
+    pub embedding_dim: i64,
+    /// The longest gap (timesteps) between the two steps the motion head was trained on.
+    pub max_gap: i64,
 }
 
 /// How the BEV lifting combines the cameras with a valid sample of a point.
@@ -382,6 +400,20 @@ impl ModelConfig {
         }
         if !(bev.heatmap_prior > 0.0 && bev.heatmap_prior < 1.0) {
             return Err(invalid("bev.heatmap_prior", "must be in (0, 1)"));
+        }
+        if let Some(association) = &bev.association {
+            for (field, value) in [
+                (
+                    "bev.association.motion_channels",
+                    association.motion_channels,
+                ),
+                ("bev.association.embedding_dim", association.embedding_dim),
+                ("bev.association.max_gap", association.max_gap),
+            ] {
+                if value <= 0 {
+                    return Err(invalid(field, format!("must be positive, got {value}")));
+                }
+            }
         }
         Ok(())
     }

@@ -3,6 +3,7 @@
 mod bev_path;
 mod global_path;
 
+use super::association_maps::AssociationMaps;
 use super::backbone::{feature_size, Backbone};
 use super::bev::{BevGrid, BevSamplingGrid};
 use super::config::{Architecture, ModelConfig};
@@ -30,6 +31,8 @@ pub struct ModelOutput {
     pub dense: Option<DenseMaps>,
     /// `bev` only: the heatmap peaks that became the object queries (their references).
     pub proposals: Option<Proposals>,
+    /// `bev` models with association heads: motion, embeddings and the motion features.
+    pub association: Option<AssociationMaps>,
 }
 
 impl ModelOutput {
@@ -49,6 +52,10 @@ pub struct StepInput<'a> {
     /// Run the decoder. Without it the output has the dense maps and proposals only: all
     /// that SORT on the heatmap's peaks reads (`bev` models; `global` ones always decode).
     pub decode: bool,
+    /// The motion features of the session's previous step (`AssociationMaps`), `gap` steps
+    /// before this one; without them the motion head compares the step with itself.
+    pub previous: Option<&'a Tensor>,
+    pub gap: f64,
 }
 
 #[derive(Debug)]
@@ -239,6 +246,8 @@ impl Mcmot {
             cache,
             tracks,
             decode: true,
+            previous: None,
+            gap: 1.0,
         };
         let mut outputs = self.forward_batch(&[step], train)?;
         Ok(outputs.pop().expect("one output per step"))
@@ -272,15 +281,7 @@ impl Mcmot {
         } else {
             Tensor::cat(&images, 0)
         };
-        let images = if self.channels_last {
-            memory_format::to_channels_last(&images)
-        } else {
-            images
-        };
-        let features = self
-            .backbone
-            .forward_t(&images, train, self.compute_kind)
-            .to_kind(Kind::Float);
+        let features = self.backbone_features(&images, train);
         let mut first_camera = 0;
         let mut outputs = Vec::with_capacity(steps.len());
         for (step, tracks) in steps.iter().zip(&tracks) {
@@ -291,12 +292,22 @@ impl Mcmot {
                 Modules::Global(global) => {
                     self.forward_global(global, &features, step.cache, tracks, train)
                 }
-                Modules::Bev(bev) => {
-                    self.forward_bev(bev, &features, step.cache, tracks, step.decode, train)?
-                }
+                Modules::Bev(bev) => self.forward_bev(bev, &features, step, tracks, train)?,
             });
         }
         Ok(outputs)
+    }
+
+    /// images [N, 3, H, W] → the backbone's features [N, C, h, w] in fp32.
+    fn backbone_features(&self, images: &Tensor, train: bool) -> Tensor {
+        let images = if self.channels_last {
+            memory_format::to_channels_last(images)
+        } else {
+            images.shallow_clone()
+        };
+        self.backbone
+            .forward_t(&images, train, self.compute_kind)
+            .to_kind(Kind::Float)
     }
 
     fn check_step(&self, step: &StepInput<'_>) -> anyhow::Result<()> {

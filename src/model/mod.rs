@@ -1,5 +1,6 @@
 //! The MCMOT transformer (docs/design.md §7): a shared backbone over all cameras, then either the
 //! thesis's `global` DETR or the `bev` lifting decoder, with per-query cylinder heads.
+pub mod association_maps;
 pub mod attention;
 pub mod backbone;
 pub mod bev;
@@ -10,12 +11,14 @@ pub mod config;
 pub mod cylinder_codec;
 pub mod dense_head;
 pub mod device;
+pub mod embedding_head;
 pub mod folded_conv;
 pub mod heads;
 pub mod init;
 pub mod mcmot;
 pub mod memory_format;
 pub mod mlp;
+pub mod motion_head;
 pub mod norm;
 pub mod position;
 pub mod precision;

@@ -1,6 +1,7 @@
 //! One config per association, each holding exactly the knobs its tracker reads, and the
 //! kind that names them; the checkpoint stores the config with the kind it was tuned for
 //! (`stored_config`).
+use super::LearnedConfig;
 use crate::model::config::{Architecture, ModelConfig};
 use anyhow::{bail, Result};
 use clap::ValueEnum;
@@ -262,6 +263,12 @@ impl Default for LookConfig {
 }
 
 impl LookConfig {
+    /// Whether any knob reads the looks: a weight, re-identification, or a gate under the
+    /// largest colour distance √6.
+    pub fn is_active(&self) -> bool {
+        self.look_weight > 0.0 || self.reid_patience > 0 || self.look_gate < 6f64.sqrt()
+    }
+
     pub fn validate(&self) -> Result<()> {
         if !(self.look_weight.is_finite() && self.look_weight >= 0.0) {
             bail!("tracker field `look_weight`: must be a non-negative cost in metres");
@@ -293,7 +300,10 @@ impl LookConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct SortHeatmapConfig {
     pub sort: SortConfig,
+    /// The hand-made colour looks: off by default, the learned heads replace them.
     pub looks: LookConfig,
+    /// The model's motion and re-identification heads.
+    pub learned: LearnedConfig,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -329,7 +339,8 @@ impl TrackerConfig {
             Self::Sort(config) => config.validate(),
             Self::SortHeatmap(config) => {
                 config.sort.validate()?;
-                config.looks.validate()
+                config.looks.validate()?;
+                config.learned.validate()
             }
         }
     }
@@ -369,9 +380,14 @@ impl TrackerConfig {
         match self {
             Self::Queries(config) => config.knobs_mut(),
             Self::Sort(config) => config.knobs_mut(),
-            Self::SortHeatmap(SortHeatmapConfig { sort, looks }) => {
+            Self::SortHeatmap(SortHeatmapConfig {
+                sort,
+                looks,
+                learned,
+            }) => {
                 let mut knobs = sort.knobs_mut();
                 knobs.extend(looks.knobs_mut());
+                knobs.extend(learned.knobs_mut());
                 knobs
             }
         }

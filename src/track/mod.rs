@@ -2,7 +2,10 @@
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
 pub mod config;
 pub mod detection;
+pub mod embedding;
 pub mod kalman;
+pub mod learned_config;
+pub mod motion_state;
 pub mod offline;
 pub mod online;
 pub mod records;
@@ -16,6 +19,8 @@ pub use config::{
     LookConfig, QueriesConfig, SortConfig, SortHeatmapConfig, TrackerConfig, TrackerKind,
 };
 pub use detection::Detection;
+pub use embedding::Embedding;
+pub use learned_config::LearnedConfig;
 pub use online::OnlineTracker;
 pub use sort::SortTracker;
 pub use tracker::{QueryOutput, Track, TrackQuery, TrackStatus, Tracker};

@@ -39,7 +39,8 @@ impl OfflineRun<'_> {
     /// the model (the SORT kinds): one model pass then serves any number of tracker configs.
     pub fn record(&self) -> Result<RecordedRun> {
         let codec = self.codec()?;
-        let online = OnlineTracker::new(self.config, codec.clone());
+        // Each step's motion features feed the next step, so the tracker steps as it records.
+        let mut online = OnlineTracker::new(self.config, codec.clone()).recording_looks();
         if online.feeds_back() {
             bail!(
                 "the {} association feeds its tracks back into the model, so its model outputs \
@@ -49,7 +50,9 @@ impl OfflineRun<'_> {
         }
         let mut frames = Vec::new();
         self.for_each_frame(|frame, input, cache| {
-            frames.push((frame, online.observe(self.model, input, cache)?));
+            let observation = online.observe(self.model, input, cache)?;
+            online.apply(&observation)?;
+            frames.push((frame, observation));
             Ok(())
         })?;
         Ok(RecordedRun {

@@ -1,7 +1,10 @@
 //! One tracking session over a model: feeds the tracker's tracks as track queries, runs the
 //! model, and hands its per-query outputs to the tracker. Offline `mcmot track` and the
 //! service both step through this, so they cannot drift apart.
-use super::{Detection, QueryOutput, SortTracker, Track, Tracker, TrackerConfig, TrackerKind};
+use super::motion_state::MotionState;
+use super::{
+    Detection, Embedding, QueryOutput, SortTracker, Track, Tracker, TrackerConfig, TrackerKind,
+};
 use crate::appearance::{looks, Frames};
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::{Mcmot, ModelOutput, StepInput};
@@ -33,6 +36,11 @@ impl Association {
 pub struct OnlineTracker {
     association: Association,
     codec: CylinderCodec,
+    /// The motion features of the last step, for a model with association heads.
+    motion: Option<MotionState>,
+    /// Compute the detections' looks even when the config reads none (`OfflineRun::record`,
+    /// whose outputs serve configs that may).
+    record_looks: bool,
 }
 
 impl OnlineTracker {
@@ -40,22 +48,58 @@ impl OnlineTracker {
     pub fn new(config: TrackerConfig, codec: CylinderCodec) -> Self {
         let association = match config {
             TrackerConfig::Queries(config) => Association::Queries(Tracker::new(config)),
-            TrackerConfig::Sort(config) => Association::Sort(SortTracker::new(config, None)),
-            TrackerConfig::SortHeatmap(config) => {
-                Association::SortHeatmap(SortTracker::new(config.sort, Some(config.looks)))
-            }
+            TrackerConfig::Sort(config) => Association::Sort(SortTracker::new(config, None, None)),
+            TrackerConfig::SortHeatmap(config) => Association::SortHeatmap(SortTracker::new(
+                config.sort,
+                Some(config.looks),
+                Some(config.learned),
+            )),
         };
-        Self { association, codec }
+        Self {
+            association,
+            codec,
+            motion: None,
+            record_looks: false,
+        }
     }
 
-    /// A tracker that goes on from a saved state (a session snapshot, src/serve/persist);
-    /// the codec follows from the scene, so it is not part of the state.
-    pub fn resume(association: Association, codec: CylinderCodec) -> Self {
-        Self { association, codec }
+    /// A tracker that goes on from a saved state (a session snapshot, src/serve/persist):
+    /// its association and the motion features of its last step. The codec follows from
+    /// the scene, so it is not part of the state.
+    pub fn resume(
+        association: Association,
+        motion: Option<MotionState>,
+        codec: CylinderCodec,
+    ) -> Self {
+        Self {
+            association,
+            codec,
+            motion,
+            record_looks: false,
+        }
+    }
+
+    /// This tracker, computing every detection's look whatever its config reads.
+    pub fn recording_looks(mut self) -> Self {
+        self.record_looks = true;
+        self
     }
 
     pub fn association(&self) -> &Association {
         &self.association
+    }
+
+    /// The motion features of the last step, when the model has association heads.
+    pub fn motion(&self) -> Option<&MotionState> {
+        self.motion.as_ref()
+    }
+
+    /// Whether the detections need their looks computed.
+    fn needs_looks(&self) -> bool {
+        match &self.association {
+            Association::SortHeatmap(t) => self.record_looks || t.reads_looks(),
+            Association::Queries(_) | Association::Sort(_) => false,
+        }
     }
 
     /// Live tracks, every status.
@@ -133,6 +177,17 @@ impl OnlineTracker {
     pub fn apply(&mut self, observation: &Observation) -> Result<()> {
         let output = &observation.output;
         let tracks = output.num_track_queries as usize;
+        let motion = output
+            .association
+            .as_ref()
+            .map(|maps| MotionState::from_tensor(&maps.motion_features));
+        self.update_association(observation, tracks)?;
+        self.motion = motion;
+        Ok(())
+    }
+
+    fn update_association(&mut self, observation: &Observation, tracks: usize) -> Result<()> {
+        let output = &observation.output;
         match &mut self.association {
             Association::Queries(t) => {
                 let outputs = query_outputs(output, &self.codec);
@@ -162,14 +217,21 @@ pub fn observe_batch(
         .iter()
         .map(|(tracker, _, _)| tracker.track_queries(model))
         .collect();
+    let previous: Vec<Option<Tensor>> = sessions
+        .iter()
+        .map(|(tracker, _, _)| tracker.motion.as_ref().map(|m| m.to_tensor(model.device())))
+        .collect();
     let steps: Vec<StepInput<'_>> = sessions
         .iter()
         .zip(&queries)
-        .map(|((tracker, images, cache), tracks)| StepInput {
+        .zip(&previous)
+        .map(|(((tracker, images, cache), tracks), previous)| StepInput {
             images,
             cache,
             tracks,
             decode: tracker.reads_decoder(),
+            previous: previous.as_ref(),
+            gap: 1.0,
         })
         .collect();
     let start = std::time::Instant::now();
@@ -180,9 +242,7 @@ pub fn observe_batch(
         .zip(outputs)
         .map(|((tracker, images, cache), output)| {
             let peaks = match tracker.association {
-                Association::SortHeatmap(_) => {
-                    heatmap_peaks(&output, &tracker.codec, images, cache)?
-                }
+                Association::SortHeatmap(_) => heatmap_peaks(&output, tracker, images, cache)?,
                 Association::Queries(_) | Association::Sort(_) => Vec::new(),
             };
             Ok(Observation { output, peaks })
@@ -193,14 +253,32 @@ pub fn observe_batch(
     observations
 }
 
-/// The heatmap's peaks as detections, each with its look in this timestep's images.
+/// The heatmap's peaks as detections, each with its look in this timestep's images (when
+/// the tracker reads looks) and its motion and embedding (when the model has the heads).
 fn heatmap_peaks(
     output: &ModelOutput,
-    codec: &CylinderCodec,
+    tracker: &OnlineTracker,
     images: &Tensor,
     cache: &SceneCache,
 ) -> Result<Vec<Detection>> {
+    let codec = &tracker.codec;
     let mut peaks = proposal_outputs(output, codec)?;
+    if let (Some(maps), Some(proposals), Some(grid)) =
+        (&output.association, &output.proposals, &cache.bev)
+    {
+        let area = codec.area;
+        let points = proposals.cylinders.narrow(1, 0, 2);
+        for (peak, at) in peaks.iter_mut().zip(maps.at(&grid.bev, &points)) {
+            peak.previous = Some([
+                area.xmin + at.previous[0] * area.width(),
+                area.ymin + at.previous[1] * area.depth(),
+            ]);
+            peak.embedding = Some(Embedding(at.embedding));
+        }
+    }
+    if !tracker.needs_looks() {
+        return Ok(peaks);
+    }
     let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
     let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
     let frames = Frames::from_tensor(images)?;
@@ -237,6 +315,8 @@ pub fn proposal_outputs(output: &ModelOutput, codec: &CylinderCodec) -> Result<V
             score,
             cylinder,
             look: None,
+            previous: None,
+            embedding: None,
         })
         .collect())
 }

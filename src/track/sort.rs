@@ -16,6 +16,7 @@
 use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
 use super::{Detection, Track, TrackStatus};
+use super::{Embedding, LearnedConfig};
 use crate::appearance::Look;
 use crate::geometry::Area;
 use anyhow::Result;
@@ -29,6 +30,9 @@ struct SortTrack {
     hits: u32,
     /// The colours of the detections it took, most recent weighted most.
     look: Option<Look>,
+    /// Likewise their embeddings.
+    #[serde(default)]
+    embedding: Option<Embedding>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -36,6 +40,9 @@ pub struct SortTracker {
     config: SortConfig,
     /// `None`: detections carry no looks (the object queries), so none are compared.
     looks: Option<LookConfig>,
+    /// `None`: detections carry no motion or embeddings (the object queries).
+    #[serde(default)]
+    learned: Option<LearnedConfig>,
     tracks: Vec<SortTrack>,
     next_id: u64,
 }
@@ -51,6 +58,35 @@ impl Matched {
         Self {
             tracks: vec![false; tracks],
             strong: vec![false; strong],
+        }
+    }
+}
+
+/// The appearance that re-identifies lost tracks, with its knobs.
+#[derive(Debug, Clone, Copy)]
+enum ReidCue {
+    Looks(LookConfig),
+    Embeddings(LearnedConfig),
+}
+
+impl ReidCue {
+    /// (patience in steps, gate, walking speed in m/s).
+    fn rule(self) -> (u32, f64, f64) {
+        match self {
+            Self::Looks(l) => (l.reid_patience, l.reid_gate, l.reid_speed),
+            Self::Embeddings(l) => (
+                l.embedding_reid_patience,
+                l.embedding_reid_gate,
+                l.embedding_reid_speed,
+            ),
+        }
+    }
+
+    /// The appearance distance of a track and a detection, when both have one.
+    fn distance(self, track: &SortTrack, d: &Detection) -> Option<f64> {
+        match self {
+            Self::Looks(_) => Some(track.look.as_ref()?.distance(d.look.as_ref()?)),
+            Self::Embeddings(_) => Some(track.embedding.as_ref()?.distance(d.embedding.as_ref()?)),
         }
     }
 }
@@ -75,13 +111,23 @@ fn assign(tracks: &[usize], cols: usize, cost: Vec<f64>) -> Result<Vec<(usize, u
 }
 
 impl SortTracker {
-    pub fn new(config: SortConfig, looks: Option<LookConfig>) -> Self {
+    pub fn new(
+        config: SortConfig,
+        looks: Option<LookConfig>,
+        learned: Option<LearnedConfig>,
+    ) -> Self {
         Self {
             config,
             looks,
+            learned,
             tracks: Vec::new(),
             next_id: 1,
         }
+    }
+
+    /// Whether its config reads the detections' looks.
+    pub fn reads_looks(&self) -> bool {
+        self.looks.is_some_and(|looks| looks.is_active())
     }
 
     /// Live confirmed tracks; `Active` ones were matched to a detection this step.
@@ -128,11 +174,10 @@ impl SortTracker {
         let mut cost = vec![GATED_COST; rows * cols];
         for (i, &t) in tracks.iter().enumerate() {
             let track = &self.tracks[t];
-            let (px, py) = track.filter.position();
             let mahalanobis_squared = track.filter.mahalanobis_squared();
             for (j, d) in detections.iter().enumerate() {
                 let (x, y) = (d.cylinder.x, d.cylinder.y);
-                let dist = (px - x).hypot(py - y);
+                let dist = self.ground_distance(track, d);
                 let (colour_cost, colour_gated) = match (&self.looks, &track.look, &d.look) {
                     (Some(looks), Some(mine), Some(seen)) => {
                         let colour = mine.distance(seen);
@@ -140,50 +185,90 @@ impl SortTracker {
                     }
                     _ => (0.0, false),
                 };
+                let (identity_cost, identity_gated) =
+                    match (&self.learned, &track.embedding, &d.embedding) {
+                        (Some(learned), Some(mine), Some(seen)) => {
+                            let distance = mine.distance(seen);
+                            (
+                                learned.embedding_weight * distance,
+                                distance > learned.embedding_gate,
+                            )
+                        }
+                        _ => (0.0, false),
+                    };
                 if dist <= self.config.match_dist
                     && mahalanobis_squared(x, y) <= self.config.gate_chi2
                     && !colour_gated
+                    && !identity_gated
                 {
-                    cost[i * cols + j] = dist + colour_cost;
+                    cost[i * cols + j] = dist + colour_cost + identity_cost;
                 }
             }
         }
         assign(tracks, cols, cost)
     }
 
+    /// A detection's ground distance from a track: from the track's Kalman prediction, and
+    /// for a track detected the step before also from where it was then to where the motion
+    /// head says the detection was (`motion_weight`).
+    fn ground_distance(&self, track: &SortTrack, d: &Detection) -> f64 {
+        let (px, py) = track.filter.position();
+        let predicted = (px - d.cylinder.x).hypot(py - d.cylinder.y);
+        let weight = self.learned.map_or(0.0, |learned| learned.motion_weight);
+        match d.previous {
+            Some([x, y]) if weight > 0.0 && track.track.status == TrackStatus::Active => {
+                let moved = (track.track.cylinder.x - x).hypot(track.track.cylinder.y - y);
+                (1.0 - weight) * predicted + weight * moved
+            }
+            _ => predicted,
+        }
+    }
+
     /// Re-identification: the unseen `tracks` against the confident `detections` of
-    /// `unclaimed` (those no track took), by colour distance alone, gated by `reid_gate` and
-    /// by how far a person walks at `reid_speed` since the track was last seen (at least
+    /// `unclaimed` (those no track took), by appearance alone (`cue`), gated by its gate and
+    /// by how far a person walks at its speed since the track was last seen (at least
     /// `match_dist`); the matched (track, detection) index pairs. A track or detection
-    /// without a look is never re-identified.
+    /// without the cue's appearance is never re-identified.
     fn reidentify(
         &self,
-        looks: &LookConfig,
+        cue: ReidCue,
         tracks: &[usize],
         detections: &[&Detection],
         unclaimed: &[usize],
     ) -> Result<Vec<(usize, usize)>> {
         let cols = unclaimed.len();
+        let (_, gate, speed) = cue.rule();
         let mut cost = vec![GATED_COST; tracks.len() * cols];
         for (i, &t) in tracks.iter().enumerate() {
             let track = &self.tracks[t];
-            let Some(mine) = &track.look else { continue };
             let unseen_steps = f64::from(track.track.inactive_steps + 1);
-            let walked = looks.reid_speed * self.config.dt * unseen_steps;
+            let walked = speed * self.config.dt * unseen_steps;
             let reach = self.config.match_dist.max(walked);
             for (j, d) in unclaimed.iter().map(|&d| detections[d]).enumerate() {
-                let Some(seen) = &d.look else { continue };
-                let colour = mine.distance(seen);
+                let Some(distance) = cue.distance(track, d) else {
+                    continue;
+                };
                 // The track's cylinder is where it was last seen or, while its coasting was
                 // reported, last predicted: unseen tracks keep it.
                 let dist = track.track.cylinder.ground_distance(&d.cylinder);
-                if dist <= reach && colour <= looks.reid_gate {
-                    cost[i * cols + j] = colour;
+                if dist <= reach && distance <= gate {
+                    cost[i * cols + j] = distance;
                 }
             }
         }
         let pairs = assign(tracks, cols, cost)?;
         Ok(pairs.into_iter().map(|(t, c)| (t, unclaimed[c])).collect())
+    }
+
+    /// What re-identifies unseen tracks: the embeddings when their patience is set, else the
+    /// looks when theirs is; `None` when neither.
+    fn reid_cue(&self) -> Option<ReidCue> {
+        if let Some(learned) = self.learned.filter(|l| l.embedding_reid_patience > 0) {
+            return Some(ReidCue::Embeddings(learned));
+        }
+        self.looks
+            .filter(|looks| looks.reid_patience > 0)
+            .map(ReidCue::Looks)
     }
 
     /// One step's detections of a ground area: the weak ones within `edge_margin` of its
@@ -266,7 +351,7 @@ impl SortTracker {
     /// The pass on looks (`reid_patience`): the unseen tracks against the confident detections
     /// no track took. Each re-identified track takes its detection.
     fn reidentify_unseen(&mut self, strong: &[&Detection], matched: &mut Matched) -> Result<()> {
-        let Some(looks) = self.looks.filter(|looks| looks.reid_patience > 0) else {
+        let Some(cue) = self.reid_cue() else {
             return Ok(());
         };
         // Inactive tracks are confirmed ones: a tentative track ends at its first miss.
@@ -274,7 +359,7 @@ impl SortTracker {
             .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status != TrackStatus::Active)
             .collect();
         let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched.strong[d]).collect();
-        for (t, d) in self.reidentify(&looks, &unseen, strong, &unclaimed)? {
+        for (t, d) in self.reidentify(cue, &unseen, strong, &unclaimed)? {
             matched.tracks[t] = true;
             matched.strong[d] = true;
             self.revive(t, strong[d]);
@@ -311,7 +396,7 @@ impl SortTracker {
     /// tentative tracks that missed.
     fn end_lost(&mut self) {
         let min_hits = self.config.min_hits;
-        let reid_patience = self.looks.map_or(0, |looks| looks.reid_patience);
+        let reid_patience = self.reid_cue().map_or(0, |cue| cue.rule().0);
         let kept_for = self.config.inactive_patience.max(reid_patience);
         self.tracks.retain(|t| {
             let tentative_missed = t.hits < min_hits && t.track.inactive_steps > 0;
@@ -335,6 +420,7 @@ impl SortTracker {
             filter,
             hits: 1,
             look: d.look,
+            embedding: d.embedding.clone(),
         });
         if confirmed {
             self.next_id += 1;
@@ -377,6 +463,11 @@ impl SortTracker {
         match (&mut t.look, &d.look) {
             (Some(mine), Some(seen)) => mine.follow(seen),
             (mine @ None, seen) => *mine = *seen,
+            (Some(_), None) => {}
+        }
+        match (&mut t.embedding, &d.embedding) {
+            (Some(mine), Some(seen)) => mine.follow(seen),
+            (mine @ None, seen) => mine.clone_from(seen),
             (Some(_), None) => {}
         }
         if t.hits < min_hits {

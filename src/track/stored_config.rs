@@ -1,7 +1,10 @@
 //! The tracker config chosen on validation data travels inside the checkpoint, as JSON
 //! metadata beside the model config, with the association it was tuned for beside it, so
 //! `track`, `tune` and `serve` use what training measured.
-use super::{LookConfig, QueriesConfig, SortConfig, SortHeatmapConfig, TrackerConfig, TrackerKind};
+use super::{
+    LearnedConfig, LookConfig, QueriesConfig, SortConfig, SortHeatmapConfig, TrackerConfig,
+    TrackerKind,
+};
 use crate::model::checkpoint::{read_tensors, write_tensors};
 use crate::model::mcmot::Mcmot;
 use anyhow::{bail, Context, Result};
@@ -182,6 +185,7 @@ impl FlatTrackerConfig {
                     reid_gate: self.reid_gate,
                     ..LookConfig::default()
                 },
+                learned: LearnedConfig::default(),
             }),
         }
     }

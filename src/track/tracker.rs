@@ -43,6 +43,8 @@ impl QueryOutput {
             score: self.score,
             cylinder: self.cylinder,
             look: None,
+            previous: None,
+            embedding: None,
         }
     }
 }

@@ -19,7 +19,7 @@ pub struct Axis {
 }
 
 /// Every axis `tune` searches, in the order the grid nests them and its table prints them.
-pub const AXES: [Axis; 16] = [
+pub const AXES: [Axis; 21] = [
     Axis {
         knob: "det_thresh",
         flag: "candidates",
@@ -103,6 +103,34 @@ pub const AXES: [Axis; 16] = [
         knob: "reid_gate",
         flag: "reid-gate-candidates",
         help: "`sort-heatmap`: re-identification colour gates.",
+    },
+    Axis {
+        knob: "motion_weight",
+        flag: "motion-weight-candidates",
+        help: "`sort-heatmap`: how much the motion head's previous positions match tracks \
+               seen the step before, against the Kalman prediction (0: the filter alone).",
+    },
+    Axis {
+        knob: "embedding_weight",
+        flag: "embedding-weight-candidates",
+        help: "`sort-heatmap`: metres of association cost per unit of cosine distance between \
+               embeddings.",
+    },
+    Axis {
+        knob: "embedding_gate",
+        flag: "embedding-gate-candidates",
+        help: "`sort-heatmap`: embedding cosine-distance gates (2 never binds).",
+    },
+    Axis {
+        knob: "embedding_reid_patience",
+        flag: "embedding-reid-patience-candidates",
+        help: "`sort-heatmap`: steps an unseen track may still be re-identified by its \
+               embedding (0: never).",
+    },
+    Axis {
+        knob: "embedding_reid_gate",
+        flag: "embedding-reid-gate-candidates",
+        help: "`sort-heatmap`: re-identification embedding gates.",
     },
 ];
 

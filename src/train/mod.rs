@@ -1,9 +1,13 @@
 //! Training (docs/design.md §8): matcher, set criterion with the dense BEV losses, Trackformer's
 //! track-query sampling, AdamW with parameter groups, and the loop.
+pub mod association_loss;
 pub mod augment;
 pub mod config;
 pub mod criterion;
 pub mod curves;
+pub mod feature_cache;
+pub mod heads_config;
+pub mod heads_trainer;
 pub mod init_backbone;
 pub mod matcher;
 pub mod optimizer;

@@ -1,16 +1,20 @@
 //! The `bev` architecture: camera features lifted onto a ground grid, a BEV encoder and a
 //! dense heatmap head whose peaks become object queries, which decoder layers refine from the
 //! BEV memory sampled at each query's reference point.
-use super::{Mcmot, ModelOutput};
+use super::{Mcmot, ModelOutput, Modules, StepInput};
+use crate::model::association_maps::AssociationMaps;
 use crate::model::bev_decoder::{sample_memory, BevDecoderLayer};
 use crate::model::bev_encoder::BevEncoder;
 use crate::model::config::ModelConfig;
+use crate::model::dense_head::DenseMaps;
 use crate::model::dense_head::{top_k_proposals, DenseHead};
+use crate::model::embedding_head::EmbeddingHead;
 use crate::model::heads::inverse_sigmoid;
+use crate::model::motion_head::MotionHead;
 use crate::model::position::PointEncoding;
 use crate::model::queries::TrackQueries;
 use crate::model::scene::SceneCache;
-use anyhow::Context;
+use anyhow::{bail, Context};
 use tch::{nn, Kind, Tensor};
 
 #[derive(Debug)]
@@ -19,6 +23,14 @@ pub(super) struct BevModules {
     head: DenseHead,
     decoder: Vec<BevDecoderLayer>,
     query_pos_head: PointEncoding,
+    association: Option<AssociationHeads>,
+}
+
+/// The motion and re-identification heads (`bev.association`).
+#[derive(Debug)]
+struct AssociationHeads {
+    motion: MotionHead,
+    embedding: EmbeddingHead,
 }
 
 impl BevModules {
@@ -37,39 +49,118 @@ impl BevModules {
             head: DenseHead::new(&(root / "bev" / "head"), d, bev.heatmap_prior),
             decoder,
             query_pos_head: PointEncoding::new(root / "query_pos_head", d),
+            association: bev.association.as_ref().map(|a| AssociationHeads {
+                motion: MotionHead::new(
+                    &(root / "bev" / "motion"),
+                    d,
+                    a.motion_channels,
+                    a.max_gap,
+                ),
+                embedding: EmbeddingHead::new(&(root / "bev" / "embedding"), d, a.embedding_dim),
+            }),
         }
     }
 }
 
 impl Mcmot {
+    fn bev_modules(&self) -> anyhow::Result<&BevModules> {
+        match &self.modules {
+            Modules::Bev(bev) => Ok(bev),
+            Modules::Global(_) => bail!(
+                "{} is a `global` model: it lifts nothing onto the ground",
+                self.config.name
+            ),
+        }
+    }
+
+    /// One step's images [V, 3, H, W] (the cache's cameras) → the lifted features
+    /// [1, Z·P, rows, columns] in fp32: the frozen part of the model, which the feature
+    /// cache stores (src/train/feature_cache.rs).
+    pub fn lift(&self, images: &Tensor, cache: &SceneCache) -> anyhow::Result<Tensor> {
+        self.bev_modules()?;
+        let grid = cache
+            .bev
+            .as_ref()
+            .context("scene cache was prepared by a `global` model")?;
+        let features =
+            self.backbone_features(&images.to_kind(Kind::Float).to_device(self.device()), false);
+        Ok(grid
+            .lift(&features, self.config.bev().view_pooling)
+            .to_kind(Kind::Float))
+    }
+
+    /// Lifted features → the BEV memory [1, d, rows, columns] (in the compute kind) and the
+    /// dense maps (fp32).
+    pub fn encode_lifted(
+        &self,
+        lifted: &Tensor,
+        train: bool,
+    ) -> anyhow::Result<(Tensor, DenseMaps)> {
+        let bev = self.bev_modules()?;
+        let memory = bev
+            .encoder
+            .forward_t(&lifted.to_kind(self.compute_kind), train);
+        let dense = bev.head.forward(&memory).to_kind(Kind::Float);
+        Ok((memory, dense))
+    }
+
+    /// A memory's motion features, which the next step's motion head compares with; `None`
+    /// for a model without association heads.
+    pub fn motion_features(&self, memory: &Tensor) -> Option<Tensor> {
+        let heads = self.bev_modules().ok()?.association.as_ref()?;
+        Some(heads.motion.features(memory))
+    }
+
+    /// The association heads on a memory, with the motion features of a step `gap` steps
+    /// before (this step's own when `None`); `None` for a model without them.
+    pub fn associate(
+        &self,
+        memory: &Tensor,
+        previous: Option<&Tensor>,
+        gap: f64,
+    ) -> Option<AssociationMaps> {
+        let heads = self.bev_modules().ok()?.association.as_ref()?;
+        let features = heads.motion.features(memory);
+        let previous =
+            previous.map_or_else(|| features.shallow_clone(), |p| p.to_kind(features.kind()));
+        let motion = heads
+            .motion
+            .forward(&features, &previous, gap)
+            .to_kind(Kind::Float);
+        Some(AssociationMaps {
+            motion,
+            embedding: heads.embedding.forward(memory).to_kind(Kind::Float),
+            motion_features: features.to_kind(Kind::Float),
+        })
+    }
+
     pub(super) fn forward_bev(
         &self,
         bev: &BevModules,
         features: &Tensor,
-        cache: &SceneCache,
+        step: &StepInput<'_>,
         tracks: &TrackQueries,
-        decode: bool,
         train: bool,
     ) -> anyhow::Result<ModelOutput> {
-        let grid = cache
+        let grid = step
+            .cache
             .bev
             .as_ref()
             .context("scene cache was prepared by a `global` model")?;
         // The lift averages cameras in fp32 (its sampling coordinates must stay exact); the
         // encoder and dense head convolve in the compute kind.
         let lifted = grid.lift(features, self.config.bev().view_pooling);
-        let memory = bev
-            .encoder
-            .forward_t(&lifted.to_kind(self.compute_kind), train);
-        let dense = bev.head.forward(&memory).to_kind(Kind::Float);
+        let (memory, dense) = self.encode_lifted(&lifted, train)?;
+        let association = self.associate(&memory, step.previous, step.gap);
         let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
-        if !decode {
+        if !step.decode {
             return Ok(ModelOutput {
                 layers: Vec::new(),
                 embeddings: Tensor::zeros([0, self.config.d_model], (Kind::Float, memory.device())),
                 num_track_queries: 0,
                 dense: Some(dense),
                 proposals: Some(proposals),
+                association,
             });
         }
         let memory = memory.to_kind(Kind::Float);
@@ -99,6 +190,7 @@ impl Mcmot {
             num_track_queries: tracks.len(),
             dense: Some(dense),
             proposals: Some(proposals),
+            association,
         })
     }
 }

@@ -140,6 +140,7 @@ impl Mcmot {
             num_track_queries: tracks.len(),
             dense: None,
             proposals: None,
+            association: None,
         }
     }
 }

@@ -9,6 +9,7 @@
 //! checksum is checked before the model, so a flipped byte is called corrupt, not foreign.
 use crate::serve::error::ApiError;
 use crate::serve::session_registry::SessionRecord;
+use crate::track::motion_state::MotionState;
 use crate::track::online::Association;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -57,6 +58,9 @@ impl ModelIdentity {
 pub struct SessionState {
     pub record: SessionRecord,
     pub tracker: Association,
+    /// The motion features of the session's last step (a model with association heads).
+    #[serde(default)]
+    pub motion: Option<MotionState>,
 }
 
 /// Why a snapshot is refused; each is a 422 with its own code.
@@ -212,6 +216,7 @@ mod tests {
         SessionState {
             record,
             tracker: Association::Queries(Tracker::new(QueriesConfig::default())),
+            motion: None,
         }
     }
 

@@ -10,6 +10,7 @@ use crate::serve::error::ApiError;
 use crate::serve::persist::snapshot::SessionState;
 use crate::serve::session_registry::SessionRecord;
 use crate::serve::wire::TrackView;
+use crate::track::motion_state::MotionState;
 use crate::track::online::{observe_batch, Association, Observation};
 use crate::track::{OnlineTracker, TrackerConfig, TrackerKind};
 use std::collections::HashMap;
@@ -27,6 +28,7 @@ impl ModelSession {
         SessionState {
             record,
             tracker: self.tracker.association().clone(),
+            motion: self.tracker.motion().cloned(),
         }
     }
 
@@ -105,6 +107,7 @@ impl ModelSessions {
         &self,
         record: &SessionRecord,
         association: Association,
+        motion: Option<MotionState>,
     ) -> Result<ModelSession, ApiError> {
         let kind = association.kind();
         if kind != self.tracker_kind {
@@ -121,7 +124,7 @@ impl ModelSessions {
         let (cache, codec) = self.prepare_scene(&record.cameras, record.area)?;
         Ok(ModelSession {
             cache,
-            tracker: OnlineTracker::resume(association, codec),
+            tracker: OnlineTracker::resume(association, motion, codec),
             cameras: Arc::clone(&record.cameras),
         })
     }

@@ -132,12 +132,16 @@ impl Worker {
 
     /// A session from a snapshot, under its own id, which must not be open.
     fn restore(&mut self, state: SessionState, reservation: Reservation) -> Result<(), ApiError> {
-        let SessionState { record, tracker } = state;
+        let SessionState {
+            record,
+            tracker,
+            motion,
+        } = state;
         let id = record.id.clone();
         if self.models.contains(&id) || self.registry.record(&id).is_some() {
             return Err(ApiError::session_exists(&id));
         }
-        let session = self.models.resume(&record, tracker)?;
+        let session = self.models.resume(&record, tracker, motion)?;
         // A session restored over HTTP must survive a restart from here on too.
         self.persistence.save(&session, record.clone())?;
         self.models.insert(id.clone(), session);
