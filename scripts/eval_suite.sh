@@ -5,7 +5,8 @@
 # it against the renderer's ground truth (BEV at 1 m and 0.5 m), writes OUT/suite.json and
 # prints one markdown table.
 #   scripts/eval_suite.sh [BIN] [MODEL] [OUT] [FRAMES]
-# FRAMES defaults to 100. TRACKER (default sort-heatmap, configs/serve.toml's), WIDTH x HEIGHT
+# FRAMES defaults to 100. TRACKER (default: none given, so `mcmot track` uses the checkpoint's
+# stored kind, as the service does), WIDTH x HEIGHT
 # (default 480x270, the bundled model's image size) and SCENARIOS (keys, e.g. "clean jpeg75")
 # may be set in the environment, and SEED_OFFSET (default 0), added to every synth and perturb
 # seed, draws a second set of held-out sequences of the same kinds (e.g. 1000). A scenario whose OUT/eval/<key>.json exists is not rerun:
@@ -15,7 +16,9 @@ BIN=${1:-target/release/mcmot}
 MODEL=${2:-models/default.safetensors}
 OUT=${3:-out/suite}
 FRAMES=${4:-100}
-TRACKER=${TRACKER:-sort-heatmap}
+TRACKER=${TRACKER:-}
+TRACKER_ARGS=()
+[ -n "$TRACKER" ] && TRACKER_ARGS=(--tracker "$TRACKER")
 WIDTH=${WIDTH:-480}
 HEIGHT=${HEIGHT:-270}
 SEED_OFFSET=${SEED_OFFSET:-0}
@@ -77,7 +80,7 @@ for spec in "${ALL_SCENARIOS[@]}"; do
     fi
     pred="$OUT/pred/$key"
     rm -rf "$pred"
-    "$BIN" track --model "$MODEL" --data "$seq" --split all --tracker "$TRACKER" --out "$pred" \
+    "$BIN" track --model "$MODEL" --data "$seq" --split all "${TRACKER_ARGS[@]}" --out "$pred" \
         > "$pred.log" 2>&1
     # Scored against the renderer's truth: the clean sequence (its calibration is the true one).
     "$BIN" eval --data "$clean" --pred "$pred" --split all --json > "$OUT/eval/$key.json.tmp"
@@ -89,7 +92,7 @@ echo "suite: $(( $(date +%s) - start_all )) s for the scenarios run now" >&2
 
 # suite.json and the markdown table from OUT/scenarios.tsv and OUT/eval/*.json.
 suite_table() {
-    "$PY" - "$OUT" "$MODEL" "$TRACKER" "$FRAMES" <<'PY'
+    "$PY" - "$OUT" "$MODEL" "${TRACKER:-the checkpoint's own}" "$FRAMES" <<'PY'
 import json, os, sys
 
 out, model, tracker, frames = sys.argv[1:5]

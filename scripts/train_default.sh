@@ -156,6 +156,28 @@ echo "== 4e. reporting coasting tracks at their prediction, on the same sequence
     --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.4,0.5,0.6 \
     --report-coasting-candidates 0,1,2,3
 
+# The association heads (docs/training.md, "Training on cached features"): the tuned detector
+# stays frozen; its backbone-and-lift features of the training frames are cached for two
+# renders (as rendered, and augmented), the motion and re-identification heads train on the
+# cache, and the learned cues' knobs are tuned with the colour looks off, on the same sequences.
+HEADS=${HEADS-configs/train/association.toml}
+if [ -n "$HEADS" ]; then
+    if [ ! -f "$OUT/cache/train/render-1.safetensors" ]; then
+        echo "== 6. feature cache of the training frames -> $OUT/cache/train"
+        "$BIN" cache-features --model "$MODEL_OUT" --data "$OUT/train" --config "$HEADS" \
+            --out "$OUT/cache/train" --seed-offset 100
+    fi
+    echo "== 6b. association heads on the cache, $HEADS -> $OUT/heads"
+    "$BIN" train-heads --config "$HEADS" --init "$MODEL_OUT" --data "$OUT/train" \
+        --cache "$OUT/cache/train" --out "$OUT/heads"
+    echo "== 6c. the learned cues' knobs, looks off, on the held-back frames and six validation sequences"
+    "$BIN" tune --model "$OUT/heads/heads.safetensors" --data "$OUT/train" --split test \
+        --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+        --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
+        --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" @@HEADS_GRID@@ \
+        --out "$MODEL_OUT" | tee "$OUT/tune-heads.txt"
+fi
+
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
     --out "$OUT/test-$SERVE_TRACKER"

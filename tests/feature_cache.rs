@@ -5,7 +5,7 @@ use mcmot::dataset::{Dataset, Split};
 use mcmot::model::{Mcmot, ModelConfig};
 use mcmot::preprocess::{camera_indices, scene_geometry, to_model_input};
 use mcmot::train::augment::AugmentConfig;
-use mcmot::train::feature_cache::{read_render, render_path, write_cache};
+use mcmot::train::feature_cache::{read_render, render_path, write_cache, CacheRecipe};
 use tch::{Device, Kind};
 
 mod common;
@@ -24,6 +24,20 @@ fn cast() -> AugmentConfig {
     }
 }
 
+/// `renders` renders, the later ones cast, from seed 7; colours lifted at `colour_heights`.
+fn recipe<'a>(
+    renders: u64,
+    augment: &'a AugmentConfig,
+    colour_heights: &'a [f64],
+) -> CacheRecipe<'a> {
+    CacheRecipe {
+        renders,
+        augment,
+        seed: 7,
+        colour_heights,
+    }
+}
+
 #[test]
 fn a_cache_round_trips_the_lift_and_its_renders_repeat_by_seed() {
     let dir = tempfile::tempdir().unwrap();
@@ -32,7 +46,8 @@ fn a_cache_round_trips_the_lift_and_its_renders_repeat_by_seed() {
     let dataset = Dataset::open(&data, None).unwrap();
     let model = tiny_model(1);
     let cache = dir.path().join("cache");
-    let written = write_cache(&model, &dataset, &cache, 2, &cast(), 7, false).unwrap();
+    let augment = cast();
+    let written = write_cache(&model, &dataset, &cache, &recipe(2, &augment, &[]), false).unwrap();
     assert_eq!(
         written,
         vec![render_path(&cache, 0), render_path(&cache, 1)]
@@ -56,7 +71,8 @@ fn a_cache_round_trips_the_lift_and_its_renders_repeat_by_seed() {
                 .lift(&to_model_input(&images, w, h).unwrap(), &scene)
                 .unwrap()
         });
-        let cached = clean.frame(frame.frame).expect("every frame is cached");
+        let (cached, colours) = clean.frame(frame.frame).expect("every frame is cached");
+        assert!(colours.is_none(), "no colour heights, no colours");
         assert_eq!(cached.size(), expected.size());
         // f16 keeps about three decimal digits.
         let error = (&cached - &expected).abs().max().double_value(&[]);
@@ -72,7 +88,7 @@ fn a_cache_round_trips_the_lift_and_its_renders_repeat_by_seed() {
     assert_eq!(cast_render.key.render.seed, 8);
     assert_eq!(cast_render.key.render.augment, cast());
     let first = dataset.split(Split::All)[0].frame;
-    let differs = (cast_render.frame(first).unwrap() - clean.frame(first).unwrap())
+    let differs = (cast_render.frame(first).unwrap().0 - clean.frame(first).unwrap().0)
         .abs()
         .max()
         .double_value(&[]);
@@ -80,7 +96,7 @@ fn a_cache_round_trips_the_lift_and_its_renders_repeat_by_seed() {
 
     // The same seed draws the same render again.
     let again = dir.path().join("again");
-    write_cache(&model, &dataset, &again, 2, &cast(), 7, false).unwrap();
+    write_cache(&model, &dataset, &again, &recipe(2, &augment, &[]), false).unwrap();
     let repeated = read_render(&render_path(&again, 1), &model, &dataset).unwrap();
     assert!(repeated
         .lifted
@@ -97,7 +113,8 @@ fn a_stale_cache_is_refused_naming_what_differs() {
     let dataset = Dataset::open(&data, None).unwrap();
     let model = tiny_model(1);
     let cache = dir.path().join("cache");
-    write_cache(&model, &dataset, &cache, 1, &cast(), 7, false).unwrap();
+    let augment = cast();
+    write_cache(&model, &dataset, &cache, &recipe(1, &augment, &[]), false).unwrap();
     let path = render_path(&cache, 0);
 
     let retrained = tiny_model(2);
@@ -120,6 +137,25 @@ fn a_stale_cache_is_refused_naming_what_differs() {
         "{error}"
     );
     assert!(!error.contains("backbone"), "{error}");
+
+    // Colours lifted at heights the model does not lift at: the lift's config differs.
+    let coloured = dir.path().join("coloured");
+    write_cache(
+        &model,
+        &dataset,
+        &coloured,
+        &recipe(1, &augment, &[0.5, 1.0]),
+        false,
+    )
+    .unwrap();
+    let error = read_render(&render_path(&coloured, 0), &model, &dataset)
+        .err()
+        .expect("a cache with other colour heights is refused")
+        .to_string();
+    assert!(
+        error.contains("lift's config differs") && error.contains("colour_heights"),
+        "{error}"
+    );
 
     std::fs::write(&path, b"not a cache").unwrap();
     let error = read_render(&path, &model, &dataset)

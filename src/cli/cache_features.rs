@@ -5,7 +5,7 @@ use crate::cli::track::num_threads;
 use crate::dataset::Dataset;
 use crate::model::checkpoint::load;
 use crate::model::DeviceSpec;
-use crate::train::feature_cache::write_cache;
+use crate::train::feature_cache::{write_cache, CacheRecipe};
 use crate::train::heads_config::HeadsConfig;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -38,15 +38,13 @@ pub fn run(args: CacheFeaturesArgs) -> Result<()> {
     let mut model = load(&args.model, device).context("--model")?;
     model.use_channels_last();
     let dataset = Dataset::open(&args.data, None)?;
-    let written = write_cache(
-        &model,
-        &dataset,
-        &args.out,
-        config.renders,
-        &config.augment,
-        config.seed + args.seed_offset,
-        true,
-    )?;
+    let recipe = CacheRecipe {
+        renders: config.renders,
+        augment: &config.augment,
+        seed: config.seed + args.seed_offset,
+        colour_heights: &config.heads.colour_heights,
+    };
+    let written = write_cache(&model, &dataset, &args.out, &recipe, true)?;
     for path in written {
         println!("wrote {}", path.display());
     }

@@ -149,6 +149,11 @@ pub struct AssociationConfig {
     pub embedding_dim: i64,
     /// The longest gap (timesteps) between the two steps the motion head was trained on.
     pub max_gap: i64,
+    /// Heights (m) at which the input images' colours (4×4-pooled) are lifted for the
+    /// embedding head beside the BEV memory: the detector's features are trained to ignore
+    /// the colour of clothes, which tells people apart (none: the memory alone).
+    #[serde(default)]
+    pub colour_heights: Vec<f64>,
 }
 
 /// How the BEV lifting combines the cameras with a valid sample of a point.
@@ -413,6 +418,12 @@ impl ModelConfig {
                 if value <= 0 {
                     return Err(invalid(field, format!("must be positive, got {value}")));
                 }
+            }
+            if !association.colour_heights.iter().all(|h| h.is_finite()) {
+                return Err(invalid(
+                    "bev.association.colour_heights",
+                    "heights must be finite",
+                ));
             }
         }
         Ok(())

@@ -6,6 +6,7 @@ mod global_path;
 use super::association_maps::AssociationMaps;
 use super::backbone::{feature_size, Backbone};
 use super::bev::{BevGrid, BevSamplingGrid};
+use super::colour_lift::colour_grid;
 use super::config::{Architecture, ModelConfig};
 use super::cylinder_codec::CylinderCodec;
 use super::dense_head::{DenseMaps, Proposals};
@@ -191,6 +192,7 @@ impl Mcmot {
             sine2d: None,
             ground: None,
             bev: None,
+            colours: None,
             cameras: Vec::new(),
         };
         match &self.modules {
@@ -226,6 +228,13 @@ impl Mcmot {
                     stride,
                     device,
                 ));
+                cache.colours = bev_config
+                    .association
+                    .as_ref()
+                    .filter(|a| !a.colour_heights.is_empty())
+                    .map(|a| {
+                        colour_grid(&cameras, grid, &a.colour_heights, cache.image_hw, device)
+                    });
             }
         }
         cache.cameras = cameras;
@@ -282,17 +291,21 @@ impl Mcmot {
             Tensor::cat(&images, 0)
         };
         let features = self.backbone_features(&images, train);
+        let inputs = images;
         let mut first_camera = 0;
         let mut outputs = Vec::with_capacity(steps.len());
         for (step, tracks) in steps.iter().zip(&tracks) {
             let v = step.cache.num_cameras;
             let features = features.narrow(0, first_camera, v);
+            let images = inputs.narrow(0, first_camera, v);
             first_camera += v;
             outputs.push(match &self.modules {
                 Modules::Global(global) => {
                     self.forward_global(global, &features, step.cache, tracks, train)
                 }
-                Modules::Bev(bev) => self.forward_bev(bev, &features, step, tracks, train)?,
+                Modules::Bev(bev) => {
+                    self.forward_bev(bev, &features, &images, step, tracks, train)?
+                }
             });
         }
         Ok(outputs)

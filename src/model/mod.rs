@@ -7,6 +7,7 @@ pub mod bev;
 pub mod bev_decoder;
 pub mod bev_encoder;
 pub mod checkpoint;
+pub mod colour_lift;
 pub mod config;
 pub mod cylinder_codec;
 pub mod dense_head;

@@ -91,6 +91,9 @@ pub struct SceneCache {
     pub sine2d: Option<Tensor>,
     pub ground: Option<GroundRays>,
     pub bev: Option<BevSamplingGrid>,
+    /// `bev` models whose embedding head reads colours: where each cell's colour heights
+    /// land in each camera's 4×4-pooled image.
+    pub colours: Option<BevSamplingGrid>,
     /// The cameras calibrated at the images' size, in order (for reading the images).
     pub cameras: Vec<Camera>,
 }

@@ -73,6 +73,23 @@ pub fn generate(
     on_frame: &(dyn Fn() + Sync),
 ) -> Result<Vec<SynthFrame>> {
     config.validate()?;
+    let frames = simulate(&scene.area, config);
+    render_frames(scene, cameras, out, config, &frames, threads, on_frame)?;
+    Ok(frames)
+}
+
+/// Writes `frames` (people placed by the caller, e.g. a scripted crossing, or `simulate`'s
+/// crowd) as the dataset for `scene`, rendered with `config`'s size, site and colours.
+pub fn render_frames(
+    scene: &SceneConfig,
+    cameras: &[Camera],
+    out: &Path,
+    config: &SynthConfig,
+    frames: &[SynthFrame],
+    threads: usize,
+    on_frame: &(dyn Fn() + Sync),
+) -> Result<()> {
+    config.validate()?;
     if cameras.len() != scene.cameras.len() {
         bail!(
             "{} cameras given for a scene of {}",
@@ -97,7 +114,6 @@ pub fn generate(
     let responses: Vec<_> = (0..cameras.len())
         .map(|camera| config.domain.camera_response(config.seed, camera))
         .collect();
-    let frames = simulate(&scene.area, config);
     let looks = config.backdrop_index(frames.len().saturating_sub(1)) + 1;
     let backgrounds = parallel_map(looks * cameras.len(), threads, |i| {
         let (look, camera) = (i / cameras.len(), i % cameras.len());
@@ -118,7 +134,7 @@ pub fn generate(
         on_frame();
         Ok(())
     })?;
-    Ok(frames)
+    Ok(())
 }
 
 /// Renders every camera of one frame, writes the PNGs and the annotation of the people

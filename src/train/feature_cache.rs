@@ -12,9 +12,11 @@
 use super::augment::AugmentConfig;
 use super::sample_view::draw_view;
 use crate::dataset::{Dataset, Split};
+use crate::model::bev::BevSamplingGrid;
+use crate::model::colour_lift::{colour_grid, lift_colours};
 use crate::model::config::{BackboneConfig, ViewPooling};
 use crate::model::mcmot::Mcmot;
-use crate::model::scene::SceneGeometry;
+use crate::model::scene::{SceneCache, SceneGeometry};
 use crate::preprocess::{camera_indices, scene_geometry, to_model_input};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -49,6 +51,8 @@ pub struct LiftKey {
     pub heights: Vec<f64>,
     pub cell_size: f64,
     pub view_pooling: ViewPooling,
+    /// Heights of the lifted colours (`colour_lift.rs`), none when the cache has none.
+    pub colour_heights: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,20 +70,28 @@ pub struct CachedRender {
     pub key: CacheKey,
     /// [N, Z·P, rows, columns] f16.
     pub lifted: Tensor,
+    /// [N, 3·Z', rows, columns] f16: the lifted colours, when the key has colour heights.
+    pub colours: Option<Tensor>,
     /// Row of each frame in `lifted`.
     pub rows: HashMap<u32, i64>,
 }
 
 impl CachedRender {
-    /// Frame `frame`'s lifted features [1, Z·P, rows, columns] in fp32.
-    pub fn frame(&self, frame: u32) -> Option<Tensor> {
+    /// Frame `frame`'s lifted features [1, Z·P, rows, columns] and colours in fp32.
+    pub fn frame(&self, frame: u32) -> Option<(Tensor, Option<Tensor>)> {
         let row = *self.rows.get(&frame)?;
-        Some(self.lifted.get(row).unsqueeze(0).to_kind(Kind::Float))
+        let at = |t: &Tensor| t.get(row).unsqueeze(0).to_kind(Kind::Float);
+        Some((at(&self.lifted), self.colours.as_ref().map(at)))
     }
 }
 
-/// The key's fields that depend on the model and the dataset, not on the render.
-pub fn expected_key(model: &Mcmot, dataset: &Dataset) -> Result<(String, LiftKey, String)> {
+/// The key's fields that depend on the model, the colour heights and the dataset, not on the
+/// render.
+pub fn expected_key(
+    model: &Mcmot,
+    dataset: &Dataset,
+    colour_heights: &[f64],
+) -> Result<(String, LiftKey, String)> {
     let config = model.config();
     let bev = config
         .bev
@@ -93,6 +105,7 @@ pub fn expected_key(model: &Mcmot, dataset: &Dataset) -> Result<(String, LiftKey
             heights: bev.heights.clone(),
             cell_size: bev.cell_size,
             view_pooling: bev.view_pooling,
+            colour_heights: colour_heights.to_vec(),
         },
         dataset_sha256(dataset),
     ))
@@ -133,19 +146,34 @@ pub fn render_path(dir: &Path, index: u64) -> PathBuf {
     dir.join(format!("render-{index}.safetensors"))
 }
 
-/// Writes `renders` renders of every frame of `dataset` into `dir` (render 0 as the
-/// dataset has it, the rest augmented by `augment` from `seed + index`).
+/// How `write_cache` renders.
+pub struct CacheRecipe<'a> {
+    pub renders: u64,
+    /// Renders 1 and up.
+    pub augment: &'a AugmentConfig,
+    /// Render r draws from `seed + r`.
+    pub seed: u64,
+    /// Heights of the colours lifted beside the features (none: no colours).
+    pub colour_heights: &'a [f64],
+}
+
+/// Writes `recipe.renders` renders of every frame of `dataset` into `dir` (render 0 as the
+/// dataset has it, the rest augmented).
 pub fn write_cache(
     model: &Mcmot,
     dataset: &Dataset,
     dir: &Path,
-    renders: u64,
-    augment: &AugmentConfig,
-    seed: u64,
+    recipe: &CacheRecipe<'_>,
     progress: bool,
 ) -> Result<Vec<PathBuf>> {
+    let CacheRecipe {
+        renders,
+        augment,
+        seed,
+        colour_heights,
+    } = *recipe;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let (backbone_sha256, lift, dataset_sha256) = expected_key(model, dataset)?;
+    let (backbone_sha256, lift, dataset_sha256) = expected_key(model, dataset, colour_heights)?;
     let all = camera_indices(dataset, None)?;
     let frames = dataset.split(Split::All);
     let bar = if progress {
@@ -156,7 +184,6 @@ pub fn write_cache(
     } else {
         ProgressBar::hidden()
     };
-    let [width, height] = model.config().image_size;
     let mut written = Vec::new();
     for index in 0..renders {
         let render_seed = seed + index;
@@ -175,17 +202,29 @@ pub fn write_cache(
             cameras.iter().map(|&i| i as i64).collect(),
         )?;
         let cache = model.prepare(&scene)?;
-        let mut lifted = Vec::with_capacity(frames.len());
-        for frame in frames {
-            let images = cameras
-                .iter()
-                .map(|&c| dataset.load_image(frame.frame, c))
-                .collect::<Result<Vec<_>>>()?;
-            let input = augment.apply(&to_model_input(&images, width, height)?, &mut rng)?;
-            let features = tch::no_grad(|| model.lift(&input, &cache))?;
-            lifted.push(features.to_kind(Kind::Half));
-            bar.inc(1);
-        }
+        let bev = cache
+            .bev
+            .as_ref()
+            .context("a `bev` model's scene has a grid")?;
+        let colour_grid = (!colour_heights.is_empty()).then(|| {
+            colour_grid(
+                &cache.cameras,
+                bev.bev,
+                colour_heights,
+                cache.image_hw,
+                model.device(),
+            )
+        });
+        let (lifted, colours) = lift_frames(
+            model,
+            dataset,
+            &cameras,
+            &cache,
+            colour_grid.as_ref(),
+            &augment,
+            &mut rng,
+            &bar,
+        )?;
         let key = CacheKey {
             backbone_sha256: backbone_sha256.clone(),
             lift: lift.clone(),
@@ -199,32 +238,119 @@ pub fn write_cache(
         };
         let frame_numbers: Vec<i64> = frames.iter().map(|f| i64::from(f.frame)).collect();
         let path = render_path(dir, index);
-        write_render(&path, &key, &Tensor::cat(&lifted, 0), &frame_numbers)?;
+        write_render(&path, &key, &lifted, colours.as_ref(), &frame_numbers)?;
         written.push(path);
     }
     bar.finish_and_clear();
     Ok(written)
 }
 
-fn write_render(path: &Path, key: &CacheKey, lifted: &Tensor, frames: &[i64]) -> Result<()> {
-    let lifted = lifted.to_kind(Kind::Half).contiguous();
-    let mut lifted_bytes = vec![0u8; lifted.numel() * 2];
-    lifted.copy_data_u8(&mut lifted_bytes, lifted.numel());
+/// A tensor's f16 bytes and shape, for a safetensors view.
+fn half_bytes(tensor: &Tensor) -> (Vec<u8>, Vec<usize>) {
+    let tensor = tensor.to_kind(Kind::Half).contiguous();
+    let mut bytes = vec![0u8; tensor.numel() * 2];
+    tensor.copy_data_u8(&mut bytes, tensor.numel());
+    (bytes, tensor.size().iter().map(|&s| s as usize).collect())
+}
+
+/// Every frame of `dataset` through `augment` (drawing from `rng`) and the lift: the
+/// features [N, Z·P, rows, columns] and, with a colour grid, the colours, in f16.
+#[allow(clippy::too_many_arguments)]
+fn lift_frames(
+    model: &Mcmot,
+    dataset: &Dataset,
+    cameras: &[usize],
+    cache: &SceneCache,
+    colour_grid: Option<&BevSamplingGrid>,
+    augment: &AugmentConfig,
+    rng: &mut ChaCha8Rng,
+    bar: &ProgressBar,
+) -> Result<(Tensor, Option<Tensor>)> {
+    let [width, height] = model.config().image_size;
+    let frames = dataset.split(Split::All);
+    let mut lifted = Vec::with_capacity(frames.len());
+    let mut colours = Vec::with_capacity(frames.len());
+    for frame in frames {
+        let images = cameras
+            .iter()
+            .map(|&c| dataset.load_image(frame.frame, c))
+            .collect::<Result<Vec<_>>>()?;
+        let input = augment.apply(&to_model_input(&images, width, height)?, rng)?;
+        let features = tch::no_grad(|| model.lift(&input, cache))?;
+        lifted.push(features.to_kind(Kind::Half));
+        if let Some(grid) = colour_grid {
+            colours.push(lift_colours(&input, grid).to_kind(Kind::Half));
+        }
+        bar.inc(1);
+    }
+    let colours = (!colours.is_empty()).then(|| Tensor::cat(&colours, 0));
+    Ok((Tensor::cat(&lifted, 0), colours))
+}
+
+fn write_render(
+    path: &Path,
+    key: &CacheKey,
+    lifted: &Tensor,
+    colours: Option<&Tensor>,
+    frames: &[i64],
+) -> Result<()> {
+    let (lifted_bytes, lifted_shape) = half_bytes(lifted);
+    let colours = colours.map(half_bytes);
     let frame_bytes: Vec<u8> = frames.iter().flat_map(|f| f.to_le_bytes()).collect();
-    let shape: Vec<usize> = lifted.size().iter().map(|&s| s as usize).collect();
-    let views = vec![
-        ("lifted", TensorView::new(Dtype::F16, shape, &lifted_bytes)?),
+    let mut views = vec![
+        (
+            "lifted",
+            TensorView::new(Dtype::F16, lifted_shape, &lifted_bytes)?,
+        ),
         (
             "frames",
             TensorView::new(Dtype::I64, vec![frames.len()], &frame_bytes)?,
         ),
     ];
+    if let Some((bytes, shape)) = &colours {
+        views.push((
+            "colours",
+            TensorView::new(Dtype::F16, shape.clone(), bytes)?,
+        ));
+    }
     let metadata = HashMap::from([(KEY.to_string(), serde_json::to_string(key)?)]);
     safetensors::serialize_to_file(views, &Some(metadata), path)
         .with_context(|| format!("writing feature cache {}", path.display()))
 }
 
-/// Reads render file `path`, refusing it unless its key matches `model` and `dataset`.
+/// What makes a cache `key` stale for the expected backbone, lift and dataset digests.
+fn stale_fields(
+    key: &CacheKey,
+    backbone: &str,
+    lift: &LiftKey,
+    data: &str,
+    dataset: &Dataset,
+) -> Vec<String> {
+    let mut stale = Vec::new();
+    if key.backbone_sha256 != backbone {
+        stale.push(format!(
+            "the backbone's weights differ (cache {}…, model {}…)",
+            &key.backbone_sha256[..12.min(key.backbone_sha256.len())],
+            &backbone[..12]
+        ));
+    }
+    if key.lift != *lift {
+        stale.push(format!(
+            "the lift's config differs (cache {:?}, model {lift:?})",
+            key.lift
+        ));
+    }
+    if key.dataset_sha256 != data {
+        stale.push(format!(
+            "the dataset {} differs from the one cached (its calibrations or annotations)",
+            dataset.root.display()
+        ));
+    }
+    stale
+}
+
+/// Reads render file `path`, refusing it unless its key matches `model` (its colour heights
+/// included) and `dataset`.
 pub fn read_render(path: &Path, model: &Mcmot, dataset: &Dataset) -> Result<CachedRender> {
     let bytes =
         std::fs::read(path).with_context(|| format!("reading feature cache {}", path.display()))?;
@@ -242,27 +368,14 @@ pub fn read_render(path: &Path, model: &Mcmot, dataset: &Dataset) -> Result<Cach
         })?;
     let key: CacheKey = serde_json::from_str(key_json)
         .with_context(|| format!("{}: malformed cache key", path.display()))?;
-    let (backbone, lift, data) = expected_key(model, dataset)?;
-    let mut stale = Vec::new();
-    if key.backbone_sha256 != backbone {
-        stale.push(format!(
-            "the backbone's weights differ (cache {}…, model {}…)",
-            &key.backbone_sha256[..12],
-            &backbone[..12]
-        ));
-    }
-    if key.lift != lift {
-        stale.push(format!(
-            "the lift's config differs (cache {:?}, model {:?})",
-            key.lift, lift
-        ));
-    }
-    if key.dataset_sha256 != data {
-        stale.push(format!(
-            "the dataset {} differs from the one cached (its calibrations or annotations)",
-            dataset.root.display()
-        ));
-    }
+    let colour_heights = model
+        .config()
+        .bev
+        .as_ref()
+        .and_then(|bev| bev.association.as_ref())
+        .map_or(Vec::new(), |a| a.colour_heights.clone());
+    let (backbone, lift, data) = expected_key(model, dataset, &colour_heights)?;
+    let stale = stale_fields(&key, &backbone, &lift, &data, dataset);
     if !stale.is_empty() {
         bail!(
             "feature cache {} is stale: {}; run `mcmot cache-features` again",
@@ -272,11 +385,15 @@ pub fn read_render(path: &Path, model: &Mcmot, dataset: &Dataset) -> Result<Cach
     }
     let file = SafeTensors::deserialize(&bytes)
         .with_context(|| format!("{} is not a safetensors file", path.display()))?;
-    let view = file
-        .tensor("lifted")
-        .with_context(|| format!("{}: no `lifted` tensor", path.display()))?;
-    let shape: Vec<i64> = view.shape().iter().map(|&s| s as i64).collect();
-    let lifted = Tensor::f_from_data_size(view.data(), &shape, Kind::Half)?;
+    let half = |view: TensorView<'_>| {
+        let shape: Vec<i64> = view.shape().iter().map(|&s| s as i64).collect();
+        Tensor::f_from_data_size(view.data(), &shape, Kind::Half)
+    };
+    let lifted = half(
+        file.tensor("lifted")
+            .with_context(|| format!("{}: no `lifted` tensor", path.display()))?,
+    )?;
+    let colours = file.tensor("colours").ok().map(half).transpose()?;
     let frames = file
         .tensor("frames")
         .with_context(|| format!("{}: no `frames` tensor", path.display()))?;
@@ -289,5 +406,10 @@ pub fn read_render(path: &Path, model: &Mcmot, dataset: &Dataset) -> Result<Cach
             (frame as u32, row as i64)
         })
         .collect();
-    Ok(CachedRender { key, lifted, rows })
+    Ok(CachedRender {
+        key,
+        lifted,
+        colours,
+        rows,
+    })
 }

@@ -1,9 +1,9 @@
 //! Training the association heads on the feature cache (docs/training.md): the checkpoint's
 //! backbone, lift, BEV encoder and dense head stay frozen (unless `train_detection`), so a
 //! step runs only the BEV encoder forward and the heads forward and backward. Each clip is a
-//! step of one render, an earlier step (1..=`max_gap` back) of the same render for the motion
-//! head, and that earlier step in another render for the embedding: one person must embed
-//! alike across time, cameras and colour casts.
+//! step of one render and an earlier step (1..=`max_gap` back) of the same render or, for
+//! half the clips, of another: the motion head learns where each person was, and one person
+//! must embed alike across time, cameras and colour casts.
 use super::association_loss::{
     contrastive_loss, embeddings_at, identity_loss, motion_loss, motion_targets,
 };
@@ -46,6 +46,16 @@ struct CachedSet {
     renders: Vec<CachedRender>,
     /// The training split in time order.
     frames: Vec<FrameAnnotation>,
+}
+
+/// Which steps a clip pairs (`HeadsTrainer::draw_clip`).
+struct Clip {
+    set: usize,
+    /// Index of the later step in the set's training frames.
+    at: usize,
+    gap: usize,
+    /// Renders of the later and the earlier step.
+    renders: (usize, usize),
 }
 
 /// One optimizer step's mean losses and its time.
@@ -168,13 +178,13 @@ impl HeadsTrainer {
         parameters
     }
 
-    /// One clip's losses (motion, contrastive, identity, detection), each `None` when the
-    /// clip has nothing to score it on.
-    fn clip_loss(&mut self, rng: &mut ChaCha8Rng) -> Result<[Option<Tensor>; 4]> {
+    /// A clip: a set (by its training frames), a step of it, the gap back to the earlier
+    /// step, and the renders of the two.
+    fn draw_clip(&self, rng: &mut ChaCha8Rng) -> Clip {
         let weights: Vec<usize> = self.sets.iter().map(|s| s.frames.len()).collect();
         let total: usize = weights.iter().sum();
         let mut pick = rng.random_range(0..total);
-        let s = weights
+        let set = weights
             .iter()
             .position(|&w| {
                 let here = pick < w;
@@ -183,32 +193,47 @@ impl HeadsTrainer {
             })
             .expect("a set is picked");
         let max_gap = self.config.heads.max_gap as usize;
-        let cached = &mut self.sets[s];
+        let cached = &self.sets[set];
         let at = rng.random_range(max_gap..cached.frames.len());
         let gap = rng.random_range(1..=max_gap);
         let renders = cached.renders.len();
         let r1 = rng.random_range(0..renders);
-        let r2 = if renders > 1 {
+        // Half the clips pair two renders (identity across casts and rigs), half stay in one
+        // render, as a session's steps do.
+        let r2 = if renders > 1 && rng.random_bool(0.5) {
             (r1 + rng.random_range(1..renders)) % renders
         } else {
             r1
         };
+        Clip {
+            set,
+            at,
+            gap,
+            renders: (r1, r2),
+        }
+    }
+
+    /// One clip's losses (motion, contrastive, identity, detection), each `None` when the
+    /// clip has nothing to score it on.
+    fn clip_loss(&mut self, rng: &mut ChaCha8Rng) -> Result<[Option<Tensor>; 4]> {
+        let Clip {
+            set: s,
+            at,
+            gap,
+            renders: (r1, r2),
+        } = self.draw_clip(rng);
+        let cached = &mut self.sets[s];
         let (now, then) = (cached.frames[at].clone(), cached.frames[at - gap].clone());
         let lifted = |r: usize, frame: u32| {
             cached.renders[r]
                 .frame(frame)
                 .with_context(|| format!("feature cache: frame {frame} missing"))
         };
-        let (lifted_now, lifted_then, lifted_other) = (
-            lifted(r1, now.frame)?,
-            lifted(r1, then.frame)?,
-            lifted(r2, then.frame)?,
-        );
+        let ((lifted_now, colours_now), (lifted_then, colours_then)) =
+            (lifted(r1, now.frame)?, lifted(r2, then.frame)?);
         let cameras = |r: usize| cached.renders[r].key.render.cameras.clone();
-        let (cameras1, cameras2) = (cameras(r1), cameras(r2));
-        let targets_now = cached.set.targets(&now, &cameras1);
-        let targets_then = cached.set.targets(&then, &cameras1);
-        let targets_other = cached.set.targets(&then, &cameras2);
+        let targets_now = cached.set.targets(&now, &cameras(r1));
+        let targets_then = cached.set.targets(&then, &cameras(r2));
         let grid = cached.set.grid.context("a `bev` model has a grid")?;
         let model = &self.model;
         let (memory_now, dense_now) = if self.config.train_detection {
@@ -217,25 +242,29 @@ impl HeadsTrainer {
             tch::no_grad(|| model.encode_lifted(&lifted_now, false))?
         };
         let (memory_then, _) = tch::no_grad(|| model.encode_lifted(&lifted_then, false))?;
-        let (memory_other, _) = tch::no_grad(|| model.encode_lifted(&lifted_other, false))?;
         let previous = model
             .motion_features(&memory_then)
             .context("the model has association heads")?;
         let maps_now = model
-            .associate(&memory_now, Some(&previous), gap as f64)
+            .associate(
+                &memory_now,
+                colours_now.as_ref(),
+                Some(&previous),
+                gap as f64,
+            )
             .context("the model has association heads")?;
-        let maps_other = model
-            .associate(&memory_other, None, 1.0)
+        let embedding_then = model
+            .embed(&memory_then, colours_then.as_ref())
             .context("the model has association heads")?;
         let (points, offsets) = motion_targets(&targets_now, &targets_then, &grid);
         let motion = motion_loss(&maps_now.motion, &grid, &points, &offsets);
         let mut contrastive = None;
         let mut identity = None;
-        if !targets_now.is_empty() && !targets_other.is_empty() {
+        if !targets_now.is_empty() && !targets_then.is_empty() {
             let a = embeddings_at(&maps_now.embedding, &grid, &targets_now);
-            let b = embeddings_at(&maps_other.embedding, &grid, &targets_other);
+            let b = embeddings_at(&embedding_then, &grid, &targets_then);
             let ids = |t: &[(i64, [f64; 4])]| t.iter().map(|(id, _)| *id).collect::<Vec<_>>();
-            let (ids_a, ids_b) = (ids(&targets_now), ids(&targets_other));
+            let (ids_a, ids_b) = (ids(&targets_now), ids(&targets_then));
             contrastive = contrastive_loss(&a, &ids_a, &b, &ids_b, self.config.temperature);
             let classes: Vec<i64> = ids_a
                 .iter()
@@ -297,11 +326,11 @@ impl HeadsTrainer {
                 {
                     if let Some(term) = term {
                         sums[i] += term.double_value(&[]);
-                        total = total + term * weight;
+                        total += term * weight;
                     }
                 }
                 if let Some(detection) = detection {
-                    total = total + detection;
+                    total += detection;
                 }
             }
             let batch = self.config.batch as f64;

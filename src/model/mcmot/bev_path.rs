@@ -5,6 +5,7 @@ use super::{Mcmot, ModelOutput, Modules, StepInput};
 use crate::model::association_maps::AssociationMaps;
 use crate::model::bev_decoder::{sample_memory, BevDecoderLayer};
 use crate::model::bev_encoder::BevEncoder;
+use crate::model::colour_lift::lift_colours;
 use crate::model::config::ModelConfig;
 use crate::model::dense_head::DenseMaps;
 use crate::model::dense_head::{top_k_proposals, DenseHead};
@@ -56,7 +57,12 @@ impl BevModules {
                     a.motion_channels,
                     a.max_gap,
                 ),
-                embedding: EmbeddingHead::new(&(root / "bev" / "embedding"), d, a.embedding_dim),
+                embedding: EmbeddingHead::new(
+                    &(root / "bev" / "embedding"),
+                    d,
+                    a.embedding_dim,
+                    3 * a.colour_heights.len() as i64,
+                ),
             }),
         }
     }
@@ -111,11 +117,32 @@ impl Mcmot {
         Some(heads.motion.features(memory))
     }
 
-    /// The association heads on a memory, with the motion features of a step `gap` steps
-    /// before (this step's own when `None`); `None` for a model without them.
+    /// A memory's re-identification embeddings [E, rows, columns]; `None` for a model
+    /// without association heads.
+    pub fn embed(&self, memory: &Tensor, colours: Option<&Tensor>) -> Option<Tensor> {
+        let heads = self.bev_modules().ok()?.association.as_ref()?;
+        Some(
+            heads
+                .embedding
+                .forward(memory, colours)
+                .to_kind(Kind::Float),
+        )
+    }
+
+    /// One step's images [V, 3, H, W] → the colours the embedding head reads
+    /// [1, 3·Z, rows, columns]; `None` when the model lifts none.
+    pub fn lift_colours(&self, images: &Tensor, cache: &SceneCache) -> Option<Tensor> {
+        let grid = cache.colours.as_ref()?;
+        Some(lift_colours(&images.to_device(self.device()), grid))
+    }
+
+    /// The association heads on a memory (and its lifted colours), with the motion
+    /// features of a step `gap` steps before (this step's own when `None`); `None` for a
+    /// model without them.
     pub fn associate(
         &self,
         memory: &Tensor,
+        colours: Option<&Tensor>,
         previous: Option<&Tensor>,
         gap: f64,
     ) -> Option<AssociationMaps> {
@@ -129,7 +156,10 @@ impl Mcmot {
             .to_kind(Kind::Float);
         Some(AssociationMaps {
             motion,
-            embedding: heads.embedding.forward(memory).to_kind(Kind::Float),
+            embedding: heads
+                .embedding
+                .forward(memory, colours)
+                .to_kind(Kind::Float),
             motion_features: features.to_kind(Kind::Float),
         })
     }
@@ -138,6 +168,7 @@ impl Mcmot {
         &self,
         bev: &BevModules,
         features: &Tensor,
+        images: &Tensor,
         step: &StepInput<'_>,
         tracks: &TrackQueries,
         train: bool,
@@ -151,7 +182,8 @@ impl Mcmot {
         // encoder and dense head convolve in the compute kind.
         let lifted = grid.lift(features, self.config.bev().view_pooling);
         let (memory, dense) = self.encode_lifted(&lifted, train)?;
-        let association = self.associate(&memory, step.previous, step.gap);
+        let colours = self.lift_colours(images, step.cache);
+        let association = self.associate(&memory, colours.as_ref(), step.previous, step.gap);
         let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
         if !step.decode {
             return Ok(ModelOutput {
