@@ -92,7 +92,7 @@ echo "suite: $(( $(date +%s) - start_all )) s for the scenarios run now" >&2
 
 # suite.json and the markdown table from OUT/scenarios.tsv and OUT/eval/*.json.
 suite_table() {
-    "$PY" - "$OUT" "$MODEL" "${TRACKER:-the checkpoint's own}" "$FRAMES" <<'PY'
+    "$PY" - "$OUT" "$MODEL" "${TRACKER:-stored in the checkpoint}" "$FRAMES" <<'PY'
 import json, os, sys
 
 out, model, tracker, frames = sys.argv[1:5]

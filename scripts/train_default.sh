@@ -154,12 +154,15 @@ echo "== 4e. reporting coasting tracks at their prediction, on the same sequence
     --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
     --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
     --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.4,0.5,0.6 \
-    --report-coasting-candidates 0,1,2,3
+    --report-coasting-candidates 0,1,2,3 | tee "$OUT/tune-4e.txt"
 
 # The association heads (docs/training.md, "Training on cached features"): the tuned detector
 # stays frozen; its backbone-and-lift features of the training frames are cached for two
-# renders (as rendered, and augmented), the motion and re-identification heads train on the
-# cache, and the learned cues' knobs are tuned with the colour looks off, on the same sequences.
+# renders (as rendered, and augmented), and the motion and re-identification heads train on
+# the cache. The served config stays the colour looks' of step 4e (the heads' cues off): on the
+# same sequences the learned cues alone reached IDF1 87.7 % against the looks' 93.1 %
+# (docs/experiments.md, eleventh session). 6d tunes the learned cues with the looks off into
+# $OUT/heads/learned.safetensors, the checkpoint to compare and to build on.
 HEADS=${HEADS-configs/train/association.toml}
 if [ -n "$HEADS" ]; then
     if [ ! -f "$OUT/cache/train/render-1.safetensors" ]; then
@@ -170,12 +173,24 @@ if [ -n "$HEADS" ]; then
     echo "== 6b. association heads on the cache, $HEADS -> $OUT/heads"
     "$BIN" train-heads --config "$HEADS" --init "$MODEL_OUT" --data "$OUT/train" \
         --cache "$OUT/cache/train" --out "$OUT/heads"
-    echo "== 6c. the learned cues' knobs, looks off, on the held-back frames and six validation sequences"
+    echo "== 6c. the heads' checkpoint with step 4e's tracker config -> $MODEL_OUT"
+    TUNED=$(sed -n 's/^det_thresh \(.*\) (IDF1 .* stored in .*/\1/p' "$OUT/tune-4e.txt")
+    knob() { echo "$TUNED" | tr ',' '\n' | sed -n "s/^ *$1 //p"; }
+    "$BIN" tune --model "$OUT/heads/heads.safetensors" --data "$OUT/val-101" --split test \
+        --tracker "$SERVE_TRACKER" --candidates "$(echo "$TUNED" | cut -d, -f1)" \
+        --report-coasting-candidates "$(knob report_coasting)" \
+        --look-weight-candidates "$(knob look_weight)" --look-gate-candidates "$(knob look_gate)" \
+        --reid-patience-candidates "$(knob reid_patience)" --reid-gate-candidates "$(knob reid_gate)" \
+        --motion-weight-candidates 0 --embedding-weight-candidates 0 --out "$MODEL_OUT"
+    echo "== 6d. the learned cues' knobs, looks off, on the held-back frames and six validation sequences"
     "$BIN" tune --model "$OUT/heads/heads.safetensors" --data "$OUT/train" --split test \
         --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
         --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
-        --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" @@HEADS_GRID@@ \
-        --out "$MODEL_OUT" | tee "$OUT/tune-heads.txt"
+        --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.5 \
+        --motion-weight-candidates 0,0.5 --embedding-weight-candidates 0,2,4 \
+        --embedding-gate-candidates 0.3,0.5,0.8,2 --embedding-reid-patience-candidates 0,10 \
+        --embedding-reid-gate-candidates 0.15,0.3 --out "$OUT/heads/learned.safetensors" \
+        | tee "$OUT/tune-heads.txt"
 fi
 
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"

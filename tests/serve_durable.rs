@@ -169,6 +169,49 @@ fn a_server_killed_mid_sequence_goes_on_from_its_state_dir_with_the_same_tracks(
 }
 
 #[test]
+fn a_restart_keeps_each_sessions_motion_features_and_tracks_on_as_if_uninterrupted() {
+    // A model with association heads and a tracker that reads the motion head: every step's
+    // detections depend on the motion features the session kept from the step before.
+    let fixture = Fixture::with_association_heads();
+    let expected = uninterrupted(&fixture);
+    assert!(
+        expected
+            .iter()
+            .any(|a| !a["tracks"].as_array().unwrap().is_empty()),
+        "the random model's heatmap peaks make tracks"
+    );
+    let state_dir = fixture.dir.path().join("state");
+    let settings = [("state_dir", state_dir.to_str().unwrap())];
+    let client = client();
+
+    let first = fixture.serve(&settings);
+    let session = open_session(&client, &first.url, &inline_session(&fixture.dataset()));
+    let mut answers = post_steps(&client, &first.url, &session, &fixture, 0..SPLIT);
+    let snapshot = snapshot_of(&client, &first.url, &session);
+    let model = ModelIdentity(snapshot[12..44].try_into().unwrap());
+    let state = snapshot_format::decode(&snapshot, model).unwrap();
+    let motion = state
+        .motion
+        .expect("the snapshot carries the motion features");
+    assert_eq!(motion.shape[..2], [1, 8], "tiny-bev-heads keeps 8 channels");
+    assert_eq!(
+        motion.values.len() as i64,
+        motion.shape.iter().product::<i64>()
+    );
+    drop(first); // SIGKILL: no shutdown, no last write.
+
+    let second = fixture.serve(&settings);
+    answers.extend(post_steps(
+        &client,
+        &second.url,
+        &session,
+        &fixture,
+        SPLIT..STEPS,
+    ));
+    assert_eq!(answers, expected);
+}
+
+#[test]
 fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing() {
     let fixture = Fixture::new();
     let expected = uninterrupted(&fixture);

@@ -669,3 +669,72 @@ fn sort_reidentifies_a_lost_track_by_its_look_within_its_patience_and_reach() {
         "4 m in 1 s is farther than a person walks"
     );
 }
+
+/// A detection the association heads describe: where it was a step before, and who it is.
+fn described(x: f64, previous: [f64; 2], embedding: [f32; 2]) -> Detection {
+    Detection {
+        previous: Some(previous),
+        embedding: Some(Embedding(embedding.to_vec())),
+        ..det(0.9, x, 0.0)
+    }
+}
+
+/// Where the track that started at x = 0 is after two people 3 m apart (first at 0, second at
+/// 3) are next seen 1.8 m and 1.2 m along, each nearer to the other's start: by the motion
+/// head's previous positions, by the embeddings, or by neither.
+fn first_track_x_after_crossing(learned: LearnedConfig) -> f64 {
+    let mut sort = SortTracker::new(
+        SortConfig {
+            min_hits: 1,
+            ..sort_config()
+        },
+        None,
+        Some(learned),
+    );
+    sort.update(&[
+        described(0.0, [0.0, 0.0], [1.0, 0.0]),
+        described(3.0, [3.0, 0.0], [0.0, 1.0]),
+    ])
+    .unwrap();
+    sort.update(&[
+        described(1.2, [3.0, 0.0], [0.0, 1.0]),
+        described(1.8, [0.0, 0.0], [1.0, 0.0]),
+    ])
+    .unwrap();
+    let first = sort.tracks().find(|t| t.id == 1).unwrap();
+    assert_eq!(sort.tracks().count(), 2);
+    first.cylinder.x
+}
+
+#[test]
+fn sort_keeps_ids_by_the_motion_heads_previous_positions_or_the_embeddings() {
+    let off = LearnedConfig::default();
+    assert!(
+        first_track_x_after_crossing(off) < 1.5,
+        "by the Kalman prediction alone the first track takes the nearer detection"
+    );
+    let motion = LearnedConfig {
+        motion_weight: 1.0,
+        ..off
+    };
+    assert!(
+        first_track_x_after_crossing(motion) > 1.5,
+        "the detection that came from 0"
+    );
+    let embeddings = LearnedConfig {
+        embedding_weight: 4.0,
+        ..off
+    };
+    assert!(
+        first_track_x_after_crossing(embeddings) > 1.5,
+        "the one that embeds alike"
+    );
+    let gated = LearnedConfig {
+        embedding_gate: 0.5,
+        ..off
+    };
+    assert!(
+        first_track_x_after_crossing(gated) > 1.5,
+        "the gate keeps the other one out"
+    );
+}

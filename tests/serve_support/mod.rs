@@ -5,6 +5,8 @@ pub mod spec;
 
 use mcmot::dataset::Dataset;
 use mcmot::serve::wire::CreateSession;
+use mcmot::track::stored_config::store_tracker_config;
+use mcmot::track::{LearnedConfig, SortConfig, SortHeatmapConfig, TrackerConfig};
 use reqwest::blocking::{multipart, Client, Response};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
@@ -29,6 +31,8 @@ pub struct Fixture {
     pub checkpoint: PathBuf,
     pub data: PathBuf,
     pub scenes: PathBuf,
+    /// The kind the server tracks with (`queries` unless `with_association_heads`).
+    pub tracker_kind: &'static str,
 }
 
 pub fn run_ok(args: &[&str]) {
@@ -109,7 +113,42 @@ impl Fixture {
             checkpoint,
             data,
             scenes,
+            tracker_kind: "queries",
         }
+    }
+
+    /// The fixture with a random `tiny-bev-heads` checkpoint (association heads) in place of
+    /// `tiny-bev`, storing a `sort-heatmap` config that reads the motion head and the
+    /// embeddings, so a session's tracks depend on the motion features it keeps.
+    pub fn with_association_heads() -> Self {
+        let mut fixture = Self::new();
+        let config = repo().join("configs/model/tiny-bev-heads.toml");
+        std::fs::remove_file(&fixture.checkpoint).unwrap();
+        init_ok(&[
+            "--config",
+            path(&config),
+            "--out",
+            path(&fixture.checkpoint),
+            "--seed",
+            "0",
+        ]);
+        let tracker = TrackerConfig::SortHeatmap(SortHeatmapConfig {
+            sort: SortConfig {
+                det_thresh: 0.1,
+                track_thresh: 0.05,
+                min_hits: 1,
+                ..SortConfig::default()
+            },
+            learned: LearnedConfig {
+                motion_weight: 1.0,
+                embedding_weight: 1.0,
+                ..LearnedConfig::default()
+            },
+            ..SortHeatmapConfig::default()
+        });
+        store_tracker_config(&fixture.checkpoint, &tracker, &fixture.checkpoint).unwrap();
+        fixture.tracker_kind = "sort-heatmap";
+        fixture
     }
 
     pub fn dataset(&self) -> Dataset {
@@ -160,12 +199,16 @@ impl Server {
             ])
             .env("MCMOT_THREADS", "1")
             // The tests follow the track-query state; configs/serve.toml may name another kind.
-            .env("MCMOT_SERVE_TRACKER_KIND", "queries")
+            .env("MCMOT_SERVE_TRACKER_KIND", fixture.tracker_kind)
             .env("MCMOT_SERVE_SCENES_DIR", path(&fixture.scenes))
-            .env("MCMOT_SERVE_DET_THRESH", THRESHOLD)
-            .env("MCMOT_SERVE_TRACK_THRESH", THRESHOLD)
-            .env("MCMOT_SERVE_REID_THRESH", THRESHOLD)
             .env("RUST_LOG", "warn");
+        // The SORT kinds keep the thresholds their checkpoint stores.
+        if fixture.tracker_kind == "queries" {
+            command
+                .env("MCMOT_SERVE_DET_THRESH", THRESHOLD)
+                .env("MCMOT_SERVE_TRACK_THRESH", THRESHOLD)
+                .env("MCMOT_SERVE_REID_THRESH", THRESHOLD);
+        }
         for (key, value) in settings {
             command.env(format!("MCMOT_SERVE_{}", key.to_uppercase()), value);
         }
