@@ -44,10 +44,11 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            (v.len() == 17).then(|| Row {
+            // 20 knobs (the first 15 are those these tests vary), IDF1 and MOTA.
+            (v.len() == 22).then(|| Row {
                 config: v[..15].try_into().unwrap(),
-                idf1: v[15],
-                mota: v[16],
+                idf1: v[20],
+                mota: v[21],
             })
         })
         .collect()
