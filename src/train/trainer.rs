@@ -5,13 +5,14 @@
 use super::config::{TrackQueryConfig, TrainConfig};
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
 use super::curves::{plot_curves, CURVES_FILE};
+use super::heads_trainer::is_association_parameter;
 use super::optimizer::AdamW;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use super::training_set::TrainingSet;
 use crate::dataset::Split;
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::bev::BevGrid;
-use crate::model::checkpoint::{load_exact, read_tensors, write_tensors};
+use crate::model::checkpoint::{load_exact, load_partial, read_tensors, write_tensors};
 use crate::model::mcmot::{Mcmot, ModelOutput};
 use crate::track::offline::OfflineRun;
 use crate::track::stored_config::save_with_tracker;
@@ -50,6 +51,28 @@ pub struct TrainOptions {
     pub device: Device,
 }
 
+/// Loads the checkpoint a run starts from, every tensor of the model; its association heads
+/// are left out when the recipe's model has none: they read the detector being retrained,
+/// so they are retrained on its own feature cache afterwards (`mcmot train-heads`).
+fn load_init(model: &Mcmot, init: &Path) -> Result<()> {
+    let report = load_partial(model, init)?;
+    let foreign = report
+        .unexpected
+        .iter()
+        .any(|name| !is_association_parameter(name));
+    if foreign || !report.missing.is_empty() || !report.mismatched.is_empty() {
+        bail!("{} does not fit this config: {report}", init.display());
+    }
+    if !report.unexpected.is_empty() {
+        tracing::info!(
+            init = %init.display(),
+            "the checkpoint's association heads are left out: train them again on the new \
+             detector's feature cache (mcmot train-heads)"
+        );
+    }
+    Ok(())
+}
+
 /// What survives a stop: where the run is and the best validation so far.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 struct RunState {
@@ -84,7 +107,7 @@ impl Trainer {
         tch::manual_seed(config.seed as i64);
         let mut model = Mcmot::new(model_config, options.device)?;
         if let Some(init) = config.init_checkpoint() {
-            load_exact(&model, &init).context("training config field `init`")?;
+            load_init(&model, &init).context("training config field `init`")?;
         }
         // oneDNN's convolution backward runs fastest channels-last too (docs/experiments.md).
         model.use_channels_last();
