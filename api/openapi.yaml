@@ -98,10 +98,26 @@ paths:
       operationId: postFrames
       summary: One synchronized timestep; answers the tracks after it.
       description: |
-        Multipart form data with exactly one image part (JPEG or PNG) per camera of the
-        session, named by camera id, and a `timestep` integer field that must be greater
-        than the session's last one. Images must have their calibration's size unless the
-        server's `image_size_policy` is `resize`.
+        Multipart form data with one image part (JPEG or PNG) per camera of the session,
+        named by camera id, and a `timestep` integer field that must be greater than the
+        session's last one. Images must have their calibration's size unless the server's
+        `image_size_policy` is `resize`.
+
+        **Missing cameras.** A timestep may leave out any of the session's cameras (one
+        that dropped a frame, rebooted or lost its network): the model lifts only the
+        cameras present, so the ground features are averaged over the cameras that sent an
+        image, never over a black frame. The answer's `cameras_used` lists them; boxes are
+        still projected into every camera. A timestep with no camera at all is 422
+        `missing_camera`.
+
+        **Timestamps.** `timestamp` (seconds, any origin) is optional. When given, the
+        interval since the session's last timestamp sets the tracker's time step: an
+        interval of Δ seconds is a prediction of Δ, and counts as Δ / `dt` steps (rounded,
+        at least one) for the patience knobs (`inactive_patience`, `reid_patience`,
+        `report_coasting`). A longer interval is a longer prediction, not a reset. Once a
+        session has sent a timestamp, every later timestep needs one (422 `missing_field`,
+        field `timestamp`), greater than the last (409 `timestamp_not_increasing`). Without
+        timestamps each timestep is one step of `dt` (the tracker's, 0.5 s by default).
       requestBody:
         required: true
         content:
@@ -115,7 +131,9 @@ paths:
                   description: Strictly increasing within a session.
                 timestamp:
                   type: number
-                  description: Optional capture time in seconds, echoed back.
+                  description: |
+                    Optional capture time in seconds, echoed back. Once sent, required and
+                    increasing in every later timestep; sets the tracker's time step.
               additionalProperties:
                 # `format: binary` is what generators read as a file part; 3.1 says it with
                 # `contentMediaType`, which they ignore.
@@ -145,7 +163,10 @@ paths:
         '400': { $ref: '#/components/responses/BadRequest' }
         '404': { $ref: '#/components/responses/NotFound' }
         '409':
-          description: The timestep is not after the session's last one; nothing changed.
+          description: |
+            The timestep (`timestep_not_increasing`) or timestamp
+            (`timestamp_not_increasing`) is not after the session's last one; nothing
+            changed.
           content:
             application/json:
               schema:
@@ -572,7 +593,7 @@ components:
     SessionInfo:
       type: object
       additionalProperties: false
-      required: [session_id, scene, cameras, created_at, last_timestep, frames_processed, idle_timeout_s, area, viewer_frames, viewers]
+      required: [session_id, scene, cameras, created_at, last_timestep, frames_processed, missing_camera_frames, idle_timeout_s, area, viewer_frames, viewers]
       properties:
         session_id:
           type: string
@@ -590,7 +611,14 @@ components:
         last_timestep:
           type: [integer, 'null']
           description: The last timestep answered; the next must be greater.
+        last_timestamp:
+          type: number
+          description: The last timestep's `timestamp`; absent until one is sent. The next must be greater.
         frames_processed: { type: integer, minimum: 0 }
+        missing_camera_frames:
+          type: integer
+          minimum: 0
+          description: Timesteps answered without an image from at least one of its cameras.
         idle_timeout_s:
           type: integer
           description: The session closes after this long without a request.
@@ -672,10 +700,14 @@ components:
     FrameAnswer:
       type: object
       additionalProperties: false
-      required: [timestep, tracks, timings_ms]
+      required: [timestep, cameras_used, tracks, timings_ms]
       properties:
         timestep: { type: integer }
         timestamp: { type: number }
+        cameras_used:
+          type: array
+          description: The ids of the cameras this timestep had images of, in session order.
+          items: { type: string }
         tracks:
           type: array
           items: { $ref: '#/components/schemas/Track' }
@@ -701,12 +733,16 @@ components:
           type: [integer, 'null']
           description: Null only in the first event of a session that has answered no timestep.
         timestamp: { type: number }
+        cameras_used:
+          type: array
+          description: The cameras that timestep had images of; empty in a first event.
+          items: { type: string }
         tracks:
           type: array
           items: { $ref: '#/components/schemas/Track' }
         frames:
           type: array
-          description: One per camera, in session order; empty unless the session has `viewer_frames`.
+          description: One per camera the timestep had, in session order; empty unless the session has `viewer_frames`.
           items: { $ref: '#/components/schemas/CameraFrame' }
     CameraFrame:
       type: object

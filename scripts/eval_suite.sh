@@ -31,7 +31,7 @@ MULTIVIEWX="--scene configs/scenes/multiviewx.toml"
 RANDOM_RIG="--random-rig $((20150 + SEED_OFFSET)) --rig-cameras 5 --rig-area 20x14"
 
 # key | label | scene (`mcmot synth` options) | people | synth seed | perturb seed |
-# `mcmot perturb` options ("" for none)
+# `mcmot perturb` options ("" for none) | `mcmot track` options (optional)
 ALL_SCENARIOS=(
     "clean|as rendered (20 people)|$WILDTRACK|20|20010|0|"
     "cast15|colour casts, channel gains [0.85, 1.15]|$WILDTRACK|20|20020|20021|--channel-gain 0.85,1.15"
@@ -46,6 +46,9 @@ ALL_SCENARIOS=(
     "people40|40 people|$WILDTRACK|40|20110|0|"
     "multiviewx|MultiviewX geometry (6 cameras, 25 m x 16 m)|$MULTIVIEWX|20|20120|0|"
     "drop-c3|camera C3 missing (black frames)|$WILDTRACK|20|20130|20131|--drop-camera C3"
+    "absent-c3|camera C3 absent from a third of the timesteps (left out)|$WILDTRACK|20|20010|20011|--absent-camera C3"
+    "half-rate|every second timestep, with timestamps|$WILDTRACK|20|20010|20011|--frame-stride 2|--frame-seconds 0.1"
+    "half-rate-untimed|every second timestep, no timestamps (one step each)|$WILDTRACK|20|20010|20011|--frame-stride 2"
     "calib2|calibration noise, ~2 px|$WILDTRACK|20|20140|20141|--calibration-noise 2"
     "random-rig|random rig not seen in training (5 cameras, 20 m x 14 m)|$RANDOM_RIG|20|20150|0|"
 )
@@ -54,7 +57,7 @@ mkdir -p "$OUT/data" "$OUT/pred" "$OUT/eval"
 : > "$OUT/scenarios.tsv"
 start_all=$(date +%s)
 for spec in "${ALL_SCENARIOS[@]}"; do
-    IFS='|' read -r key label scene people seed pseed options <<< "$spec"
+    IFS='|' read -r key label scene people seed pseed options track_options <<< "$spec"
     seed=$((seed + SEED_OFFSET))
     [ "$pseed" = 0 ] || pseed=$((pseed + SEED_OFFSET))
     printf '%s\t%s\t%s\t%s\t%s\t%s\n' "$key" "$label" "$people" "$seed" "$pseed" "$options" \
@@ -80,10 +83,14 @@ for spec in "${ALL_SCENARIOS[@]}"; do
     fi
     pred="$OUT/pred/$key"
     rm -rf "$pred"
-    "$BIN" track --model "$MODEL" --data "$seq" --split all "${TRACKER_ARGS[@]}" --out "$pred" \
-        > "$pred.log" 2>&1
-    # Scored against the renderer's truth: the clean sequence (its calibration is the true one).
-    "$BIN" eval --data "$clean" --pred "$pred" --split all --json > "$OUT/eval/$key.json.tmp"
+    # shellcheck disable=SC2086 # the options are words
+    "$BIN" track --model "$MODEL" --data "$seq" --split all "${TRACKER_ARGS[@]}" $track_options \
+        --out "$pred" > "$pred.log" 2>&1
+    # Scored against the renderer's truth: the clean sequence (its calibration is the true one),
+    # or for a copy with frames left out, that copy (its annotations are the clean ones).
+    truth="$clean"
+    [[ "$options" == *--frame-stride* ]] && truth="$seq"
+    "$BIN" eval --data "$truth" --pred "$pred" --split all --json > "$OUT/eval/$key.json.tmp"
     mv "$OUT/eval/$key.json.tmp" "$OUT/eval/$key.json"
     echo "$(( $(date +%s) - start ))" > "$OUT/eval/$key.seconds"
     echo "== $label: $(( $(date +%s) - start )) s" >&2

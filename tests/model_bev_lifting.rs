@@ -171,3 +171,56 @@ fn mean_max_keeps_what_one_camera_sees_and_counts_the_cameras() {
         assert_eq!(at(4), n, "the camera count");
     }
 }
+
+/// A timestep that lacks cameras (design §7, real cameras): the session's cache narrowed to
+/// the cameras present pools over those alone, each camera keeping its slot, and the model
+/// on it equals a model on a scene of only those cameras.
+#[test]
+fn a_timestep_without_some_cameras_lifts_only_the_ones_it_has() {
+    let cameras = corner_cameras(160, 90);
+    let grid = BevGrid::new(AREA, CELL);
+    let sampling = BevSamplingGrid::new(&cameras, grid, &HEIGHTS, [45, 80], STRIDE, Device::Cpu);
+    // Camera v sees the value v + 1 everywhere; cameras 1 and 3 sent no frame.
+    let present = [0usize, 2];
+    let values: Vec<f32> = present.iter().map(|&v| v as f32 + 1.0).collect();
+    let features = Tensor::from_slice(&values)
+        .view([2, 1, 1, 1])
+        .expand([2, 1, 45, 80], false)
+        .contiguous();
+    let index = Tensor::from_slice(&[0i64, 2]);
+    let lifted = sampling
+        .select_cameras(&index)
+        .lift(&features, ViewPooling::Mean);
+    let (row, column) = (grid.rows / 2, grid.columns / 2);
+    for z in 0..3 {
+        let at = lifted.double_value(&[0, z, row, column]);
+        assert!(
+            (at - 2.0).abs() < 1e-6,
+            "the mean of 1 and 3, not of 4 views: {at}"
+        );
+    }
+
+    tch::manual_seed(0);
+    let model = Mcmot::new(config("tiny-bev"), Device::Cpu).expect("model builds");
+    let whole = SceneGeometry::new(cameras.clone(), AREA).expect("valid scene");
+    let cache = model.prepare(&whole).expect("cache builds");
+    let partial = cache.select_cameras(&present).expect("two of four cameras");
+    let only = SceneGeometry::with_camera_slots(
+        present.iter().map(|&v| cameras[v].clone()).collect(),
+        AREA,
+        vec![0, 2],
+    )
+    .expect("valid scene");
+    let images = Tensor::rand([2, 3, 64, 96], (Kind::Float, Device::Cpu));
+    let tracks = mcmot::model::TrackQueries::empty(32, Device::Cpu);
+    let forward = |cache| tch::no_grad(|| model.forward(&images, cache, &tracks, false));
+    let a = forward(&partial).expect("forward on the narrowed cache");
+    let b = forward(&model.prepare(&only).expect("cache")).expect("forward on two cameras");
+    assert!(a.last().cylinders.equal(&b.last().cylinders));
+    assert!(a.last().logits.equal(&b.last().logits));
+
+    for bad in [&[][..], &[2, 0], &[0, 4]] {
+        let message = cache.select_cameras(bad).unwrap_err().to_string();
+        assert!(message.contains("cameras"), "{message}");
+    }
+}

@@ -177,12 +177,7 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
             without_timestep.part(name.clone(), multipart::Part::bytes(bytes.clone()));
     }
     let frame_cases: Cases = vec![
-        // Camera parts.
-        (
-            "a camera part missing",
-            to_session().multipart(form(&next, std::slice::from_ref(&c1))),
-            (422, "missing_camera", Some("C5")),
-        ),
+        // Camera parts (a timestep may leave some cameras out, never all).
         (
             "an extra camera part",
             to_session().multipart(form(

@@ -239,7 +239,13 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
     let mut flipped = snapshot.clone();
     flipped[snapshot.len() / 2] ^= 0x01;
     let mut future = snapshot.clone();
-    future[8..12].copy_from_slice(&2u32.to_le_bytes());
+    future[8..12].copy_from_slice(&(snapshot_format::FORMAT_VERSION + 1).to_le_bytes());
+    // An older version's snapshot, checksummed as that server would have: its state has
+    // what later versions added at their defaults, so it is still read.
+    let mut older = snapshot[..snapshot.len() - 32].to_vec();
+    older[8..12].copy_from_slice(&snapshot_format::OLDEST_READABLE_VERSION.to_le_bytes());
+    let checksum = Sha256::digest(&older);
+    older.extend_from_slice(&checksum);
     // Another model's snapshot, checksummed as that server would have.
     let mut foreign = snapshot[..snapshot.len() - 32].to_vec();
     foreign[12] ^= 0xff;
@@ -282,7 +288,7 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
         "no session was created"
     );
 
-    let (status, info) = restore(&client, url, &snapshot);
+    let (status, info) = restore(&client, url, &older);
     spec.check_json("POST", "/v1/sessions/restore", status, &info);
     assert_eq!(status, 201, "{info}");
     assert_eq!(info["session_id"].as_str(), Some(session.as_str()));

@@ -1,5 +1,6 @@
 //! A newcomer's two ways to track, with no flags at all: `mcmot track` on a sequence and the
 //! bundled service (`configs/serve.toml`, the bundled model) replaying it write the same files.
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
@@ -27,12 +28,39 @@ fn run_ok(args: &[&str]) {
 #[test]
 fn track_with_no_flags_writes_what_the_bundled_service_answers() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let data_arg = data.to_str().unwrap();
+    let data = synth_sequence(dir.path());
+    assert_track_equals_replay(dir.path(), &data);
+}
+
+/// A camera that dropped some frames (its image files are absent there): `mcmot track`
+/// tracks those frames from the other cameras, as the service does for a timestep that
+/// leaves the camera out, and the two still write the same files.
+#[test]
+fn a_camera_that_drops_frames_is_left_out_alike_by_track_and_the_service() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = synth_sequence(dir.path());
+    for frame in [1, 3] {
+        let image = std::fs::read_dir(data.join("Image_subsets/C4"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| {
+                p.file_stem()
+                    .and_then(|s| s.to_str())
+                    .is_some_and(|s| s.parse::<u32>().ok() == Some(frame * 5))
+            })
+            .unwrap_or_else(|| panic!("C4 has an image at frame {}", frame * 5));
+        std::fs::remove_file(image).unwrap();
+    }
+    assert_track_equals_replay(dir.path(), &data);
+}
+
+/// Five frames of twelve people seen by three cameras, under `dir/data`.
+fn synth_sequence(dir: &Path) -> PathBuf {
+    let data = dir.join("data");
     run_ok(&[
         "synth",
         "--out",
-        data_arg,
+        data.to_str().unwrap(),
         "--frames",
         "5",
         "--seed",
@@ -42,7 +70,13 @@ fn track_with_no_flags_writes_what_the_bundled_service_answers() {
         "--cameras",
         "C1,C4,C6",
     ]);
-    // The bundled service exactly as `make demo` starts it, on a free port.
+    data
+}
+
+/// `mcmot replay` through the bundled service exactly as `make demo` starts it, and `mcmot
+/// track` with no flags, write the same files of `data`.
+fn assert_track_equals_replay(dir: &Path, data: &Path) {
+    let data_arg = data.to_str().unwrap();
     let mut command = Command::new(BIN);
     command
         .args([
@@ -57,7 +91,7 @@ fn track_with_no_flags_writes_what_the_bundled_service_answers() {
         .env("RUST_LOG", "warn");
     let server = Server::spawn(command);
     let url = server.url.clone();
-    let (replayed, tracked) = (dir.path().join("replayed"), dir.path().join("tracked"));
+    let (replayed, tracked) = (dir.join("replayed"), dir.join("tracked"));
     let replay = Command::new(BIN)
         .args([
             "replay", "--server", &url, "--data", data_arg, "--split", "all", "--out",

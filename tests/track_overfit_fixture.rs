@@ -27,6 +27,7 @@ fn the_overfit_checkpoint_reproduces_its_training_scene() {
         split: Split::Train,
         cameras: vec![0, 1],
         config: read_tracker_config(&fixture, Some(TrackerKind::Queries)).unwrap(),
+        frame_seconds: None,
         progress: false,
     };
     let rows = run.run().unwrap();

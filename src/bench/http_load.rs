@@ -71,7 +71,7 @@ fn post_sequence(
     // A failed client still reaches the barrier, or the others would wait forever.
     let opened = ApiClient::new(url, None).and_then(|client| {
         let session = client.open_session(request)?;
-        client.post_timestep(&session.session_id, 0, &frames[0])?;
+        client.post_timestep(&session.session_id, 0, None, &frames[0])?;
         Ok((client, session))
     });
     ready.wait();
@@ -80,7 +80,7 @@ fn post_sequence(
     for (timestep, images) in frames.iter().enumerate().skip(1) {
         let start = Instant::now();
         let answer = client
-            .post_timestep(&session.session_id, timestep as u32, images)
+            .post_timestep(&session.session_id, timestep as u32, None, images)
             .with_context(|| format!("session {}", session.session_id))?;
         let latency = start.elapsed().as_secs_f64() * 1e3;
         let t = answer.timings_ms;

@@ -43,6 +43,7 @@ pub fn compare(model: &Path, dataset: &Dataset) -> Result<PrecisionQuality> {
             split: Split::All,
             cameras: cameras.clone(),
             config,
+            frame_seconds: None,
             progress: false,
         };
         let rows = run.run()?;

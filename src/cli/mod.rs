@@ -7,6 +7,7 @@ pub mod draw;
 pub mod draw_bev;
 pub mod eval;
 pub mod export_trackeval;
+pub mod frame_seconds;
 pub mod init;
 pub mod inspect;
 pub mod metrics;

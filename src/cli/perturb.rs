@@ -43,6 +43,17 @@ pub struct PerturbArgs {
     /// Jitter each camera's written pose so that projections move by about this many pixels.
     #[arg(long, value_name = "PIXELS", allow_hyphen_values = true)]
     pub calibration_noise: Option<f64>,
+    /// Leave this camera's image file out of one frame in `--absent-every` (repeat or
+    /// comma-separate for several): a camera that drops frames.
+    #[arg(long = "absent-camera", value_name = "ID", value_delimiter = ',')]
+    pub absent_camera: Vec<String>,
+    /// An absent camera misses every Nth frame of the sequence (3: a third of them).
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub absent_every: usize,
+    /// Keep only every Nth frame, images and annotations: a client posting at 1/N the rate
+    /// (track or replay it with `--frame-seconds`).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub frame_stride: usize,
 }
 
 impl PerturbArgs {
@@ -60,6 +71,9 @@ impl PerturbArgs {
             jpeg: self.jpeg,
             drop_cameras: self.drop_camera.clone(),
             calibration_noise: self.calibration_noise,
+            absent_cameras: self.absent_camera.clone(),
+            absent_every: self.absent_every,
+            frame_stride: self.frame_stride,
         };
         config.validate()?;
         Ok(config)

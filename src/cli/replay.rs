@@ -2,6 +2,7 @@
 //! the dataset's own calibration, and writes the answered tracks in the files `mcmot track`
 //! writes, so `mcmot eval` scores the service end to end.
 use crate::cli::dataset_args::DatasetArgs;
+use crate::cli::frame_seconds::FrameSecondsArgs;
 use crate::eval::dataset_eval::write_predictions;
 use crate::serve::replay_client::{read_timestep, ApiClient};
 use crate::serve::wire::CreateSession;
@@ -24,6 +25,9 @@ pub struct ReplayArgs {
     /// Output directory.
     #[arg(long, default_value = "out/replay")]
     pub out: PathBuf,
+    /// Each timestep's `timestamp` (posted when given).
+    #[command(flatten)]
+    pub time: FrameSecondsArgs,
 }
 
 pub fn run(args: ReplayArgs) -> Result<()> {
@@ -45,7 +49,8 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     let mut rows = Vec::new();
     for frame in frames {
         let images = read_timestep(&dataset, frame.frame)?;
-        let answer = client.post_timestep(&session.session_id, frame.frame, &images)?;
+        let timestamp = args.time.frame_seconds.map(|s| f64::from(frame.frame) * s);
+        let answer = client.post_timestep(&session.session_id, frame.frame, timestamp, &images)?;
         let tracks: Vec<_> = answer.tracks.iter().map(|t| t.to_track()).collect();
         rows.extend(bev_rows(frame.frame, &tracks));
         bar.inc(1);

@@ -2,6 +2,7 @@
 //! `mcmot eval` scores (`tracks_bev.csv`, `mot/<camera>.txt`).
 use crate::cli::compute_args::ComputeArgs;
 use crate::cli::dataset_args::DatasetArgs;
+use crate::cli::frame_seconds::FrameSecondsArgs;
 use crate::eval::dataset_eval::write_predictions;
 use crate::model::checkpoint;
 use crate::preprocess::camera_indices;
@@ -31,6 +32,8 @@ pub struct TrackArgs {
     pub cameras: Option<Vec<String>>,
     #[command(flatten)]
     pub thresholds: ThresholdArgs,
+    #[command(flatten)]
+    pub time: FrameSecondsArgs,
     #[command(flatten)]
     pub compute: ComputeArgs,
 }
@@ -67,6 +70,7 @@ pub fn run(args: TrackArgs) -> Result<()> {
         split: args.dataset.split,
         cameras: camera_indices(&dataset, args.cameras.as_deref())?,
         config,
+        frame_seconds: args.time.frame_seconds,
         progress: true,
     };
     let rows = run.run()?;

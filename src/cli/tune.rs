@@ -122,6 +122,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
                 split,
                 cameras: camera_indices(dataset, args.cameras.as_deref())?,
                 config: stored,
+                frame_seconds: None,
                 progress: false,
             };
             Ok((run, BevTruth::new(dataset, split)))

@@ -112,6 +112,12 @@ impl Dataset {
             })
     }
 
+    /// Whether camera `camera` has an image file at `frame`: a camera that dropped the frame
+    /// has none, and the frame is tracked from the others.
+    pub fn has_image(&self, frame: u32, camera: usize) -> bool {
+        self.image_path(frame, camera).is_ok()
+    }
+
     pub fn load_image(&self, frame: u32, camera: usize) -> Result<image::RgbImage> {
         let path = self.image_path(frame, camera)?;
         let img =

@@ -110,6 +110,17 @@ impl BevSamplingGrid {
         }
     }
 
+    /// The grid of the cameras at `index` ([V'] int64), in that order: a timestep that
+    /// lacks some cameras lifts only the ones it has, and a cell none of them sees is zero.
+    pub fn select_cameras(&self, index: &Tensor) -> Self {
+        Self {
+            grid: self.grid.index_select(0, index),
+            mask: self.mask.index_select(0, index),
+            heights: self.heights,
+            bev: self.bev,
+        }
+    }
+
     /// features [V, C, h, w] → [1, Z·P, rows, columns], P = `pooling.channels(C)`: per height,
     /// the cameras with a valid sample pooled (zero where none has one), heights concatenated
     /// along channels. `mean-max` stacks the mean, the max and the camera count per height.

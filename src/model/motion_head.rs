@@ -56,7 +56,10 @@ impl MotionHead {
     /// [2, rows, columns]: per cell, (dx, dy) in cells from the cell's person to their
     /// position `gap` steps before, from this step's `current` and that step's `previous`
     /// motion features.
+    /// A gap past `max_gap` (a client that fell behind) is read as `max_gap`: the head was
+    /// trained on no longer, and the tracker's Kalman filter predicts the rest.
     pub fn forward(&self, current: &Tensor, previous: &Tensor, gap: f64) -> Tensor {
+        let gap = gap.clamp(1.0, self.max_gap);
         let gap_channel = current.narrow(1, 0, 1).ones_like() * (gap / self.max_gap);
         let x = Tensor::cat(&[current, previous, &gap_channel], 1);
         let x = self.layers.iter().fold(x, |x, layer| x.apply(layer).relu());

@@ -81,6 +81,16 @@ pub struct GroundRays {
     pub valid: Tensor,
 }
 
+impl GroundRays {
+    /// The rays of the cameras at `index` ([V'] int64), in that order.
+    pub fn select_cameras(&self, index: &Tensor) -> Self {
+        Self {
+            features: self.features.index_select(0, index),
+            valid: self.valid.index_select(0, index),
+        }
+    }
+}
+
 /// The `ground` encoding: where each token's ray crosses the heights, sine-encoded and mixed
 /// to d by an MLP; rays that miss get a learned `no_ground` vector.
 #[derive(Debug)]

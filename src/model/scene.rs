@@ -97,3 +97,36 @@ pub struct SceneCache {
     /// The cameras calibrated at the images' size, in order (for reading the images).
     pub cameras: Vec<Camera>,
 }
+
+impl SceneCache {
+    /// The cache of a timestep that has only the cameras at `present` (indices into
+    /// `cameras`, increasing, at least one): the model lifts and pools those alone, each
+    /// keeping its camera slot, so the BEV mean is over the cameras that sent a frame.
+    pub fn select_cameras(&self, present: &[usize]) -> Result<SceneCache, SceneError> {
+        let count = self.cameras.len();
+        let ordered = present.windows(2).all(|w| w[0] < w[1]);
+        if present.is_empty() || !ordered || present.iter().any(|&i| i >= count) {
+            return Err(SceneError::Invalid {
+                field: "cameras",
+                message: format!(
+                    "a timestep needs distinct cameras of the scene's {count}, in order; got {present:?}"
+                ),
+            });
+        }
+        let rows: Vec<i64> = present.iter().map(|&i| i as i64).collect();
+        let index = Tensor::from_slice(&rows).to_device(self.camera_slots.device());
+        Ok(SceneCache {
+            architecture: self.architecture,
+            image_hw: self.image_hw,
+            feature_hw: self.feature_hw,
+            num_cameras: present.len() as i64,
+            area: self.area,
+            camera_slots: self.camera_slots.index_select(0, &index),
+            sine2d: self.sine2d.as_ref().map(Tensor::shallow_clone),
+            ground: self.ground.as_ref().map(|g| g.select_cameras(&index)),
+            bev: self.bev.as_ref().map(|g| g.select_cameras(&index)),
+            colours: self.colours.as_ref().map(|g| g.select_cameras(&index)),
+            cameras: present.iter().map(|&i| self.cameras[i].clone()).collect(),
+        })
+    }
+}

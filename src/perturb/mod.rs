@@ -8,7 +8,7 @@ pub mod photometric;
 pub mod seed;
 
 use crate::dataset::output_dir::ensure_empty_output;
-use crate::dataset::wildtrack::{CALIBRATION_DIR, IMAGE_DIR};
+use crate::dataset::wildtrack::{ANNOTATION_DIR, CALIBRATION_DIR, IMAGE_DIR};
 use crate::dataset::Dataset;
 use crate::geometry::calibration::{write_extrinsics, ExtrinsicStyle, Extrinsics};
 use anyhow::{bail, Context, Result};
@@ -17,6 +17,7 @@ use photometric::Photometric;
 use rand::Rng;
 use seed::{stream, Stream};
 use serde::Serialize;
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -82,7 +83,7 @@ impl Range {
 }
 
 /// The perturbations of one run; every one is off by default.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PerturbConfig {
     pub seed: u64,
     /// Independent R, G and B gains per camera: a colour cast, a white balance.
@@ -101,6 +102,34 @@ pub struct PerturbConfig {
     pub drop_cameras: Vec<String>,
     /// Jitter each written calibration so that projections move by about this many pixels.
     pub calibration_noise: Option<f64>,
+    /// Cameras whose image file is left out of one frame in `absent_every`: a camera that
+    /// drops frames (the service and `mcmot track` track those frames from the others).
+    pub absent_cameras: Vec<String>,
+    /// An absent camera misses the frames at positions N−1, 2N−1, … of the sequence.
+    pub absent_every: usize,
+    /// Keep only every Nth frame (positions 0, N, 2N, …), images and annotations: a client
+    /// that posts at 1/N of the rate (1: every frame).
+    pub frame_stride: usize,
+}
+
+impl Default for PerturbConfig {
+    /// No perturbation: every frame and camera copied as it is.
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            channel_gain: None,
+            brightness: None,
+            gamma: None,
+            noise: None,
+            blur: None,
+            jpeg: None,
+            drop_cameras: Vec::new(),
+            calibration_noise: None,
+            absent_cameras: Vec::new(),
+            absent_every: 3,
+            frame_stride: 1,
+        }
+    }
 }
 
 impl PerturbConfig {
@@ -134,6 +163,14 @@ impl PerturbConfig {
         if let Some(q) = self.jpeg {
             if !(1..=100).contains(&q) {
                 bail!("field `--jpeg`: quality must be in 1..=100, got {q}");
+            }
+        }
+        for (field, value) in [
+            ("--absent-every", self.absent_every),
+            ("--frame-stride", self.frame_stride),
+        ] {
+            if !(1..=1000).contains(&value) {
+                bail!("field `{field}`: must be in 1..=1000, got {value}");
             }
         }
         Ok(())
@@ -220,10 +257,13 @@ pub fn perturb_dataset(
     config.validate()?;
     let dataset = Dataset::open(input, scene)?;
     let ids = dataset.scene.camera_ids();
-    for id in &config.drop_cameras {
-        if !ids.contains(id) {
+    for (field, listed) in [
+        ("--drop-camera", &config.drop_cameras),
+        ("--absent-camera", &config.absent_cameras),
+    ] {
+        if let Some(id) = listed.iter().find(|id| !ids.contains(id)) {
             bail!(
-                "field `--drop-camera`: no camera `{id}` in the dataset (it has {})",
+                "field `{field}`: no camera `{id}` in the dataset (it has {})",
                 ids.join(", ")
             );
         }
@@ -231,14 +271,24 @@ pub fn perturb_dataset(
     prepare_out(input, out)?;
     let image_root = input.join(IMAGE_DIR);
     let camera_dirs: Vec<PathBuf> = ids.iter().map(|id| image_root.join(id)).collect();
-    copy_tree(input, out, &|p| camera_dirs.iter().any(|d| d == p))?;
+    let annotations = input.join(ANNOTATION_DIR);
+    copy_tree(input, out, &|p| {
+        camera_dirs.iter().any(|d| d == p) || (config.frame_stride > 1 && p == annotations)
+    })?;
+    let frames = FrameSelection::new(&dataset, config);
+    if config.frame_stride > 1 {
+        copy_kept_annotations(&annotations, &out.join(ANNOTATION_DIR), &frames)?;
+    }
 
     let mut cameras = draw_cameras(config, &ids);
     if let Some(pixels) = config.calibration_noise {
         write_jittered_calibration(&dataset, out, pixels, config.seed, &mut cameras)?;
     }
 
-    let jobs = image_jobs(&camera_dirs, &ids, out)?;
+    let jobs: Vec<ImageJob> = image_jobs(&camera_dirs, &ids, out)?
+        .into_iter()
+        .filter(|job| frames.writes(job, &ids, config))
+        .collect();
     let transforms: Vec<Photometric> = cameras.iter().map(|c| c.photometric(config)).collect();
     let rewritten = AtomicUsize::new(0);
     parallel_for(jobs.len(), threads, |i| {
@@ -260,6 +310,64 @@ pub fn perturb_dataset(
     std::fs::write(&file, serde_json::to_string_pretty(&report)? + "\n")
         .with_context(|| format!("cannot write {}", file.display()))?;
     Ok(report)
+}
+
+/// Which frames a perturbed copy keeps (`frame_stride`) and which an absent camera misses
+/// (`absent_every`), by frame number.
+struct FrameSelection {
+    kept: HashSet<u32>,
+    absent: HashSet<u32>,
+}
+
+impl FrameSelection {
+    fn new(dataset: &Dataset, config: &PerturbConfig) -> Self {
+        let kept: Vec<u32> = dataset
+            .frames
+            .iter()
+            .map(|f| f.frame)
+            .step_by(config.frame_stride)
+            .collect();
+        let every = config.absent_every;
+        let absent = kept
+            .iter()
+            .skip(every - 1)
+            .step_by(every)
+            .copied()
+            .collect();
+        Self {
+            kept: kept.into_iter().collect(),
+            absent,
+        }
+    }
+
+    /// Whether the frame named `stem` is in the copy (a name that is no frame number is).
+    fn keeps(&self, stem: &std::ffi::OsStr) -> bool {
+        stem.to_str()
+            .and_then(|s| s.parse::<u32>().ok())
+            .is_none_or(|frame| self.kept.contains(&frame))
+    }
+
+    /// Whether `job`'s image is written: its frame is kept, and its camera is not absent there.
+    fn writes(&self, job: &ImageJob, ids: &[String], config: &PerturbConfig) -> bool {
+        let stem = job.path.file_stem().unwrap_or_default();
+        let frame = stem.to_str().and_then(|s| s.parse::<u32>().ok());
+        let absent = config.absent_cameras.contains(&ids[job.camera])
+            && frame.is_some_and(|f| self.absent.contains(&f));
+        self.keeps(stem) && !absent
+    }
+}
+
+/// Copies the annotation files of the frames `frames` keeps.
+fn copy_kept_annotations(from: &Path, to: &Path, frames: &FrameSelection) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
+    for path in sorted_files(from)? {
+        if frames.keeps(path.file_stem().unwrap_or_default()) {
+            let name = path.file_name().context("a file without a name")?;
+            std::fs::copy(&path, to.join(name))
+                .with_context(|| format!("cannot copy {}", path.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// One camera image to write under `target`, perturbed by its camera's transform.

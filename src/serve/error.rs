@@ -1,4 +1,6 @@
 //! The one error shape of every 4xx and 5xx answer: `{"error": {"code", "message", "field"}}`.
+use super::wire::TIMESTAMP_FIELD;
+use crate::track::elapsed::ClockError;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -103,6 +105,16 @@ impl ApiError {
             format!("timestep {timestep} is not after the session's last timestep {last}"),
         )
         .with_field("timestep")
+    }
+
+    /// A timestep's `timestamp` that cannot follow the session's last: 409 when it does not
+    /// increase, 422 when it is missing after the session has sent timestamps.
+    pub fn from_clock(error: ClockError) -> Self {
+        let (status, code) = match error {
+            ClockError::NotIncreasing { .. } => (StatusCode::CONFLICT, "timestamp_not_increasing"),
+            ClockError::Missing { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "missing_field"),
+        };
+        Self::new(status, code, error.to_string()).with_field(TIMESTAMP_FIELD)
     }
 
     pub fn too_many_sessions(max_sessions: usize) -> Self {

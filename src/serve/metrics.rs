@@ -22,6 +22,8 @@ pub struct Metrics {
     pub batch_size: Histogram,
     /// Timesteps answered with tracks.
     pub timesteps: IntCounter,
+    /// Of those, the timesteps that lacked at least one of their session's cameras.
+    pub missing_camera_frames: IntCounter,
     /// Always 1, labelled with the version that is running.
     pub build_info: IntGaugeVec,
     pub decode_seconds: Histogram,
@@ -63,6 +65,11 @@ impl Metrics {
             .expect("valid histogram options"),
             timesteps: IntCounter::new("timesteps_total", "Timesteps answered with tracks")
                 .expect("valid counter options"),
+            missing_camera_frames: IntCounter::new(
+                "missing_camera_frames_total",
+                "Timesteps answered without an image from at least one of the session's cameras",
+            )
+            .expect("valid counter options"),
             build_info: IntGaugeVec::new(
                 Opts::new("build_info", "The running build (always 1)"),
                 &["version"],
@@ -107,6 +114,7 @@ impl Metrics {
             Box::new(self.model_step_seconds.clone()),
             Box::new(self.batch_size.clone()),
             Box::new(self.timesteps.clone()),
+            Box::new(self.missing_camera_frames.clone()),
             Box::new(self.build_info.clone()),
             Box::new(self.decode_seconds.clone()),
             Box::new(self.queue_depth.clone()),

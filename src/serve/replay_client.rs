@@ -20,9 +20,20 @@ pub struct CameraImage {
     pub bytes: Vec<u8>,
 }
 
-/// The encoded images of one dataset frame, camera by camera, read from disk.
+/// The encoded images of one dataset frame, camera by camera, read from disk; a camera with
+/// no image file at that frame is left out, as the service allows.
 pub fn read_timestep(dataset: &Dataset, frame: u32) -> Result<Vec<CameraImage>> {
-    (0..dataset.cameras.len())
+    let present: Vec<usize> = (0..dataset.cameras.len())
+        .filter(|&camera| dataset.has_image(frame, camera))
+        .collect();
+    if present.is_empty() {
+        bail!(
+            "dataset {}: no camera has an image at frame {frame}",
+            dataset.root.display()
+        );
+    }
+    present
+        .into_iter()
         .map(|camera| {
             let path = dataset.image_path(frame, camera)?;
             let bytes =
@@ -84,16 +95,20 @@ impl ApiClient {
         Ok(())
     }
 
-    /// Posts one timestep.
+    /// Posts one timestep, with its capture time in seconds when known.
     pub fn post_timestep(
         &self,
         session_id: &str,
         timestep: u32,
+        timestamp: Option<f64>,
         images: &[CameraImage],
     ) -> Result<FrameAnswer> {
         let url = format!("{}/v1/sessions/{session_id}/frames", self.base);
         send_waiting(&format!("post timestep {timestep}"), || {
             let mut form = multipart::Form::new().text("timestep", timestep.to_string());
+            if let Some(seconds) = timestamp {
+                form = form.text("timestamp", seconds.to_string());
+            }
             for image in images {
                 form = form.part(
                     image.camera.clone(),

@@ -37,7 +37,14 @@ pub struct SessionRecord {
     pub cameras: Arc<Vec<Camera>>,
     pub created_at: String,
     pub last_timestep: Option<i64>,
+    /// The last answered timestep's `timestamp`, seconds; once set, every later timestep
+    /// needs one, greater (`track::Elapsed`).
+    #[serde(default)]
+    pub last_timestamp: Option<f64>,
     pub frames_processed: u64,
+    /// Answered timesteps that lacked at least one of the session's cameras.
+    #[serde(default)]
+    pub missing_camera_frames: u64,
     pub tracks: Vec<TrackView>,
     /// The hex SHA-256 of the bearer token that opened it (src/serve/auth.rs); `None` when
     /// auth is off. Only that token reaches the session.
@@ -58,6 +65,15 @@ fn viewer_channel() -> EventSender {
     broadcast::channel(VIEWER_BACKLOG).0
 }
 
+/// What a session keeps of a timestep it answered, beside the tracks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnsweredStep {
+    pub timestep: i64,
+    pub timestamp: Option<f64>,
+    /// It lacked at least one of the session's cameras.
+    pub missing_cameras: bool,
+}
+
 impl SessionRecord {
     pub fn new(id: String, scene: Option<String>, cameras: Vec<Camera>, area: Area) -> Self {
         let created_at = time::OffsetDateTime::now_utc()
@@ -69,7 +85,9 @@ impl SessionRecord {
             cameras: Arc::new(cameras),
             created_at,
             last_timestep: None,
+            last_timestamp: None,
             frames_processed: 0,
+            missing_camera_frames: 0,
             tracks: Vec::new(),
             owner: None,
             area,
@@ -80,9 +98,13 @@ impl SessionRecord {
     }
 
     /// One answered timestep: what `publish` records, and what a snapshot of the step holds.
-    pub fn advance(&mut self, timestep: i64, tracks: Vec<TrackView>) {
-        self.last_timestep = Some(timestep);
+    pub fn advance(&mut self, step: &AnsweredStep, tracks: Vec<TrackView>) {
+        self.last_timestep = Some(step.timestep);
+        self.last_timestamp = step.timestamp;
         self.frames_processed += 1;
+        if step.missing_cameras {
+            self.missing_camera_frames += 1;
+        }
         self.tracks = tracks;
         self.last_activity = Instant::now();
     }
@@ -194,6 +216,11 @@ impl Sessions {
         self.lock().records.get(id).and_then(|r| r.last_timestep)
     }
 
+    /// The last answered timestamp of session `id`, when its timesteps carry them.
+    pub fn last_timestamp(&self, id: &str) -> Option<f64> {
+        self.lock().records.get(id).and_then(|r| r.last_timestamp)
+    }
+
     /// The session's cameras, marking it as used now.
     pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
         self.read_active(id, |record| Arc::clone(&record.cameras))
@@ -210,7 +237,9 @@ impl Sessions {
             cameras: record.cameras.iter().map(CameraInfo::from).collect(),
             created_at: record.created_at.clone(),
             last_timestep: record.last_timestep,
+            last_timestamp: record.last_timestamp,
             frames_processed: record.frames_processed,
+            missing_camera_frames: record.missing_camera_frames,
             idle_timeout_s: self.idle_timeout.as_secs(),
             area: record.area,
             viewer_frames: record.viewer_frames,
@@ -249,10 +278,10 @@ impl Sessions {
     }
 
     /// The worker's answer to a step becomes the session's public state (if it still exists).
-    pub fn publish(&self, id: &str, timestep: i64, tracks: Vec<TrackView>) {
+    pub fn publish(&self, id: &str, step: &AnsweredStep, tracks: Vec<TrackView>) {
         let mut table = self.lock();
         if let Some(record) = table.records.get_mut(id) {
-            record.advance(timestep, tracks);
+            record.advance(step, tracks);
         }
         self.update_track_gauge(&table);
     }
@@ -277,7 +306,8 @@ impl Sessions {
         let now = TimestepEvent {
             session_id: record.id.clone(),
             timestep: record.last_timestep,
-            timestamp: None,
+            timestamp: record.last_timestamp,
+            cameras_used: Vec::new(),
             tracks: record.tracks.clone(),
             frames: Vec::new(),
         };

@@ -171,7 +171,13 @@ pub struct SessionInfo {
     pub created_at: String,
     /// The last timestep answered; the next must be greater.
     pub last_timestep: Option<i64>,
+    /// The last timestep's `timestamp`, seconds; the next must be greater.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_timestamp: Option<f64>,
     pub frames_processed: u64,
+    /// Timesteps answered without an image from at least one of its cameras.
+    #[serde(default)]
+    pub missing_camera_frames: u64,
     pub idle_timeout_s: u64,
     /// The ground area people walk in, metres.
     pub area: Area,
@@ -251,6 +257,9 @@ pub struct FrameAnswer {
     pub timestep: i64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timestamp: Option<f64>,
+    /// The cameras whose images this timestep had, in the session's order; the tracks'
+    /// boxes are still projected into every camera.
+    pub cameras_used: Vec<String>,
     pub tracks: Vec<TrackView>,
     pub timings_ms: Timings,
 }
@@ -271,6 +280,9 @@ pub struct TimestepEvent {
     pub timestep: Option<i64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timestamp: Option<f64>,
+    /// The cameras that timestep had (`FrameAnswer::cameras_used`); empty before the first.
+    #[serde(default)]
+    pub cameras_used: Vec<String>,
     pub tracks: Vec<TrackView>,
     /// Empty unless the session has `viewer_frames`.
     pub frames: Vec<CameraFrame>,

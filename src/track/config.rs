@@ -325,6 +325,17 @@ impl TrackerConfig {
         }
     }
 
+    /// Seconds a timestep stands for when the client sends no timestamps: a timestamp's
+    /// interval counts as that many steps (`track::Elapsed`). The queries tracker has no
+    /// motion model of its own and counts in SORT's default steps.
+    pub fn dt(&self) -> f64 {
+        match self {
+            Self::Queries(_) => SortConfig::default().dt,
+            Self::Sort(config) => config.dt,
+            Self::SortHeatmap(config) => config.sort.dt,
+        }
+    }
+
     pub fn kind(&self) -> TrackerKind {
         match self {
             Self::Queries(_) => TrackerKind::Queries,

@@ -2,6 +2,7 @@
 //! offline tracking and the service, and a SORT-style baseline on the same detections.
 pub mod config;
 pub mod detection;
+pub mod elapsed;
 pub mod embedding;
 pub mod kalman;
 pub mod learned_config;
@@ -19,6 +20,7 @@ pub use config::{
     LookConfig, QueriesConfig, SortConfig, SortHeatmapConfig, TrackerConfig, TrackerKind,
 };
 pub use detection::Detection;
+pub use elapsed::Elapsed;
 pub use embedding::Embedding;
 pub use learned_config::LearnedConfig;
 pub use online::OnlineTracker;

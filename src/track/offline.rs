@@ -1,7 +1,7 @@
 //! Offline tracking over a dataset split: images from disk, one `OnlineTracker` step per frame.
 use super::online::{Observation, OnlineTracker};
 use super::records::bev_rows;
-use super::{TrackerConfig, TrackerKind};
+use super::{Elapsed, TrackerConfig, TrackerKind};
 use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use crate::model::cylinder_codec::CylinderCodec;
@@ -19,6 +19,9 @@ pub struct OfflineRun<'a> {
     pub cameras: Vec<usize>,
     /// The association and its knobs.
     pub config: TrackerConfig,
+    /// Seconds per frame number (WILDTRACK: 0.1): each frame steps the tracker by the time
+    /// since the one before, as the service does with timestamps. `None`: one step a frame.
+    pub frame_seconds: Option<f64>,
     pub progress: bool,
 }
 
@@ -27,8 +30,12 @@ impl OfflineRun<'_> {
     pub fn run(&self) -> Result<Vec<BevTrackRow>> {
         let mut online = OnlineTracker::new(self.config, self.codec()?);
         let mut rows = Vec::new();
+        let mut last_timestamp = None;
         self.for_each_frame(|frame, input, cache| {
-            online.step(self.model, input, cache)?;
+            let timestamp = self.frame_seconds.map(|s| f64::from(frame) * s);
+            let elapsed = Elapsed::between(last_timestamp, timestamp, self.config.dt())?;
+            last_timestamp = timestamp;
+            online.step_after(self.model, input, cache, elapsed)?;
             rows.extend(bev_rows(frame, online.tracks()));
             Ok(())
         })?;
@@ -95,17 +102,40 @@ impl OfflineRun<'_> {
         } else {
             ProgressBar::hidden()
         };
+        let mut partial_frames = 0;
         for frame in frames {
-            let images = self
-                .cameras
+            // A camera without an image at this frame dropped it: as the service does, the
+            // frame is tracked from the cameras it has.
+            let present: Vec<usize> = (0..self.cameras.len())
+                .filter(|&i| self.dataset.has_image(frame.frame, self.cameras[i]))
+                .collect();
+            if present.is_empty() {
+                bail!(
+                    "dataset {}: no camera has an image at frame {}",
+                    self.dataset.root.display(),
+                    frame.frame
+                );
+            }
+            let images = present
                 .iter()
-                .map(|&c| self.dataset.load_image(frame.frame, c))
+                .map(|&i| self.dataset.load_image(frame.frame, self.cameras[i]))
                 .collect::<Result<Vec<_>>>()?;
             let input = to_model_input(&images, width, height)?;
-            visit(frame.frame, &input, &cache)?;
+            if present.len() == self.cameras.len() {
+                visit(frame.frame, &input, &cache)?;
+            } else {
+                partial_frames += 1;
+                visit(frame.frame, &input, &cache.select_cameras(&present)?)?;
+            }
             bar.inc(1);
         }
         bar.finish_and_clear();
+        if partial_frames > 0 {
+            tracing::warn!(
+                frames = partial_frames,
+                "frames lacked some camera's image; they were tracked from the cameras present"
+            );
+        }
         Ok(())
     }
 }

@@ -3,7 +3,8 @@
 //! service both step through this, so they cannot drift apart.
 use super::motion_state::MotionState;
 use super::{
-    Detection, Embedding, QueryOutput, SortTracker, Track, Tracker, TrackerConfig, TrackerKind,
+    Detection, Elapsed, Embedding, QueryOutput, SortTracker, Track, Tracker, TrackerConfig,
+    TrackerKind,
 };
 use crate::appearance::{looks, Frames};
 use crate::model::cylinder_codec::CylinderCodec;
@@ -147,7 +148,26 @@ impl OnlineTracker {
     /// One timestep: images [V, 3, H, W] at the model's size, in the cache's camera order.
     /// On error the tracker is left exactly as it was.
     pub fn step(&mut self, model: &Mcmot, images: &Tensor, cache: &SceneCache) -> Result<()> {
-        let observation = self.observe(model, images, cache)?;
+        self.step_after(model, images, cache, Elapsed::ONE_STEP)
+    }
+
+    /// `step` for a timestep `elapsed` after the one before (timestamps, `track::Elapsed`).
+    pub fn step_after(
+        &mut self,
+        model: &Mcmot,
+        images: &Tensor,
+        cache: &SceneCache,
+        elapsed: Elapsed,
+    ) -> Result<()> {
+        let step = SessionStep {
+            tracker: self,
+            images,
+            cache,
+            elapsed,
+        };
+        let observation = observe_batch(model, &[step])?
+            .pop()
+            .expect("one observation per session");
         self.apply(&observation)
     }
 
@@ -159,7 +179,13 @@ impl OnlineTracker {
         images: &Tensor,
         cache: &SceneCache,
     ) -> Result<Observation> {
-        let mut observations = observe_batch(model, &[(self, images, cache)])?;
+        let step = SessionStep {
+            tracker: self,
+            images,
+            cache,
+            elapsed: Elapsed::ONE_STEP,
+        };
+        let mut observations = observe_batch(model, &[step])?;
         Ok(observations.pop().expect("one observation per session"))
     }
 
@@ -187,51 +213,66 @@ impl OnlineTracker {
     }
 
     fn update_association(&mut self, observation: &Observation, tracks: usize) -> Result<()> {
-        let output = &observation.output;
+        let (output, elapsed, area) = (&observation.output, observation.elapsed, self.codec.area);
         match &mut self.association {
             Association::Queries(t) => {
                 let outputs = query_outputs(output, &self.codec);
                 let (track_outputs, object_outputs) = outputs.split_at(tracks);
-                t.update(track_outputs, object_outputs)
+                t.update_after(track_outputs, object_outputs, elapsed)
             }
             Association::Sort(t) => {
                 let detections: Vec<Detection> = query_outputs(output, &self.codec)[tracks..]
                     .iter()
                     .map(|query| query.detection())
                     .collect();
-                t.update_in_area(&detections, self.codec.area)
+                t.update_in_area_after(&detections, area, elapsed)
             }
             // The heatmap's peaks only: this observation has no decoder output.
-            Association::SortHeatmap(t) => t.update_in_area(&observation.peaks, self.codec.area),
+            Association::SortHeatmap(t) => {
+                t.update_in_area_after(&observation.peaks, area, elapsed)
+            }
         }
     }
 }
 
-/// One timestep of several sessions (tracker, images [V, 3, H, W], scene cache) as one model
-/// forward (`Mcmot::forward_batch`); each observation equals that session's `observe`.
-pub fn observe_batch(
-    model: &Mcmot,
-    sessions: &[(&OnlineTracker, &Tensor, &SceneCache)],
-) -> Result<Vec<Observation>> {
+/// One session's timestep, for `observe_batch`.
+pub struct SessionStep<'a> {
+    pub tracker: &'a OnlineTracker,
+    /// [V, 3, H, W] at the model's size, in `cache`'s camera order.
+    pub images: &'a Tensor,
+    /// The session's scene cache, or its `select_cameras` for a timestep that lacks some.
+    pub cache: &'a SceneCache,
+    /// Since the session's last timestep.
+    pub elapsed: Elapsed,
+}
+
+/// One timestep of several sessions as one model forward (`Mcmot::forward_batch`); each
+/// observation equals that session's `observe` (for one elapsed step).
+pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<Observation>> {
     let queries: Vec<TrackQueries> = sessions
         .iter()
-        .map(|(tracker, _, _)| tracker.track_queries(model))
+        .map(|s| s.tracker.track_queries(model))
         .collect();
     let previous: Vec<Option<Tensor>> = sessions
         .iter()
-        .map(|(tracker, _, _)| tracker.motion.as_ref().map(|m| m.to_tensor(model.device())))
+        .map(|s| {
+            s.tracker
+                .motion
+                .as_ref()
+                .map(|m| m.to_tensor(model.device()))
+        })
         .collect();
     let steps: Vec<StepInput<'_>> = sessions
         .iter()
         .zip(&queries)
         .zip(&previous)
-        .map(|(((tracker, images, cache), tracks), previous)| StepInput {
-            images,
-            cache,
+        .map(|((session, tracks), previous)| StepInput {
+            images: session.images,
+            cache: session.cache,
             tracks,
-            decode: tracker.reads_decoder(),
+            decode: session.tracker.reads_decoder(),
             previous: previous.as_ref(),
-            gap: 1.0,
+            gap: session.elapsed.steps(),
         })
         .collect();
     let start = std::time::Instant::now();
@@ -240,12 +281,18 @@ pub fn observe_batch(
     let observations = sessions
         .iter()
         .zip(outputs)
-        .map(|((tracker, images, cache), output)| {
-            let peaks = match tracker.association {
-                Association::SortHeatmap(_) => heatmap_peaks(&output, tracker, images, cache)?,
+        .map(|(session, output)| {
+            let peaks = match session.tracker.association {
+                Association::SortHeatmap(_) => {
+                    heatmap_peaks(&output, session.tracker, session.images, session.cache)?
+                }
                 Association::Queries(_) | Association::Sort(_) => Vec::new(),
             };
-            Ok(Observation { output, peaks })
+            Ok(Observation {
+                output,
+                peaks,
+                elapsed: session.elapsed,
+            })
         })
         .collect();
     let looks_ms = start.elapsed().as_secs_f64() * 1e3 - forward_ms;
@@ -297,6 +344,8 @@ pub struct Observation {
     pub output: ModelOutput,
     /// `sort-heatmap`: the heatmap's peaks as detections, with their looks; empty otherwise.
     pub peaks: Vec<Detection>,
+    /// Since the session's last timestep: what the tracker predicts over.
+    pub elapsed: Elapsed,
 }
 
 /// The heatmap peaks as detections: the peak's probability as score, the dense head's

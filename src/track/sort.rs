@@ -15,7 +15,7 @@
 //! the model missed them.
 use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
-use super::{Detection, Track, TrackStatus};
+use super::{Detection, Elapsed, Track, TrackStatus};
 use super::{Embedding, LearnedConfig};
 use crate::appearance::Look;
 use crate::geometry::Area;
@@ -235,13 +235,14 @@ impl SortTracker {
         tracks: &[usize],
         detections: &[&Detection],
         unclaimed: &[usize],
+        elapsed: Elapsed,
     ) -> Result<Vec<(usize, usize)>> {
         let cols = unclaimed.len();
         let (_, gate, speed) = cue.rule();
         let mut cost = vec![GATED_COST; tracks.len() * cols];
         for (i, &t) in tracks.iter().enumerate() {
             let track = &self.tracks[t];
-            let unseen_steps = f64::from(track.track.inactive_steps + 1);
+            let unseen_steps = f64::from(track.track.inactive_steps) + elapsed.steps();
             let walked = speed * self.config.dt * unseen_steps;
             let reach = self.config.match_dist.max(walked);
             for (j, d) in unclaimed.iter().map(|&d| detections[d]).enumerate() {
@@ -275,9 +276,20 @@ impl SortTracker {
     /// edge are dropped, then `update`; tracks coast reported (`report_coasting`) only while
     /// predicted that far inside it.
     pub fn update_in_area(&mut self, detections: &[Detection], area: Area) -> Result<()> {
+        self.update_in_area_after(detections, area, Elapsed::ONE_STEP)
+    }
+
+    /// `update_in_area` for a step `elapsed` after the one before: the filters predict over
+    /// the whole interval, and unseen tracks count its whole steps against their patience.
+    pub fn update_in_area_after(
+        &mut self,
+        detections: &[Detection],
+        area: Area,
+        elapsed: Elapsed,
+    ) -> Result<()> {
         let margin = self.config.edge_margin;
         if margin <= 0.0 {
-            return self.step(detections, Some(area));
+            return self.step(detections, Some(area), elapsed);
         }
         let kept: Vec<Detection> = detections
             .iter()
@@ -287,27 +299,32 @@ impl SortTracker {
             })
             .cloned()
             .collect();
-        self.step(&kept, Some(area))
+        self.step(&kept, Some(area), elapsed)
     }
 
     /// One step's detections: continues, re-identifies, starts and ends tracks.
     pub fn update(&mut self, detections: &[Detection]) -> Result<()> {
-        self.step(detections, None)
+        self.step(detections, None, Elapsed::ONE_STEP)
     }
 
-    /// `update`, with coasting tracks reported only inside `area` (when given) by
-    /// `edge_margin`.
-    fn step(&mut self, detections: &[Detection], area: Option<Area>) -> Result<()> {
+    /// `update`, `elapsed` after the step before, with coasting tracks reported only inside
+    /// `area` (when given) by `edge_margin`.
+    fn step(
+        &mut self,
+        detections: &[Detection],
+        area: Option<Area>,
+        elapsed: Elapsed,
+    ) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
             .detections(detections)
             .into_iter()
             .partition(|d| d.score > self.config.det_thresh);
         for t in &mut self.tracks {
-            t.filter.predict(self.config.dt);
+            t.filter.predict(elapsed.seconds(self.config.dt));
         }
         let mut matched = self.follow(&strong, &weak)?;
-        self.reidentify_unseen(&strong, &mut matched)?;
-        self.miss(&matched.tracks, area);
+        self.reidentify_unseen(&strong, &mut matched, elapsed)?;
+        self.miss(&matched.tracks, area, elapsed);
         self.end_lost();
         for (d, _) in strong.iter().zip(&matched.strong).filter(|(_, m)| !**m) {
             self.start(d);
@@ -350,7 +367,12 @@ impl SortTracker {
 
     /// The pass on looks (`reid_patience`): the unseen tracks against the confident detections
     /// no track took. Each re-identified track takes its detection.
-    fn reidentify_unseen(&mut self, strong: &[&Detection], matched: &mut Matched) -> Result<()> {
+    fn reidentify_unseen(
+        &mut self,
+        strong: &[&Detection],
+        matched: &mut Matched,
+        elapsed: Elapsed,
+    ) -> Result<()> {
         let Some(cue) = self.reid_cue() else {
             return Ok(());
         };
@@ -359,7 +381,7 @@ impl SortTracker {
             .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status != TrackStatus::Active)
             .collect();
         let unclaimed: Vec<usize> = (0..strong.len()).filter(|&d| !matched.strong[d]).collect();
-        for (t, d) in self.reidentify(cue, &unseen, strong, &unclaimed)? {
+        for (t, d) in self.reidentify(cue, &unseen, strong, &unclaimed, elapsed)? {
             matched.tracks[t] = true;
             matched.strong[d] = true;
             self.revive(t, strong[d]);
@@ -367,10 +389,10 @@ impl SortTracker {
         Ok(())
     }
 
-    /// Every track no pass matched (`matched[t]` false) missed this step: it coasts, and a
-    /// confirmed one is reported at its prediction for `report_coasting` steps while that
-    /// lies inside `area` (when given) by `edge_margin`.
-    fn miss(&mut self, matched: &[bool], area: Option<Area>) {
+    /// Every track no pass matched (`matched[t]` false) missed this step, `elapsed` long: it
+    /// coasts, and a confirmed one is reported at its prediction for `report_coasting` steps
+    /// while that lies inside `area` (when given) by `edge_margin`.
+    fn miss(&mut self, matched: &[bool], area: Option<Area>, elapsed: Elapsed) {
         let min_hits = self.config.min_hits;
         let patience = self.config.inactive_patience;
         let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
@@ -378,7 +400,7 @@ impl SortTracker {
             if *matched {
                 continue;
             }
-            t.track.inactive_steps += 1;
+            t.track.inactive_steps = t.track.inactive_steps.saturating_add(elapsed.whole_steps());
             t.track.status = TrackStatus::Inactive;
             if t.hits < min_hits || t.track.inactive_steps > report.min(patience) {
                 continue;

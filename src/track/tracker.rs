@@ -2,7 +2,7 @@
 //! scores every track query (active and inactive tracks) and every object query; this file
 //! decides which tracks stay, which sleep, which wake up, and which detections start new ids.
 use super::config::QueriesConfig;
-use super::Detection;
+use super::{Detection, Elapsed};
 use crate::geometry::Cylinder;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -118,6 +118,17 @@ impl Tracker {
         track_outputs: &[QueryOutput],
         object_outputs: &[QueryOutput],
     ) -> Result<()> {
+        self.update_after(track_outputs, object_outputs, Elapsed::ONE_STEP)
+    }
+
+    /// `update` for a step `elapsed` after the one before: a sleeping track counts its whole
+    /// steps against `inactive_patience`.
+    pub fn update_after(
+        &mut self,
+        track_outputs: &[QueryOutput],
+        object_outputs: &[QueryOutput],
+        elapsed: Elapsed,
+    ) -> Result<()> {
         if track_outputs.len() != self.tracks.len() {
             bail!(
                 "tracker got {} track outputs for {} track queries",
@@ -142,7 +153,8 @@ impl Tracker {
                 // compares against, but its score follows the model.
                 track.score = out.score;
                 if track.status == TrackStatus::Inactive {
-                    track.inactive_steps += 1;
+                    track.inactive_steps =
+                        track.inactive_steps.saturating_add(elapsed.whole_steps());
                 }
                 track.status = TrackStatus::Inactive;
             }

@@ -217,6 +217,7 @@ impl Trainer {
             split: truth.split(),
             cameras: self.sets[0].cameras.clone(),
             config: tracker,
+            frame_seconds: None,
             progress: false,
         };
         let rows = run.run()?;

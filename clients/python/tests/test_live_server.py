@@ -208,15 +208,9 @@ class LiveServerTest(unittest.TestCase):
             images = first.read()
             last_camera = session.camera_ids[-1]
             del images[last_camera]
-            with self.assertRaises(ApiError) as raised:
-                self.client.post_frames(session.session_id, first.timestep, images)
-            missing = raised.exception
-            self.assertEqual(
-                (missing.status, missing.code, missing.field),
-                (422, "missing_camera", last_camera),
-            )
+            partial = self.client.post_frames(session.session_id, first.timestep, images)
+            self.assertEqual(partial.cameras_used, session.camera_ids[:-1])
 
-            self.client.post_frames(session.session_id, first.timestep, first.read())
             with self.assertRaises(ApiError) as raised:
                 self.client.post_frames(session.session_id, first.timestep, first.read())
             repeated = raised.exception

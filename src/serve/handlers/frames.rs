@@ -1,6 +1,7 @@
 //! `POST /v1/sessions/{id}/frames`: one synchronized timestep (`frames_form`). Everything about
 //! the request is checked before the worker sees it; the worker checks the order of timesteps.
 use super::frames_form::read_form;
+use crate::geometry::Camera;
 use crate::serve::body::{read_limited, require_content_type};
 use crate::serve::config::ServeConfig;
 use crate::serve::decode_pool::DecodePool;
@@ -28,17 +29,24 @@ pub async fn post_frames(
     let cameras = sessions.touch(&id)?;
     require_content_type(&parts.headers, "multipart/form-data")?;
     let mut form = read_form(parts, body, &cameras).await?;
-    let images = form.images_in_order(&cameras);
+    let (present, images): (Vec<usize>, Vec<_>) =
+        form.images_in_order(&cameras).into_iter().unzip();
+    let sent: Vec<Camera> = present.iter().map(|&i| cameras[i].clone()).collect();
+    let cameras_used: Vec<String> = sent.iter().map(|c| c.name.clone()).collect();
+    let missing_cameras = sent.len() < cameras.len();
     // Decoding is the costly part of a request; skip it when the worker could not take the job.
     worker.refuse_if_full()?;
     let with_frames = sessions.frames_wanted(&id);
-    let decoded = decoders.decode(cameras, images, with_frames).await?;
+    let decoded = decoders.decode(Arc::new(sent), images, with_frames).await?;
     let answer = worker
         .ask(|reply| {
             Job::Step(StepJob {
                 session_id: id.clone(),
                 timestep: form.timestep,
                 timestamp: form.timestamp,
+                cameras: present,
+                cameras_used,
+                missing_cameras,
                 images: decoded.timestep.input,
                 decode_ms: decoded.elapsed.as_secs_f64() * 1e3,
                 reply,
@@ -49,6 +57,7 @@ pub async fn post_frames(
         session_id: id,
         timestep: Some(answer.timestep),
         timestamp: answer.timestamp,
+        cameras_used: answer.cameras_used.clone(),
         tracks: answer.tracks.clone(),
         frames: decoded.timestep.frames,
     });

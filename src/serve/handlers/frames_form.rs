@@ -1,5 +1,6 @@
-//! The multipart form of `POST /v1/sessions/{id}/frames`: one image part per camera id and a
-//! `timestep` field (a `timestamp` optional). Every part is checked against the session's
+//! The multipart form of `POST /v1/sessions/{id}/frames`: one image part per camera id (any
+//! non-empty subset of the session's cameras: a camera that dropped a frame is left out) and
+//! a `timestep` field (a `timestamp` optional). Every part is checked against the session's
 //! cameras before any image is decoded.
 use crate::geometry::Camera;
 use crate::serve::error::ApiError;
@@ -18,15 +19,13 @@ pub struct Timestep {
 }
 
 impl Timestep {
-    /// The images in the order of `cameras`, which `read_parts` checked are all present.
-    pub fn images_in_order(&mut self, cameras: &[Camera]) -> Vec<Bytes> {
+    /// The images in the order of `cameras`, with the index of each one's camera; the
+    /// cameras without a part are left out.
+    pub fn images_in_order(&mut self, cameras: &[Camera]) -> Vec<(usize, Bytes)> {
         cameras
             .iter()
-            .map(|c| {
-                self.images
-                    .remove(&c.name)
-                    .expect("read_parts checked every camera is present")
-            })
+            .enumerate()
+            .filter_map(|(i, c)| Some((i, self.images.remove(&c.name)?)))
             .collect()
     }
 }
@@ -93,11 +92,15 @@ pub async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Ti
             "the `timestep` field is required",
         )
     })?;
-    if let Some(missing) = cameras.iter().find(|c| !images.contains_key(**c)) {
+    if images.is_empty() {
+        let first = cameras.first().copied().unwrap_or_default();
         return Err(ApiError::invalid(
             "missing_camera",
-            *missing,
-            format!("no image part for camera `{missing}`; every camera of the session needs one"),
+            first,
+            format!(
+                "no image part for any camera; a timestep needs at least one of {}",
+                cameras.join(", ")
+            ),
         ));
     }
     Ok(Timestep {

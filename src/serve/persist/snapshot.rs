@@ -18,8 +18,12 @@ use std::io::Read;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MCMOTSES";
-/// Bumped whenever `SessionState` or anything in it changes shape.
-pub const FORMAT_VERSION: u32 = 1;
+/// Bumped whenever `SessionState` or anything in it changes shape. Version 2 added the
+/// session's last timestamp and its count of timesteps with a missing camera.
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest version this server reads: what later versions added has serde defaults (a
+/// version-1 session has sent no timestamps and missed no camera).
+pub const OLDEST_READABLE_VERSION: u32 = 1;
 const HEADER_LEN: usize = 8 + 4 + 32 + 8;
 const CHECKSUM_LEN: usize = 32;
 pub const MEDIA_TYPE: &str = "application/octet-stream";
@@ -88,7 +92,8 @@ impl std::fmt::Display for SnapshotError {
             ),
             Self::Version(version) => write!(
                 f,
-                "snapshot format version {version}; this server reads version {FORMAT_VERSION}"
+                "snapshot format version {version}; this server reads versions \
+                 {OLDEST_READABLE_VERSION} to {FORMAT_VERSION}"
             ),
             Self::Corrupt => write!(f, "the snapshot's checksum does not match: it is corrupt"),
             Self::ForeignModel { snapshot, served } => write!(
@@ -160,7 +165,7 @@ pub fn decode(bytes: &[u8], model: ModelIdentity) -> Result<SessionState, Snapsh
         });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != FORMAT_VERSION {
+    if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(SnapshotError::Version(version));
     }
     let snapshot_model: [u8; 32] = bytes[12..44].try_into().expect("32 bytes");

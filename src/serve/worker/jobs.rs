@@ -1,6 +1,7 @@
 //! What the worker is asked to do, and where each job's answer goes.
 use crate::serve::error::ApiError;
 use crate::serve::persist::snapshot::SessionState;
+use crate::serve::session_registry::AnsweredStep;
 use crate::serve::session_registry::{Reservation, SessionRecord};
 use crate::serve::wire::{FrameAnswer, Timings, TrackView};
 use tch::Tensor;
@@ -50,7 +51,13 @@ pub struct StepJob {
     pub session_id: String,
     pub timestep: i64,
     pub timestamp: Option<f64>,
-    /// [V, 3, H, W] at the model's size, in the session's camera order.
+    /// The indices of the session's cameras the timestep has images of, increasing.
+    pub cameras: Vec<usize>,
+    /// Their ids, for the answer.
+    pub cameras_used: Vec<String>,
+    /// Whether that is fewer than the session has.
+    pub missing_cameras: bool,
+    /// [V', 3, H, W] at the model's size, one per entry of `cameras`, in that order.
     pub images: Tensor,
     pub decode_ms: f64,
     pub reply: Reply<FrameAnswer>,
@@ -64,11 +71,21 @@ pub struct StepOutcome {
 }
 
 impl StepJob {
+    /// What the session keeps of this timestep once answered.
+    pub fn answered(&self) -> AnsweredStep {
+        AnsweredStep {
+            timestep: self.timestep,
+            timestamp: self.timestamp,
+            missing_cameras: self.missing_cameras,
+        }
+    }
+
     /// Sends the client its answer: the outcome, with this job's timestep and decode time.
     pub fn answer(self, outcome: Result<StepOutcome, ApiError>) {
         let answer = outcome.map(|outcome| FrameAnswer {
             timestep: self.timestep,
             timestamp: self.timestamp,
+            cameras_used: self.cameras_used,
             tracks: outcome.tracks,
             timings_ms: Timings {
                 decode: self.decode_ms,

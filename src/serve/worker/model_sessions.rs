@@ -11,8 +11,8 @@ use crate::serve::persist::snapshot::SessionState;
 use crate::serve::session_registry::SessionRecord;
 use crate::serve::wire::TrackView;
 use crate::track::motion_state::MotionState;
-use crate::track::online::{observe_batch, Association, Observation};
-use crate::track::{OnlineTracker, TrackerConfig, TrackerKind};
+use crate::track::online::{observe_batch, Association, Observation, SessionStep};
+use crate::track::{Elapsed, OnlineTracker, TrackerConfig, TrackerKind};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -129,14 +129,35 @@ impl ModelSessions {
         })
     }
 
-    /// The model's observations of each job's timestep (open sessions, distinct), as one
-    /// forward; the sessions' trackers are not updated yet.
-    pub fn observe(&self, jobs: &[StepJob]) -> Result<Vec<Observation>, ApiError> {
-        let inputs: Vec<_> = jobs
+    pub fn tracker_config(&self) -> &TrackerConfig {
+        &self.tracker_config
+    }
+
+    /// The model's observations of each job's timestep (open sessions, distinct), each
+    /// `elapsed` after its session's last, as one forward; the sessions' trackers are not
+    /// updated yet. A timestep that lacks cameras is lifted from the ones it has.
+    pub fn observe(&self, jobs: &[(StepJob, Elapsed)]) -> Result<Vec<Observation>, ApiError> {
+        let partial: Vec<Option<SceneCache>> = jobs
             .iter()
-            .map(|job| {
+            .map(|(job, _)| {
                 let session = &self.sessions[&job.session_id];
-                (&session.tracker, &job.images, &session.cache)
+                job.missing_cameras
+                    .then(|| session.cache.select_cameras(&job.cameras))
+                    .transpose()
+                    .map_err(|e| ApiError::invalid("missing_camera", "cameras", e.to_string()))
+            })
+            .collect::<Result<_, _>>()?;
+        let inputs: Vec<SessionStep<'_>> = jobs
+            .iter()
+            .zip(&partial)
+            .map(|((job, elapsed), partial)| {
+                let session = &self.sessions[&job.session_id];
+                SessionStep {
+                    tracker: &session.tracker,
+                    images: &job.images,
+                    cache: partial.as_ref().unwrap_or(&session.cache),
+                    elapsed: *elapsed,
+                }
             })
             .collect();
         observe_batch(&self.model, &inputs)

@@ -7,9 +7,10 @@ use crate::serve::error::ApiError;
 use crate::serve::metrics::Metrics;
 use crate::serve::persist::snapshot::SessionState;
 use crate::serve::queue::JobQueue;
-use crate::serve::session_registry::{Reservation, SessionRecord, Sessions};
+use crate::serve::session_registry::{AnsweredStep, Reservation, SessionRecord, Sessions};
 use crate::serve::wire::TrackView;
 use crate::track::online::Observation;
+use crate::track::Elapsed;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -176,8 +177,8 @@ impl Worker {
                 self.skip_for_gone_client();
                 continue;
             }
-            match self.check_step(&job.session_id, job.timestep) {
-                Ok(()) => runnable.push(job),
+            match self.check_step(&job) {
+                Ok(elapsed) => runnable.push((job, elapsed)),
                 Err(err) => {
                     let _ = job.reply.send(Err(err));
                 }
@@ -186,16 +187,16 @@ impl Worker {
         if runnable.is_empty() {
             return;
         }
-        self.in_batch = runnable.iter().map(|j| j.session_id.clone()).collect();
+        self.in_batch = runnable.iter().map(|(j, _)| j.session_id.clone()).collect();
         self.metrics.batch_size.observe(runnable.len() as f64);
         match self.step_batch(&runnable) {
             Ok(outcomes) => {
-                for (job, outcome) in runnable.into_iter().zip(outcomes) {
+                for ((job, _), outcome) in runnable.into_iter().zip(outcomes) {
                     job.answer(outcome);
                 }
             }
             Err(err) => {
-                for job in runnable {
+                for (job, _) in runnable {
                     let _ = job.reply.send(Err(err.clone()));
                 }
             }
@@ -203,18 +204,22 @@ impl Worker {
         self.in_batch.clear();
     }
 
-    /// Whether `timestep` may run for session `id` now: its timesteps increase, counted from
-    /// the last one the registry published.
-    fn check_step(&self, id: &str, timestep: i64) -> Result<(), ApiError> {
+    /// Whether the job's timestep may run for its session now: its timesteps increase, and
+    /// so do its timestamps once it sends them, counted from the last the registry published.
+    /// The interval since that one, for the tracker.
+    fn check_step(&self, job: &StepJob) -> Result<Elapsed, ApiError> {
+        let id = &job.session_id;
         if !self.models.contains(id) {
             return Err(ApiError::session_not_found(id));
         }
-        match self.registry.last_timestep(id) {
-            Some(last) if timestep <= last => {
-                Err(ApiError::timestep_not_increasing(timestep, last))
+        if let Some(last) = self.registry.last_timestep(id) {
+            if job.timestep <= last {
+                return Err(ApiError::timestep_not_increasing(job.timestep, last));
             }
-            _ => Ok(()),
         }
+        let dt = self.models.tracker_config().dt();
+        Elapsed::between(self.registry.last_timestamp(id), job.timestamp, dt)
+            .map_err(ApiError::from_clock)
     }
 
     /// One timestep of each job's session (distinct sessions, checked), as one model forward:
@@ -222,7 +227,7 @@ impl Worker {
     /// the forward leaves every session as it was, and a failed tracker update its own session.
     fn step_batch(
         &mut self,
-        jobs: &[StepJob],
+        jobs: &[(StepJob, Elapsed)],
     ) -> Result<Vec<Result<StepOutcome, ApiError>>, ApiError> {
         let start = Instant::now();
         let observations = self.models.observe(jobs)?;
@@ -230,7 +235,7 @@ impl Worker {
         Ok(jobs
             .iter()
             .zip(&observations)
-            .map(|(job, observation)| self.apply_step(job, observation, model_ms))
+            .map(|((job, _), observation)| self.apply_step(job, observation, model_ms))
             .collect())
     }
 
@@ -257,7 +262,8 @@ impl Worker {
             .apply(observation)
             .map_err(|e| ApiError::internal(format!("tracker update failed: {e:#}")))?;
         let tracks = session.tracks();
-        if let Err(err) = self.save_step(id, job.timestep, &tracks) {
+        let step = job.answered();
+        if let Err(err) = self.save_step(id, &step, &tracks) {
             if let Some(tracker) = before {
                 self.models
                     .get_mut(id)
@@ -270,8 +276,11 @@ impl Worker {
         self.metrics
             .model_step_seconds
             .observe((model_ms + track_ms) / 1e3);
-        self.registry.publish(id, job.timestep, tracks.clone());
+        self.registry.publish(id, &step, tracks.clone());
         self.metrics.timesteps.inc();
+        if step.missing_cameras {
+            self.metrics.missing_camera_frames.inc();
+        }
         Ok(StepOutcome {
             tracks,
             model_ms,
@@ -279,16 +288,21 @@ impl Worker {
         })
     }
 
-    /// Saves a session after its timestep `timestep` gave `tracks` (not yet published).
+    /// Saves a session after its timestep `step` gave `tracks` (not yet published).
     /// A session deleted meanwhile is not saved: its Close job is queued.
-    fn save_step(&self, id: &str, timestep: i64, tracks: &[TrackView]) -> Result<(), ApiError> {
+    fn save_step(
+        &self,
+        id: &str,
+        step: &AnsweredStep,
+        tracks: &[TrackView],
+    ) -> Result<(), ApiError> {
         if !self.persistence.is_durable() {
             return Ok(());
         }
         let Some(mut record) = self.registry.record(id) else {
             return Ok(());
         };
-        record.advance(timestep, tracks.to_vec());
+        record.advance(step, tracks.to_vec());
         let session = self
             .models
             .get(id)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import base64
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 JsonObject = dict[str, Any]
@@ -257,6 +257,8 @@ class FrameAnswer:
     tracks: list[Track]
     timings_ms: Timings
     timestamp: float | None = None
+    #: The cameras whose images the timestep had (a timestep may leave some out).
+    cameras_used: list[str] = field(default_factory=list)
 
     @classmethod
     def from_json(cls, obj: JsonObject) -> FrameAnswer:
@@ -266,6 +268,7 @@ class FrameAnswer:
             tracks=[Track.from_json(t) for t in obj["tracks"]],
             timings_ms=Timings.from_json(obj["timings_ms"]),
             timestamp=None if timestamp is None else float(timestamp),
+            cameras_used=[str(c) for c in obj.get("cameras_used", [])],
         )
 
     @property
