@@ -1,6 +1,7 @@
 //! The `mcmot` command line: one file per subcommand, each with its clap `Args` and a `run`.
 pub mod bench;
 pub mod cache_features;
+pub mod calib_check;
 pub mod compute_args;
 pub mod dataset_args;
 pub mod draw;
@@ -62,6 +63,9 @@ pub enum Command {
     Draw(draw::DrawArgs),
     /// Draw a split's ground-truth paths and a tracker's paths from above as one PNG.
     DrawBev(draw_bev::DrawBevArgs),
+    /// Check a calibration: the ground grid, tracked area and world axes projected into every
+    /// camera as one PNG, and the annotated feet's reprojection error per camera.
+    CalibCheck(calib_check::CalibCheckArgs),
     /// Score tracking results against ground truth (MOTChallenge or BEV files): CLEAR,
     /// identity and HOTA in py-motmetrics' or TrackEval's semantics.
     Metrics(metrics::MetricsArgs),
@@ -95,6 +99,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),
         Command::DrawBev(args) => draw_bev::run(args),
+        Command::CalibCheck(args) => calib_check::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Eval(args) => eval::run(args),
         Command::ExportTrackeval(args) => export_trackeval::run(args),

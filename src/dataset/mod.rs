@@ -2,6 +2,7 @@
 pub mod annotation;
 pub mod grid;
 pub mod output_dir;
+pub mod reprojection;
 pub mod scene;
 pub mod scene_check;
 pub mod split;

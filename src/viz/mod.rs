@@ -1,6 +1,7 @@
 //! Drawing for people to look at: boxes, cylinders and labels over camera images, laid out
 //! as one contact sheet of all cameras.
 pub mod bev_plot;
+pub mod calibration_sheet;
 pub mod contact_sheet;
 pub mod fonts;
 pub mod overlay;
