@@ -1,10 +1,18 @@
 //! How well a calibration fits a dataset's annotations: in each view, the bottom-centre of a
-//! person's annotated box (where the feet meet the ground) against the person's ground
-//! position (its positionID, z = 0) projected through that camera. A calibration that puts
-//! the world in the wrong place moves every projection away from the feet.
+//! person's annotated box (where the feet meet the ground) against the bottom-centre of the box
+//! of a standing person (a cylinder of `PERSON_RADIUS`, design §5) at the person's ground
+//! position (its positionID), projected through that camera. A box's bottom is the near edge
+//! of the feet, not their centre, so the cylinder's box, not the bare ground point, is what a
+//! true calibration puts on it. A calibration that puts the world in the wrong place moves
+//! every projection away from the feet.
 use super::{FrameAnnotation, Grid};
-use crate::geometry::{BBox, Camera};
-use nalgebra::{Point2, Point3};
+use crate::geometry::{BBox, Camera, Cylinder};
+use nalgebra::Point2;
+
+/// The radius of the standing person whose box bottom the feet are compared with (the middle
+/// of `mcmot synth`'s walkers, 0.2–0.35 m); the height does not move the bottom.
+const PERSON_RADIUS: f64 = 0.3;
+const PERSON_HEIGHT: f64 = 1.7;
 
 /// A box edge within this many pixels of the image border is cut by it.
 const BORDER_MARGIN: f64 = 1.0;
@@ -15,7 +23,8 @@ pub struct FootPoint {
     pub person_id: i64,
     /// The bottom-centre of the annotated box.
     pub annotated: Point2<f64>,
-    /// The person's ground position projected; `None` when it lies behind the camera.
+    /// The bottom-centre of a standing person's box at the ground position, projected;
+    /// `None` when it lies behind the camera.
     pub reprojected: Option<Point2<f64>>,
 }
 
@@ -53,13 +62,23 @@ pub fn foot_points(
                 return None;
             }
             let (x, y) = grid.to_world(person.position_id)?;
+            let standing = Cylinder {
+                x,
+                y,
+                height: PERSON_HEIGHT,
+                radius: PERSON_RADIUS,
+            };
             Some(FootPoint {
                 person_id: person.person_id,
-                annotated: Point2::new((bbox.x1 + bbox.x2) / 2.0, bbox.y2),
-                reprojected: camera.project(&Point3::new(x, y, 0.0)),
+                annotated: bottom_centre(&bbox),
+                reprojected: standing.project(camera).map(|b| bottom_centre(&b)),
             })
         })
         .collect()
+}
+
+fn bottom_centre(bbox: &BBox) -> Point2<f64> {
+    Point2::new((bbox.x1 + bbox.x2) / 2.0, bbox.y2)
 }
 
 /// The error over many feet of one camera (or of all cameras).
