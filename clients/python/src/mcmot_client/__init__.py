@@ -2,7 +2,7 @@
 
 from .client import Client
 from .dataset import DatasetSession, dataset_session
-from .errors import ApiError, FolderError
+from .errors import ApiError, FolderError, VideoError
 from .folder import FolderTimestep, folder_timesteps, stream_folder, stream_session
 from .models import (
     Area,
@@ -21,6 +21,8 @@ from .models import (
     Track,
     TrackState,
 )
+from .video import Progress, VideoSource, stream_video, stream_video_session
+from .video_pairing import PairedTimestep, PairingError, TimedFrame, pair_frames
 
 __all__ = [
     "ApiError",
@@ -36,15 +38,24 @@ __all__ = [
     "FrameAnswer",
     "Health",
     "InlineCamera",
+    "PairedTimestep",
+    "PairingError",
+    "Progress",
     "Readiness",
     "SceneInfo",
     "SessionInfo",
+    "TimedFrame",
     "TimestepEvent",
     "Timings",
     "Track",
     "TrackState",
+    "VideoError",
+    "VideoSource",
     "dataset_session",
     "folder_timesteps",
+    "pair_frames",
     "stream_folder",
     "stream_session",
+    "stream_video",
+    "stream_video_session",
 ]

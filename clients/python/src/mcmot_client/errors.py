@@ -1,5 +1,5 @@
-"""The one exception a request that the server refused raises, and the one a folder of
-frames that cannot be streamed raises."""
+"""The one exception a request that the server refused raises, the one a folder of frames
+that cannot be streamed raises, and the one a video that cannot be streamed raises."""
 
 from __future__ import annotations
 
@@ -42,3 +42,9 @@ class ApiError(Exception):
 class FolderError(ValueError):
     """A dataset folder that cannot be streamed: a camera without an image at some frame, a
     calibration file missing or malformed. The message names the file and what is wrong."""
+
+
+class VideoError(ValueError):
+    """A camera's video that cannot be streamed: a source FFmpeg cannot open or decode, one
+    without a video stream or frames, a camera the session lacks, frames that cannot be
+    paired. The message names the camera and the source."""
