@@ -9,11 +9,12 @@ presentation time (`frame` is the timestep posted)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Generator, Iterable, Sequence
 from pathlib import Path
 
 import httpx
@@ -117,7 +118,13 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _print(answers: Iterable[FrameAnswer], output_format: str) -> None:
+def _print(answers: Generator[FrameAnswer, None, None], output_format: str) -> None:
+    # Closed here, while its client is open, also when printing fails: it closes its session.
+    with contextlib.closing(answers):
+        _print_rows(answers, output_format)
+
+
+def _print_rows(answers: Iterable[FrameAnswer], output_format: str) -> None:
     for index, answer in enumerate(answers):
         if output_format == "csv" and index == 0:
             # Only once the session is open and answering, so a refusal prints no header.
@@ -177,6 +184,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except httpx.TransportError as error:
         print(f"mcmot_client: {args.url}: {error}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        # The reader stopped reading (`| head`); the session is closed. Python's own flush of
+        # stdout at exit would fail again: it goes to /dev/null instead.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     return 0
 
