@@ -18,6 +18,8 @@ EVAL_VENV       := .venv-eval
 TRACKEVAL_STAMP := $(EVAL_VENV)/.trackeval-requirements
 # What tests/viewer_browser.rs drives: Debian's Chromium, headless (a system package: root).
 CHROMIUM      := /usr/bin/chromium
+# What tests/python_client_video.rs makes its H.264 test videos with: Debian's ffmpeg (root).
+FFMPEG        := /usr/bin/ffmpeg
 # tch builds against the venv's torch; its python must come first on PATH.
 export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
@@ -63,10 +65,14 @@ $(CHROMIUM):
 	DEBIAN_FRONTEND=noninteractive apt-get update --quiet
 	DEBIAN_FRONTEND=noninteractive apt-get install --quiet --yes chromium
 
+$(FFMPEG):
+	DEBIAN_FRONTEND=noninteractive apt-get update --quiet
+	DEBIAN_FRONTEND=noninteractive apt-get install --quiet --yes ffmpeg
+
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(OPENAPI_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM)
+test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(OPENAPI_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM) $(FFMPEG)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test --no-fail-fast
