@@ -31,16 +31,21 @@ DEFAULT_FPS = 2.0
 JPEG_QSCALE = 2
 JPEG_PIXEL_FORMAT = "yuvj420p"
 JPEG_TIME_BASE = Fraction(1, 25)
+# How long a source may send nothing (a network stream) before it is an error, seconds.
+OPEN_TIMEOUT_S = 30.0
 
 
 class VideoSource:
-    """One camera's video: a file path or a URL that FFmpeg opens (rtsp://, http://, ...)."""
+    """One camera's video: a file path or a URL that FFmpeg opens (rtsp://, http://, ...).
 
-    def __init__(self, camera: str, source: str) -> None:
+    A source that sends nothing for `timeout_s` (opening it, or between frames) is an error.
+    """
+
+    def __init__(self, camera: str, source: str, *, timeout_s: float = OPEN_TIMEOUT_S) -> None:
         self.camera = camera
         self.source = source
         try:
-            self._container: av.container.InputContainer = av.open(source)
+            self._container: av.container.InputContainer = av.open(source, timeout=timeout_s)
         except av.FFmpegError as error:
             raise VideoError(f"camera {camera}: cannot open {source}: {error}") from error
         if not self._container.streams.video:
