@@ -230,7 +230,8 @@ def stream_video_session(
             for step in paired:
                 yield _post(client, session, step, encoders)
                 if progress is not None:
-                    progress.advance()
+                    # Timesteps without any camera are skipped, but count as done.
+                    progress.advance(step.index + 1 - progress.done)
         except PairingError as error:
             raise VideoError(str(error)) from error
     finally:
