@@ -2,7 +2,9 @@
 //! synthetic sequence made into one H.264 MP4 per camera with Debian's ffmpeg (the images as
 //! a 2 fps video) and streamed at `--fps 2` tracks as well as `mcmot replay` of the images
 //! (BEV IDF1 at 1 m within 2 points), and a camera whose video starts 0.2 s after the others'
-//! has its frame k paired with timestep k: its tracks are the aligned videos' tracks.
+//! has its frame k paired with timestep k: its tracks are the aligned videos' tracks. A camera
+//! whose video lacks a stretch of frames is left out of those timesteps only, and the server
+//! (which takes a timestep without some of the session's cameras) answers every timestep.
 mod serve_support;
 
 use mcmot::dataset::Dataset;
@@ -341,4 +343,57 @@ fn a_camera_starting_late_pairs_its_frames_with_the_right_timesteps() {
     );
     let late_idf1 = setup.video_idf1("late_pred", &late_csv);
     assert_close_to_images("videos with a late camera", late_idf1, setup.images_idf1);
+}
+
+/// The frames the dropping-out camera lacks: indices 8 to 11, 4.0 s to 5.5 s.
+const GAP: (&str, (usize, usize)) = ("C5", (8, 11));
+
+#[test]
+fn a_camera_that_drops_out_is_left_out_of_those_timesteps_only() {
+    let setup = Setup::new();
+    let videos = setup.videos_with_gap("gap", None, Some(GAP));
+    let (gap_camera, (first, last)) = GAP;
+    let in_gap = |k: usize| (first..=last).contains(&k);
+    let steps = pairing(&videos);
+    assert_eq!(steps.len(), FRAMES, "one timestep per frame: {steps:?}");
+    for (k, step) in steps.iter().enumerate() {
+        assert_eq!(step.index, k);
+        let cameras: Vec<&str> = step.frames.iter().map(|(c, _)| c.as_str()).collect();
+        let expected: Vec<&str> = CAMERAS
+            .into_iter()
+            .filter(|&c| !(c == gap_camera && in_gap(k)))
+            .collect();
+        assert_eq!(cameras, expected, "timestep {k}'s cameras");
+        for (camera, frame_time) in &step.frames {
+            let expected = k as f64 / FPS;
+            assert!(
+                (frame_time - expected).abs() < 1e-3,
+                "timestep {k}: {camera}'s frame at {frame_time} s"
+            );
+        }
+    }
+    // The server takes the timesteps without the camera and says which cameras it used.
+    let answers = setup.stream_video_as(&videos, "jsonl");
+    let answers: Vec<Value> = answers
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(answers.len(), FRAMES, "every timestep answered");
+    for (k, answer) in answers.iter().enumerate() {
+        assert_eq!(answer["timestep"], k);
+        assert_eq!(answer["timestamp"].as_f64(), Some(k as f64 / FPS));
+        let used: Vec<&str> = answer["cameras_used"]
+            .as_array()
+            .unwrap_or_else(|| panic!("timestep {k}: no cameras_used in {answer}"))
+            .iter()
+            .map(|c| c.as_str().unwrap())
+            .collect();
+        let expected = if in_gap(k) { 2 } else { 3 };
+        assert_eq!(used.len(), expected, "timestep {k} used {used:?}");
+        assert_eq!(
+            used.contains(&gap_camera),
+            !in_gap(k),
+            "timestep {k} used {used:?}"
+        );
+    }
 }
