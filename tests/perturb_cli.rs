@@ -403,9 +403,46 @@ fn calibration_noise_moves_projections_by_about_the_requested_pixels_and_loads_b
     assert!((5.6..=10.4).contains(&shift), "{shift}");
 }
 
+/// The frame numbers of the files under `root/dir`, sorted.
+fn frame_files(root: &Path, dir: &str) -> Vec<u32> {
+    let mut frames: Vec<u32> = std::fs::read_dir(root.join(dir))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter_map(|p| p.file_stem()?.to_str()?.parse().ok())
+        .collect();
+    frames.sort_unstable();
+    frames
+}
+
+#[test]
+fn an_absent_camera_misses_every_nth_frame_and_a_stride_keeps_every_nth() {
+    let all = frame_files(source(), "annotations_positions");
+    assert_eq!(all.len(), 2, "the source has two frames");
+    let (_dir, out) = perturb(&["--absent-camera", CAMERAS[1], "--absent-every", "2"]);
+    assert_eq!(frame_files(&out, "annotations_positions"), all);
+    for camera in CAMERAS {
+        let kept = frame_files(&out, &format!("Image_subsets/{camera}"));
+        let expected = if camera == CAMERAS[1] {
+            &all[..1]
+        } else {
+            &all[..]
+        };
+        assert_eq!(kept, expected, "{camera}");
+    }
+    let (_dir, out) = perturb(&["--frame-stride", "2"]);
+    assert_eq!(frame_files(&out, "annotations_positions"), all[..1]);
+    for camera in CAMERAS {
+        assert_eq!(
+            frame_files(&out, &format!("Image_subsets/{camera}")),
+            all[..1],
+            "{camera}"
+        );
+    }
+}
+
 #[test]
 fn bad_values_name_their_flag() {
-    let cases: [(&[&str], &str); 10] = [
+    let cases: [(&[&str], &str); 13] = [
         (&["--channel-gain", "1.2,0.8"], "--channel-gain"),
         (&["--channel-gain", "1.2"], "--channel-gain"),
         (&["--brightness", "-0.5,1"], "--brightness"),
@@ -416,6 +453,12 @@ fn bad_values_name_their_flag() {
         (&["--jpeg", "0"], "--jpeg"),
         (&["--drop-camera", "C9"], "--drop-camera"),
         (&["--calibration-noise", "-2"], "--calibration-noise"),
+        (&["--absent-camera", "C9"], "--absent-camera"),
+        (
+            &["--absent-camera", "C1", "--absent-every", "0"],
+            "--absent-every",
+        ),
+        (&["--frame-stride", "0"], "--frame-stride"),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (args, field) in cases {

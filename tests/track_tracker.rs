@@ -353,7 +353,7 @@ fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
                 let score = if step < 2 { 0.9 } else { 0.3 };
                 let x = 8.8 + 0.3 * step as f64;
                 let dets = [det(score, x, 5.0), det(score, 5.0, 2.0 + 0.3 * step as f64)];
-                sort.update_in_area(&dets, area).unwrap();
+                sort.update_in_area(&dets, area, Elapsed::ONE_STEP).unwrap();
                 let mut active: Vec<u64> = sort
                     .tracks()
                     .filter(|t| t.status == TrackStatus::Active)
@@ -397,7 +397,7 @@ fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
                 } else {
                     Vec::new()
                 };
-                sort.update_in_area(&dets, area).unwrap();
+                sort.update_in_area(&dets, area, Elapsed::ONE_STEP).unwrap();
                 sort.tracks()
                     .map(|t| (t.id, t.status, t.cylinder.x))
                     .collect()

@@ -2,13 +2,18 @@
 //! and moved by a small random translation, scaled so that the points of the ground area it sees
 //! (at the feet and at head height) project on average the requested number of pixels away
 //! from where the true calibration puts them. The images stay as they are.
-use crate::dataset::Area;
+use super::seed::{stream, Stream};
+use super::CameraDraw;
+use crate::dataset::wildtrack::CALIBRATION_DIR;
+use crate::dataset::{Area, Dataset};
+use crate::geometry::calibration::{write_extrinsics, ExtrinsicStyle, Extrinsics};
 use crate::geometry::Camera;
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
+use std::path::Path;
 
 /// Sample points per side of the area, at each height.
 const GRID: usize = 30;
@@ -171,4 +176,49 @@ fn random_unit(rng: &mut impl Rng) -> Vector3<f64> {
             return v / norm;
         }
     }
+}
+
+/// Jitters every camera's pose (`calibration_noise`), writes the extrinsics in the units and
+/// layout the input used, and checks that they load back as the jittered cameras.
+pub fn write_jittered_calibration(
+    dataset: &Dataset,
+    out: &Path,
+    pixels: f64,
+    seed: u64,
+    draws: &mut [CameraDraw],
+) -> Result<()> {
+    let scene = &dataset.scene;
+    let extrinsic_dir = |root: &Path| root.join(CALIBRATION_DIR).join(&scene.extrinsic_dir);
+    let mut jittered = Vec::new();
+    for (index, (camera, entry)) in dataset.cameras.iter().zip(&scene.cameras).enumerate() {
+        let mut rng = stream(seed, index, Stream::Calibration, 0);
+        let (moved, jitter) = jitter_camera(camera, &scene.area, pixels, &mut rng)?;
+        let name = format!("extr_{}.xml", entry.file);
+        let source = extrinsic_dir(&dataset.root).join(&name);
+        let text = std::fs::read_to_string(&source)
+            .with_context(|| format!("cannot read {}", source.display()))?;
+        let style = if text.contains("opencv-matrix") {
+            ExtrinsicStyle::Matrix
+        } else {
+            ExtrinsicStyle::BareText
+        };
+        let extrinsics = Extrinsics {
+            rvec: moved.rvec,
+            tvec: moved.tvec / scene.metres_per_unit,
+        };
+        write_extrinsics(&extrinsic_dir(out).join(&name), &extrinsics, style)?;
+        draws[index].calibration = Some(jitter);
+        jittered.push(moved);
+    }
+    let loaded = scene.load_cameras(&out.join(CALIBRATION_DIR))?;
+    for (want, got) in jittered.iter().zip(&loaded) {
+        let shift = mean_shift(want, got, &scene.area).unwrap_or(0.0);
+        if shift > 1e-6 {
+            bail!(
+                "camera {}: the written calibration reads back {shift} px off",
+                want.name
+            );
+        }
+    }
+    Ok(())
 }

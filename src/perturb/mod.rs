@@ -4,20 +4,20 @@
 //! slightly wrong. Every draw comes from (seed, camera index) (`seed`), so a run is
 //! reproducible; what was drawn is written to `perturbation.json` at the copy's root.
 pub mod calibration_noise;
+mod frame_selection;
 pub mod photometric;
 pub mod seed;
 
 use crate::dataset::output_dir::ensure_empty_output;
-use crate::dataset::wildtrack::{ANNOTATION_DIR, CALIBRATION_DIR, IMAGE_DIR};
+use crate::dataset::wildtrack::{ANNOTATION_DIR, IMAGE_DIR};
 use crate::dataset::Dataset;
-use crate::geometry::calibration::{write_extrinsics, ExtrinsicStyle, Extrinsics};
 use anyhow::{bail, Context, Result};
-use calibration_noise::{jitter_camera, Jitter};
+use calibration_noise::{write_jittered_calibration, Jitter};
+use frame_selection::{copy_kept_annotations, FrameSelection};
 use photometric::Photometric;
 use rand::Rng;
 use seed::{stream, Stream};
 use serde::Serialize;
-use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -312,64 +312,6 @@ pub fn perturb_dataset(
     Ok(report)
 }
 
-/// Which frames a perturbed copy keeps (`frame_stride`) and which an absent camera misses
-/// (`absent_every`), by frame number.
-struct FrameSelection {
-    kept: HashSet<u32>,
-    absent: HashSet<u32>,
-}
-
-impl FrameSelection {
-    fn new(dataset: &Dataset, config: &PerturbConfig) -> Self {
-        let kept: Vec<u32> = dataset
-            .frames
-            .iter()
-            .map(|f| f.frame)
-            .step_by(config.frame_stride)
-            .collect();
-        let every = config.absent_every;
-        let absent = kept
-            .iter()
-            .skip(every - 1)
-            .step_by(every)
-            .copied()
-            .collect();
-        Self {
-            kept: kept.into_iter().collect(),
-            absent,
-        }
-    }
-
-    /// Whether the frame named `stem` is in the copy (a name that is no frame number is).
-    fn keeps(&self, stem: &std::ffi::OsStr) -> bool {
-        stem.to_str()
-            .and_then(|s| s.parse::<u32>().ok())
-            .is_none_or(|frame| self.kept.contains(&frame))
-    }
-
-    /// Whether `job`'s image is written: its frame is kept, and its camera is not absent there.
-    fn writes(&self, job: &ImageJob, ids: &[String], config: &PerturbConfig) -> bool {
-        let stem = job.path.file_stem().unwrap_or_default();
-        let frame = stem.to_str().and_then(|s| s.parse::<u32>().ok());
-        let absent = config.absent_cameras.contains(&ids[job.camera])
-            && frame.is_some_and(|f| self.absent.contains(&f));
-        self.keeps(stem) && !absent
-    }
-}
-
-/// Copies the annotation files of the frames `frames` keeps.
-fn copy_kept_annotations(from: &Path, to: &Path, frames: &FrameSelection) -> Result<()> {
-    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
-    for path in sorted_files(from)? {
-        if frames.keeps(path.file_stem().unwrap_or_default()) {
-            let name = path.file_name().context("a file without a name")?;
-            std::fs::copy(&path, to.join(name))
-                .with_context(|| format!("cannot copy {}", path.display()))?;
-        }
-    }
-    Ok(())
-}
-
 /// One camera image to write under `target`, perturbed by its camera's transform.
 struct ImageJob {
     camera: usize,
@@ -436,51 +378,6 @@ impl ImageJob {
             .with_context(|| format!("cannot write {}", to.display()))?;
         Ok(true)
     }
-}
-
-/// Jitters every camera's pose (`calibration_noise`), writes the extrinsics in the units and
-/// layout the input used, and checks that they load back as the jittered cameras.
-fn write_jittered_calibration(
-    dataset: &Dataset,
-    out: &Path,
-    pixels: f64,
-    seed: u64,
-    draws: &mut [CameraDraw],
-) -> Result<()> {
-    let scene = &dataset.scene;
-    let extrinsic_dir = |root: &Path| root.join(CALIBRATION_DIR).join(&scene.extrinsic_dir);
-    let mut jittered = Vec::new();
-    for (index, (camera, entry)) in dataset.cameras.iter().zip(&scene.cameras).enumerate() {
-        let mut rng = stream(seed, index, Stream::Calibration, 0);
-        let (moved, jitter) = jitter_camera(camera, &scene.area, pixels, &mut rng)?;
-        let name = format!("extr_{}.xml", entry.file);
-        let source = extrinsic_dir(&dataset.root).join(&name);
-        let text = std::fs::read_to_string(&source)
-            .with_context(|| format!("cannot read {}", source.display()))?;
-        let style = if text.contains("opencv-matrix") {
-            ExtrinsicStyle::Matrix
-        } else {
-            ExtrinsicStyle::BareText
-        };
-        let extrinsics = Extrinsics {
-            rvec: moved.rvec,
-            tvec: moved.tvec / scene.metres_per_unit,
-        };
-        write_extrinsics(&extrinsic_dir(out).join(&name), &extrinsics, style)?;
-        draws[index].calibration = Some(jitter);
-        jittered.push(moved);
-    }
-    let loaded = scene.load_cameras(&out.join(CALIBRATION_DIR))?;
-    for (want, got) in jittered.iter().zip(&loaded) {
-        let shift = calibration_noise::mean_shift(want, got, &scene.area).unwrap_or(0.0);
-        if shift > 1e-6 {
-            bail!(
-                "camera {}: the written calibration reads back {shift} px off",
-                want.name
-            );
-        }
-    }
-    Ok(())
 }
 
 /// The noise stream of a frame: its number, or for a name that is not one a hash of it.

@@ -225,12 +225,10 @@ impl OnlineTracker {
                     .iter()
                     .map(|query| query.detection())
                     .collect();
-                t.update_in_area_after(&detections, area, elapsed)
+                t.update_in_area(&detections, area, elapsed)
             }
             // The heatmap's peaks only: this observation has no decoder output.
-            Association::SortHeatmap(t) => {
-                t.update_in_area_after(&observation.peaks, area, elapsed)
-            }
+            Association::SortHeatmap(t) => t.update_in_area(&observation.peaks, area, elapsed),
         }
     }
 }

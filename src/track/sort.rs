@@ -272,16 +272,11 @@ impl SortTracker {
             .map(ReidCue::Looks)
     }
 
-    /// One step's detections of a ground area: the weak ones within `edge_margin` of its
-    /// edge are dropped, then `update`; tracks coast reported (`report_coasting`) only while
-    /// predicted that far inside it.
-    pub fn update_in_area(&mut self, detections: &[Detection], area: Area) -> Result<()> {
-        self.update_in_area_after(detections, area, Elapsed::ONE_STEP)
-    }
-
-    /// `update_in_area` for a step `elapsed` after the one before: the filters predict over
+    /// One step's detections of a ground area, `elapsed` after the step before: the weak ones
+    /// within `edge_margin` of its edge are dropped, then `update`; tracks coast reported
+    /// (`report_coasting`) only while predicted that far inside it. The filters predict over
     /// the whole interval, and unseen tracks count its whole steps against their patience.
-    pub fn update_in_area_after(
+    pub fn update_in_area(
         &mut self,
         detections: &[Detection],
         area: Area,

@@ -211,7 +211,7 @@ impl Trainer {
     /// Tracks the validation frames with the recipe's validation tracker and scores them in
     /// BEV at 1 m against `truth`, the targets of the validation split.
     pub fn validate(&self, tracker: TrackerConfig, truth: &BevTruth) -> Result<(f64, f64)> {
-        let run = OfflineRun {
+        let rows = OfflineRun {
             model: &self.model,
             dataset: &self.sets[0].dataset,
             split: truth.split(),
@@ -219,8 +219,8 @@ impl Trainer {
             config: tracker,
             frame_seconds: None,
             progress: false,
-        };
-        let rows = run.run()?;
+        }
+        .run()?;
         let metrics = truth.score(&rows, MAIN_BEV_THRESHOLD)?.metrics();
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         Ok((finite(metrics.idf1), finite(metrics.mota)))
@@ -319,8 +319,7 @@ impl Trainer {
             .collect()
     }
 
-    /// Whether the run validates (and saves its state) after `step`: every `validate_every`
-    /// steps, and at the last.
+    /// Validate (and save the state) after `step`? Each `validate_every`th, and the last.
     fn validates_at(&self, step: u64) -> bool {
         step.is_multiple_of(self.config.validate_every) || step == self.config.steps
     }
