@@ -6,7 +6,7 @@ mod serve_support;
 
 use mcmot::dataset::Dataset;
 use mcmot::serve::wire::CreateSession;
-use serve_support::{checked, path, repo, Server};
+use serve_support::{checked, client_python, mcmot_stdout, path, repo, Server};
 use std::path::Path;
 use std::process::Command;
 
@@ -15,33 +15,9 @@ const SCENE: &str = "synth-trio";
 /// The auth server's two tokens, comma-separated as MCMOT_SERVE_AUTH_TOKENS takes them.
 const AUTH_TOKENS: &str = "client-test-token-a,client-test-token-b";
 
-fn mcmot(args: &[&str]) -> String {
-    let output = Command::new(BIN)
-        .args(args)
-        .current_dir(repo())
-        .env("MCMOT_THREADS", "1")
-        .output()
-        .unwrap();
-    checked(&format!("mcmot {args:?}"), output)
-}
-
-/// The venv's python, with the client's dependencies (the Makefile's client stamp).
+/// The venv's python with the client and what it imports here.
 fn python() -> Command {
-    let python = repo().join(".venv/bin/python");
-    let probe = Command::new(&python)
-        .args(["-c", "import httpx, mypy"])
-        .output();
-    assert!(
-        probe.is_ok_and(|o| o.status.success()),
-        "{} lacks httpx or mypy: run `make test`, which installs scripts/requirements-client.txt",
-        python.display()
-    );
-    let mut command = Command::new(python);
-    command
-        .current_dir(repo())
-        .env("PYTHONPATH", repo().join("clients/python/src"))
-        .env("PYTHONDONTWRITEBYTECODE", "1");
-    command
+    client_python("httpx, mypy")
 }
 
 /// `mcmot serve` on 127.0.0.1 with a free port, the bundled model and its stored tracker;
@@ -64,7 +40,7 @@ fn serve(scenes: &Path, auth_tokens: &str) -> Server {
 fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    mcmot(&[
+    mcmot_stdout(&[
         "synth",
         "--out",
         path(&data),
@@ -99,7 +75,7 @@ fn the_python_client_streams_a_dataset_as_replay_does_and_type_checks() {
     let server = serve(&scenes, "");
     let auth_server = serve(&scenes, AUTH_TOKENS);
     let replayed = dir.path().join("replayed");
-    mcmot(&[
+    mcmot_stdout(&[
         "replay",
         "--server",
         &server.url,

@@ -9,7 +9,7 @@ mod serve_support;
 
 use mcmot::dataset::Dataset;
 use serde_json::Value;
-use serve_support::{checked, path, repo, Server};
+use serve_support::{checked, client_python, mcmot_stdout, path, repo, Server};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -24,33 +24,9 @@ const LATE_S: f64 = 0.2;
 /// How far apart, in points, the videos' and the images' BEV IDF1 may be.
 const IDF1_POINTS: f64 = 2.0;
 
-fn mcmot(args: &[&str]) -> String {
-    let output = Command::new(BIN)
-        .args(args)
-        .current_dir(repo())
-        .env("MCMOT_THREADS", "1")
-        .output()
-        .unwrap();
-    checked(&format!("mcmot {args:?}"), output)
-}
-
-/// The venv's python, with the client's dependencies (the Makefile's client stamp).
+/// The venv's python with the client and what it imports here.
 fn python() -> Command {
-    let python = repo().join(".venv/bin/python");
-    let probe = Command::new(&python)
-        .args(["-c", "import httpx, av"])
-        .output();
-    assert!(
-        probe.is_ok_and(|o| o.status.success()),
-        "{} lacks httpx or av: run `make test`, which installs scripts/requirements-client.txt",
-        python.display()
-    );
-    let mut command = Command::new(python);
-    command
-        .current_dir(repo())
-        .env("PYTHONPATH", repo().join("clients/python/src"))
-        .env("PYTHONDONTWRITEBYTECODE", "1");
-    command
+    client_python("httpx, av")
 }
 
 /// One camera's images as an H.264 MP4 at `FPS`, its presentation times shifted by `offset_s`,
@@ -100,7 +76,7 @@ impl Setup {
         let dir = tempfile::tempdir().unwrap();
         let data = dir.path().join("data");
         let frames = FRAMES.to_string();
-        mcmot(&[
+        mcmot_stdout(&[
             "synth",
             "--out",
             path(&data),
@@ -123,7 +99,7 @@ impl Setup {
             .env("RUST_LOG", "warn");
         let server = Server::spawn(command);
         let replayed = dir.path().join("replayed");
-        mcmot(&[
+        mcmot_stdout(&[
             "replay",
             "--server",
             &server.url,
@@ -218,7 +194,7 @@ impl Setup {
 }
 
 fn bev_idf1(data: &Path, pred: &Path) -> f64 {
-    let report = mcmot(&[
+    let report = mcmot_stdout(&[
         "eval",
         "--data",
         path(data),

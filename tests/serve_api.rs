@@ -233,12 +233,7 @@ fn a_session_lives_through_every_endpoint_and_every_answer_matches_the_spec() {
         (405, "method_not_allowed")
     );
 
-    let metrics = client
-        .get(format!("{url}/metrics"))
-        .send()
-        .unwrap()
-        .text()
-        .unwrap();
+    let metrics = metrics_text(&client, url);
     assert!(
         metrics.contains("mcmot_rejected_requests_total{reason=\"session_not_found\"} 4"),
         "{metrics}"

@@ -559,12 +559,7 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
     // After all that, the session takes its next timestep as if nothing had happened.
     let response = post_frame(&client, &url, &session, form(&next, &good));
     assert_eq!(response.status(), 200);
-    let metrics = client
-        .get(format!("{url}/metrics"))
-        .send()
-        .unwrap()
-        .text()
-        .unwrap();
+    let metrics = metrics_text(&client, &url);
     assert!(
         metrics.contains("mcmot_rejected_requests_total{reason=\"timestep_not_increasing\"} 2"),
         "{metrics}"

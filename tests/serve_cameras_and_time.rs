@@ -81,12 +81,7 @@ fn a_timestep_may_leave_cameras_out_and_the_session_and_metrics_count_it() {
         ),
         (Some(3), Some(2))
     );
-    let metrics = client
-        .get(format!("{url}/metrics"))
-        .send()
-        .unwrap()
-        .text()
-        .unwrap();
+    let metrics = metrics_text(&client, url);
     assert!(
         metrics
             .lines()

@@ -114,12 +114,7 @@ fn flood(settings: &[(&str, &str)], refusal: &str) {
             Some(frames[TIMESTEPS - 1].0 as u64)
         );
     }
-    let metrics = client
-        .get(format!("{url}/metrics"))
-        .send()
-        .unwrap()
-        .text()
-        .unwrap();
+    let metrics = metrics_text(&client, &url);
     assert!(
         metrics.contains(&format!(
             "mcmot_rejected_requests_total{{reason=\"{refusal}\"}} {refused}"

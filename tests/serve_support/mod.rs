@@ -357,3 +357,44 @@ pub fn error_of(body: &Value) -> (String, Option<String>) {
         error["field"].as_str().map(str::to_owned),
     )
 }
+
+/// The service's `/metrics` text.
+pub fn metrics_text(client: &Client, url: &str) -> String {
+    client
+        .get(format!("{url}/metrics"))
+        .send()
+        .unwrap()
+        .text()
+        .unwrap()
+}
+
+/// Runs `mcmot` (the test build) in the repository with one torch thread; its stdout.
+pub fn mcmot_stdout(args: &[&str]) -> String {
+    let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(args)
+        .current_dir(repo())
+        .env("MCMOT_THREADS", "1")
+        .output()
+        .unwrap();
+    checked(&format!("mcmot {args:?}"), output)
+}
+
+/// The venv's python with the client package on its path, once it can import `modules`
+/// (comma-separated; the Makefile's client stamp installs them).
+pub fn client_python(modules: &str) -> Command {
+    let python = repo().join(".venv/bin/python");
+    let probe = Command::new(&python)
+        .args(["-c", &format!("import {modules}")])
+        .output();
+    assert!(
+        probe.is_ok_and(|o| o.status.success()),
+        "{} lacks one of {modules}: run `make test`, which installs scripts/requirements-client.txt",
+        python.display()
+    );
+    let mut command = Command::new(python);
+    command
+        .current_dir(repo())
+        .env("PYTHONPATH", repo().join("clients/python/src"))
+        .env("PYTHONDONTWRITEBYTECODE", "1");
+    command
+}
