@@ -485,6 +485,11 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
             (422, "duplicate_camera", Some("cameras[1].id")),
         ),
         (
+            "a camera id of 65 characters",
+            camera(&|c| c["id"] = json!("C".repeat(65))),
+            invalid_calibration("cameras[0].id"),
+        ),
+        (
             "a degenerate area",
             create().json(&flat),
             (422, "invalid_area", Some("area")),
@@ -526,6 +531,15 @@ fn every_bad_input_is_a_documented_4xx_and_leaves_the_session_unchanged() {
         ),
     ]);
     suite.run(CREATE_OP, body_cases);
+    // An error names what was wrong without echoing a large body back.
+    let long_name = "x".repeat(BODY_LIMIT / 2);
+    let answer = create()
+        .json(&json!({ "scene": long_name }))
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert!(answer.len() < 1000, "{} bytes echoed", answer.len());
     let extra: Vec<String> = (1..MAX_SESSIONS)
         .map(|_| open_session(&client, &url, &inline))
         .collect();

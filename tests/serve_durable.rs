@@ -256,6 +256,12 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
     let mut huge = snapshot_format::decode(&snapshot, model).unwrap();
     huge.record.area.xmax += 1e6;
     let huge = snapshot_format::encode(&huge, model);
+    // A forged snapshot whose cameras a new session would refuse: one id twice.
+    let mut twice = snapshot_format::decode(&snapshot, model).unwrap();
+    let mut cameras = twice.record.cameras.as_ref().clone();
+    cameras.push(cameras[0].clone());
+    twice.record.cameras = std::sync::Arc::new(cameras);
+    let twice = snapshot_format::encode(&twice, model);
     for (name, bytes, code) in [
         ("one byte flipped", flipped, "snapshot_corrupt"),
         (
@@ -272,6 +278,7 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
             "snapshot_invalid",
         ),
         ("an area over max_area_m", huge, "area_too_large"),
+        ("a camera id twice", twice, "duplicate_camera"),
     ] {
         let (status, body) = restore(&client, url, &bytes);
         spec.check_json("POST", "/v1/sessions/restore", status, &body);

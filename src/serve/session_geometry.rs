@@ -18,6 +18,11 @@ pub struct SessionGeometry {
     pub area: Area,
 }
 
+/// A camera id names an image part and appears in every answer: a short name.
+const MAX_CAMERA_ID_CHARS: usize = 64;
+/// How much of a client's unknown scene name an error repeats.
+const SHOWN_NAME_CHARS: usize = 64;
+
 /// Focal lengths beyond this many image widths are no lens (they would put every point on
 /// the principal point).
 const MAX_FOCAL_PER_WIDTH: f64 = 100.0;
@@ -72,7 +77,8 @@ fn configured_scene(
             "unknown_scene",
             "scene",
             format!(
-                "no scene `{name}`; configured: {}",
+                "no scene `{}`; configured: {}",
+                shortened(name),
                 catalog.names().join(", ")
             ),
         )
@@ -162,14 +168,46 @@ fn check_id(camera: &InlineCamera, index: usize, before: &[Camera]) -> Result<()
             format!("camera id `{}` appears twice", camera.id),
         ));
     }
-    if camera.id.is_empty() || RESERVED_PARTS.contains(&camera.id.as_str()) {
+    if camera.id.is_empty()
+        || camera.id.chars().count() > MAX_CAMERA_ID_CHARS
+        || RESERVED_PARTS.contains(&camera.id.as_str())
+    {
         return Err(ApiError::invalid(
             "invalid_calibration",
             format!("cameras[{index}].id"),
-            "a camera id must be non-empty and not a reserved part name",
+            format!(
+                "a camera id must have 1 to {MAX_CAMERA_ID_CHARS} characters and not be a \
+                 reserved part name"
+            ),
         ));
     }
     Ok(())
+}
+
+/// A client's text as an error repeats it: at most `SHOWN_NAME_CHARS` characters, so an
+/// answer never echoes a large body back.
+fn shortened(text: &str) -> String {
+    match text.char_indices().nth(SHOWN_NAME_CHARS) {
+        Some((end, _)) => format!("{}…", &text[..end]),
+        None => text.to_owned(),
+    }
+}
+
+/// A restored snapshot's cameras, checked as a new session's inline cameras are: a checksum
+/// is no signature, so a forged snapshot brings no camera `POST /v1/sessions` would refuse
+/// (a duplicate id would leave the session unable to take a timestep). The field is `body`.
+pub fn check_restored_cameras(cameras: &[Camera], limits: &SessionLimits) -> Result<(), ApiError> {
+    let inline: Vec<InlineCamera> = cameras.iter().map(InlineCamera::from_camera).collect();
+    inline_cameras(&inline, false, limits)
+        .map(|_| ())
+        .map_err(|e| {
+            let field = e.field.unwrap_or_default();
+            ApiError::invalid(
+                e.code,
+                "body",
+                format!("the snapshot's {field}: {}", e.message),
+            )
+        })
 }
 
 /// What a real camera's calibration can be: an image of bounded size, focal lengths within a

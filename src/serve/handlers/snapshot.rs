@@ -9,6 +9,7 @@ use crate::serve::dispatch::Dispatcher;
 use crate::serve::error::ApiError;
 use crate::serve::limits::SessionLimits;
 use crate::serve::persist::snapshot::{self, MEDIA_TYPE};
+use crate::serve::session_geometry::check_restored_cameras;
 use crate::serve::session_registry::{SessionRecord, Sessions};
 use crate::serve::wire::SessionInfo;
 use crate::serve::worker::{Job, WorkerStatus};
@@ -93,6 +94,7 @@ fn within_limits(record: &SessionRecord, limits: &SessionLimits) -> Result<(), A
             ),
         );
     }
+    check_restored_cameras(&record.cameras, limits)?;
     if let Some(side) = limits.excess_side(&record.area) {
         return refuse(
             "area_too_large",
