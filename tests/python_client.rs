@@ -17,7 +17,7 @@ const AUTH_TOKENS: &str = "client-test-token-a,client-test-token-b";
 
 /// The venv's python with the client and what it imports here.
 fn python() -> Command {
-    client_python("httpx, mypy")
+    client_python("httpx, mypy, av")
 }
 
 /// `mcmot serve` on 127.0.0.1 with a free port, the bundled model and its stored tracker;
