@@ -148,6 +148,7 @@ fn a_batch_of_sessions_equals_each_session_alone() {
             decode: true,
             previous: None,
             gap: 1.0,
+            associate: true,
         })
         .collect();
     let batched = tch::no_grad(|| model.forward_batch(&steps, false)).unwrap();
@@ -173,6 +174,7 @@ fn without_the_decoder_the_dense_maps_and_proposals_are_unchanged() {
         decode: false,
         previous: None,
         gap: 1.0,
+        associate: true,
     };
     let dense_only = tch::no_grad(|| model.forward_batch(&[step], false))
         .unwrap()

@@ -57,6 +57,9 @@ pub struct StepInput<'a> {
     /// before this one; without them the motion head compares the step with itself.
     pub previous: Option<&'a Tensor>,
     pub gap: f64,
+    /// Run the association heads (and the colour lift they read); a tracker that reads
+    /// neither motion nor embeddings skips them.
+    pub associate: bool,
 }
 
 #[derive(Debug)]
@@ -257,6 +260,7 @@ impl Mcmot {
             decode: true,
             previous: None,
             gap: 1.0,
+            associate: true,
         };
         let mut outputs = self.forward_batch(&[step], train)?;
         Ok(outputs.pop().expect("one output per step"))

@@ -189,6 +189,16 @@ impl OnlineTracker {
         Ok(observations.pop().expect("one observation per session"))
     }
 
+    /// Whether the association heads must run: a config that reads their motion or
+    /// embeddings, or a recording (`recording_looks`), whose outputs serve configs that may.
+    /// The session's motion state then advances every step.
+    fn reads_association(&self) -> bool {
+        match &self.association {
+            Association::SortHeatmap(t) => self.record_looks || t.reads_learned(),
+            Association::Queries(_) | Association::Sort(_) => false,
+        }
+    }
+
     /// Whether this association reads the decoder's queries (SORT on the heatmap does not).
     fn reads_decoder(&self) -> bool {
         !matches!(self.association, Association::SortHeatmap(_))
@@ -271,6 +281,7 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
             decode: session.tracker.reads_decoder(),
             previous: previous.as_ref(),
             gap: session.elapsed.steps(),
+            associate: session.tracker.reads_association(),
         })
         .collect();
     let start = std::time::Instant::now();

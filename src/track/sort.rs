@@ -1,18 +1,17 @@
 //! The classical baseline a user would otherwise pick: SORT in BEV. Detections are the object
-//! queries above `det_thresh`, non-maximum suppressed on the ground; each track is a
-//! constant-velocity Kalman filter; association is a Hungarian assignment on ground distance,
-//! gated by the filter's own uncertainty (Mahalanobis) under a cap in metres. As in SORT, a
-//! new track is tentative (not reported, ended by its first miss) until it has been detected
-//! `min_hits` times in a row. As in ByteTrack, the tracks the confident detections leave
-//! unmatched get a second Hungarian pass over the weak ones (above `track_thresh`): a person
-//! the model half-sees keeps the track it has, but never starts one. As in DeepSORT, a
-//! detection that carries a look (its colours, `sort-heatmap`) is also compared with the
-//! track's: the colour distance adds to the cost and may gate the pair out. A track lost
-//! for longer than its prediction can be trusted (a person who walked out of the area, or
-//! stood hidden) may still be re-identified by its look alone, within `reid_patience` steps
-//! and as far as a person walks in that time. A confirmed track may also be reported for a
-//! step or two after a miss, at its prediction (`report_coasting`): the person is still there,
-//! the model missed them.
+//! queries above `det_thresh`, non-maximum suppressed on the ground; each track is a constant-
+//! velocity Kalman filter; association is a Hungarian assignment on ground distance, gated by the
+//! filter's own uncertainty (Mahalanobis) under a cap in metres. As in SORT, a new track is
+//! tentative (not reported, ended by its first miss) until it has been detected `min_hits` times in
+//! a row. As in ByteTrack, the tracks the confident detections leave unmatched get a second
+//! Hungarian pass over the weak ones (above `track_thresh`): a person the model half-sees keeps the
+//! track it has, but never starts one. As in DeepSORT, a detection that carries a look (its
+//! colours, `sort-heatmap`) is also compared with the track's: the colour distance adds to the cost
+//! and may gate the pair out. A track lost for longer than its prediction can be trusted (a person
+//! who walked out of the area, or stood hidden) may still be re-identified by its look alone,
+//! within `reid_patience` steps and as far as a person walks in that time. A confirmed track may
+//! also be reported for a step or two after a miss, at its prediction (`report_coasting`): the
+//! person is still there, the model missed them.
 use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
 use super::{Detection, Elapsed, Track, TrackStatus};
@@ -125,9 +124,12 @@ impl SortTracker {
         }
     }
 
-    /// Whether its config reads the detections' looks.
+    /// Whether its config reads the detections' looks; their motion or embeddings.
     pub fn reads_looks(&self) -> bool {
         self.looks.is_some_and(|looks| looks.is_active())
+    }
+    pub fn reads_learned(&self) -> bool {
+        self.learned.is_some_and(|learned| learned.is_active())
     }
 
     /// Live confirmed tracks; `Active` ones were matched to a detection this step.

@@ -182,8 +182,11 @@ impl Mcmot {
         // encoder and dense head convolve in the compute kind.
         let lifted = grid.lift(features, self.config.bev().view_pooling);
         let (memory, dense) = self.encode_lifted(&lifted, train)?;
-        let colours = self.lift_colours(images, step.cache);
-        let association = self.associate(&memory, colours.as_ref(), step.previous, step.gap);
+        let association = step.associate.then(|| {
+            let colours = self.lift_colours(images, step.cache);
+            self.associate(&memory, colours.as_ref(), step.previous, step.gap)
+        });
+        let association = association.flatten();
         let proposals = top_k_proposals(&dense, &grid.bev, self.config.queries.count);
         if !step.decode {
             return Ok(ModelOutput {
