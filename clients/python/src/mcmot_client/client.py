@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Generator, Mapping, Sequence
+from collections.abc import Generator, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from types import TracebackType
 from typing import Any
 from urllib.parse import quote
@@ -120,6 +121,30 @@ class Client:
         if area is not None:
             body["area"] = area.to_json()
         return SessionInfo.from_json(self._json("POST", "/v1/sessions", json=body))
+
+    @contextmanager
+    def open_session(
+        self,
+        scene: str | None = None,
+        *,
+        cameras: Sequence[InlineCamera] | None = None,
+        area: Area | None = None,
+        left_handed_world: bool = False,
+    ) -> Iterator[SessionInfo]:
+        """`create_session`, closed again when the block ends, also when it stops early or a
+        request fails; a session the server already closed (404) is no error."""
+        session = self.create_session(
+            scene, cameras=cameras, area=area, left_handed_world=left_handed_world
+        )
+        try:
+            yield session
+        finally:
+            try:
+                self.delete_session(session.session_id)
+            except ApiError as error:
+                # The server closes a session itself when its worker fails on it.
+                if error.status != 404:
+                    raise
 
     def list_sessions(self) -> list[SessionInfo]:
         sessions = self._json("GET", "/v1/sessions")["sessions"]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .client import Client
 from .dataset import dataset_session
-from .errors import ApiError, FolderError
+from .errors import FolderError
 from .models import Area, FrameAnswer, InlineCamera, SessionInfo
 
 IMAGE_DIR = "Image_subsets"
@@ -106,15 +106,7 @@ def stream_folder(
     if scene is None and cameras is None:
         own = dataset_session(folder)
         cameras, area, left_handed_world = own.cameras, own.area, own.left_handed_world
-    session = client.create_session(
+    with client.open_session(
         scene, cameras=cameras, area=area, left_handed_world=left_handed_world
-    )
-    try:
+    ) as session:
         yield from stream_session(client, session, folder)
-    finally:
-        try:
-            client.delete_session(session.session_id)
-        except ApiError as error:
-            # The server closes a session itself when its worker fails on it.
-            if error.status != 404:
-                raise

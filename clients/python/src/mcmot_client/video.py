@@ -21,7 +21,7 @@ import av.container
 from av.video.codeccontext import VideoCodecContext
 
 from .client import Client
-from .errors import ApiError, VideoError
+from .errors import VideoError
 from .models import Area, FrameAnswer, InlineCamera, SessionInfo
 from .video_pairing import PairedTimestep, PairingError, TimedFrame, pair_frames
 
@@ -275,17 +275,9 @@ def stream_video(
     also when the caller stops early or a request fails."""
     if (scene is None) == (cameras is None):
         raise VideoError("a session needs a scene name or inline cameras, not both")
-    session = client.create_session(
+    with client.open_session(
         scene, cameras=cameras, area=area, left_handed_world=left_handed_world
-    )
-    try:
+    ) as session:
         yield from stream_video_session(
             client, session, sources, fps=fps, tolerance=tolerance, progress=progress
         )
-    finally:
-        try:
-            client.delete_session(session.session_id)
-        except ApiError as error:
-            # The server closes a session itself when its worker fails on it.
-            if error.status != 404:
-                raise
