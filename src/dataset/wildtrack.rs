@@ -112,18 +112,33 @@ impl Dataset {
             })
     }
 
-    /// Whether camera `camera` has an image file at `frame`: a camera that dropped the frame
-    /// has none, and the frame is tracked from the others.
-    pub fn has_image(&self, frame: u32, camera: usize) -> bool {
-        self.image_path(frame, camera).is_ok()
+    /// The image files at `frame` of those of `cameras` that have one, as (position in
+    /// `cameras`, path): a camera that dropped the frame has none, and the frame is tracked
+    /// from the others. An error when none has one.
+    pub fn present_images(&self, frame: u32, cameras: &[usize]) -> Result<Vec<(usize, PathBuf)>> {
+        let present: Vec<(usize, PathBuf)> = cameras
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &camera)| Some((i, self.image_path(frame, camera).ok()?)))
+            .collect();
+        if present.is_empty() {
+            bail!(
+                "dataset {}: no camera has an image at frame {frame}",
+                self.root.display()
+            );
+        }
+        Ok(present)
     }
 
     pub fn load_image(&self, frame: u32, camera: usize) -> Result<image::RgbImage> {
-        let path = self.image_path(frame, camera)?;
-        let img =
-            image::open(&path).with_context(|| format!("cannot decode {}", path.display()))?;
-        Ok(img.to_rgb8())
+        read_rgb_image(&self.image_path(frame, camera)?)
     }
+}
+
+/// An image file as RGB.
+pub fn read_rgb_image(path: &Path) -> Result<image::RgbImage> {
+    let img = image::open(path).with_context(|| format!("cannot decode {}", path.display()))?;
+    Ok(img.to_rgb8())
 }
 
 fn read_frames(root: &Path, scene: &SceneConfig) -> Result<Vec<FrameAnnotation>> {

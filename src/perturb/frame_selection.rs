@@ -35,28 +35,29 @@ impl FrameSelection {
         }
     }
 
-    /// Whether the frame named `stem` is in the copy (a name that is no frame number is).
-    fn keeps(&self, stem: &std::ffi::OsStr) -> bool {
-        stem.to_str()
-            .and_then(|s| s.parse::<u32>().ok())
-            .is_none_or(|frame| self.kept.contains(&frame))
+    /// Whether the file at `path` is in the copy (a name that is no frame number is).
+    fn keeps(&self, path: &Path) -> bool {
+        frame_number(path).is_none_or(|frame| self.kept.contains(&frame))
     }
 
     /// Whether `job`'s image is written: its frame is kept, and its camera is not absent there.
     pub fn writes(&self, job: &ImageJob, ids: &[String], config: &PerturbConfig) -> bool {
-        let stem = job.path.file_stem().unwrap_or_default();
-        let frame = stem.to_str().and_then(|s| s.parse::<u32>().ok());
         let absent = config.absent_cameras.contains(&ids[job.camera])
-            && frame.is_some_and(|f| self.absent.contains(&f));
-        self.keeps(stem) && !absent
+            && frame_number(&job.path).is_some_and(|f| self.absent.contains(&f));
+        self.keeps(&job.path) && !absent
     }
+}
+
+/// The frame number a file is named by, when its name is one.
+fn frame_number(path: &Path) -> Option<u32> {
+    path.file_stem()?.to_str()?.parse().ok()
 }
 
 /// Copies the annotation files of the frames `frames` keeps.
 pub fn copy_kept_annotations(from: &Path, to: &Path, frames: &FrameSelection) -> Result<()> {
     std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
     for path in sorted_files(from)? {
-        if frames.keeps(path.file_stem().unwrap_or_default()) {
+        if frames.keeps(&path) {
             let name = path.file_name().context("a file without a name")?;
             std::fs::copy(&path, to.join(name))
                 .with_context(|| format!("cannot copy {}", path.display()))?;

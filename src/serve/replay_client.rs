@@ -23,19 +23,11 @@ pub struct CameraImage {
 /// The encoded images of one dataset frame, camera by camera, read from disk; a camera with
 /// no image file at that frame is left out, as the service allows.
 pub fn read_timestep(dataset: &Dataset, frame: u32) -> Result<Vec<CameraImage>> {
-    let present: Vec<usize> = (0..dataset.cameras.len())
-        .filter(|&camera| dataset.has_image(frame, camera))
-        .collect();
-    if present.is_empty() {
-        bail!(
-            "dataset {}: no camera has an image at frame {frame}",
-            dataset.root.display()
-        );
-    }
-    present
+    let all: Vec<usize> = (0..dataset.cameras.len()).collect();
+    dataset
+        .present_images(frame, &all)?
         .into_iter()
-        .map(|camera| {
-            let path = dataset.image_path(frame, camera)?;
+        .map(|(camera, path)| {
             let bytes =
                 std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
             Ok(CameraImage {

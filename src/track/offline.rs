@@ -2,6 +2,7 @@
 use super::online::{Observation, OnlineTracker};
 use super::records::bev_rows;
 use super::{Elapsed, TrackerConfig, TrackerKind};
+use crate::dataset::wildtrack::read_rgb_image;
 use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use crate::model::cylinder_codec::CylinderCodec;
@@ -106,19 +107,11 @@ impl OfflineRun<'_> {
         for frame in frames {
             // A camera without an image at this frame dropped it: as the service does, the
             // frame is tracked from the cameras it has.
-            let present: Vec<usize> = (0..self.cameras.len())
-                .filter(|&i| self.dataset.has_image(frame.frame, self.cameras[i]))
-                .collect();
-            if present.is_empty() {
-                bail!(
-                    "dataset {}: no camera has an image at frame {}",
-                    self.dataset.root.display(),
-                    frame.frame
-                );
-            }
-            let images = present
+            let files = self.dataset.present_images(frame.frame, &self.cameras)?;
+            let present: Vec<usize> = files.iter().map(|(i, _)| *i).collect();
+            let images = files
                 .iter()
-                .map(|&i| self.dataset.load_image(frame.frame, self.cameras[i]))
+                .map(|(_, path)| read_rgb_image(path))
                 .collect::<Result<Vec<_>>>()?;
             let input = to_model_input(&images, width, height)?;
             if present.len() == self.cameras.len() {
