@@ -14,6 +14,14 @@ info:
 
     Every 4xx and 5xx answer has the body `{"error": {"code", "message", "field"}}`. A request
     that is rejected for any reason leaves its session exactly as it was.
+
+    **Replicas.** With a `state_store` (a Redis that all replicas share), any replica answers
+    any session: after every timestep, before its answer, the session's state is written to
+    the store, fenced by its version, and a replica that holds no copy, or a stale one, loads
+    the newest first. A timestep posted again after it was answered (the same timestep and
+    the same images, e.g. a client's retry after the replica that answered it died) gets the
+    stored answer, 200. When the store does not answer within `state_store_timeout_ms`, the
+    request is 503 `store_unavailable` with `Retry-After`, and nothing changed.
   license:
     name: MIT
 servers:
@@ -23,6 +31,15 @@ paths:
     post:
       operationId: createSession
       summary: Open a session for a configured scene or for inline cameras.
+      description: |
+        The client (or a router) may choose the session's id, in the body's `session_id` or
+        the `x-mcmot-session-id` header (which must agree if both are sent): 1 to 64
+        characters of `[A-Za-z0-9_-]`, not `restore` (422 `invalid_session_id` otherwise).
+        Without one, the server makes an unguessable id. Ids are scoped by token: two tokens
+        may use one id, and neither learns of the other's session; within one token, an id
+        that is open is 409 `session_exists`, on every replica sharing a `state_store`.
+      parameters:
+        - $ref: '#/components/parameters/SessionIdHeader'
       requestBody:
         required: true
         content:
@@ -44,13 +61,19 @@ paths:
         '400': { $ref: '#/components/responses/BadRequest' }
         '413': { $ref: '#/components/responses/PayloadTooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '409':
+          description: This token has a session of that id open (`session_exists`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
         '422': { $ref: '#/components/responses/Unprocessable' }
         '429': { $ref: '#/components/responses/TooManySessions' }
         '500': { $ref: '#/components/responses/WorkerFailed' }
         '503': { $ref: '#/components/responses/Unavailable' }
     get:
       operationId: listSessions
-      summary: Every open session.
+      summary: Every open session of the token (with a `state_store`, those this replica holds).
       security:
         - bearerAuth: []
         - {}
@@ -80,9 +103,14 @@ paths:
               schema:
                 $ref: '#/components/schemas/SessionInfo'
         '404': { $ref: '#/components/responses/NotFound' }
+        '503': { $ref: '#/components/responses/Unavailable' }
     delete:
       operationId: deleteSession
       summary: Close a session and drop its state.
+      description: |
+        The saved state goes first (`state_dir` file or `state_store` entry); if it cannot be
+        removed, the session stays open and the answer is 500 `state_not_removed` (or 503
+        `store_unavailable`), so a deleted session never comes back after a restart.
       security:
         - bearerAuth: []
         - {}
@@ -91,6 +119,13 @@ paths:
         '204':
           description: Closed.
         '404': { $ref: '#/components/responses/NotFound' }
+        '500':
+          description: The session's saved state could not be removed (`state_not_removed`); it stays open.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '503': { $ref: '#/components/responses/Unavailable' }
   /v1/sessions/{id}/frames:
     parameters:
       - $ref: '#/components/parameters/SessionId'
@@ -194,6 +229,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/TrackState'
         '404': { $ref: '#/components/responses/NotFound' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /v1/sessions/{id}/events:
     parameters:
       - $ref: '#/components/parameters/SessionId'
@@ -254,11 +290,15 @@ paths:
     post:
       operationId: restoreSession
       summary: Recreate a session from its snapshot, under the same id.
+      parameters:
+        - $ref: '#/components/parameters/SessionIdHeader'
       description: |
         The body is a snapshot from `GET /v1/sessions/{id}/snapshot` (or a `state_dir` file).
         The session goes on from its last timestep exactly as it would have on the server it
         came from: its next timestep gets the same tracks. With auth on, it belongs to the
-        token that restores it. This is how a session moves between replicas.
+        token that restores it. This is how a session moves between servers that share no
+        `state_store`. An `x-mcmot-session-id` header, for a router to hash on, must name the
+        snapshot's session.
       requestBody:
         required: true
         content:
@@ -390,9 +430,17 @@ components:
       name: id
       in: path
       required: true
-      description: The unguessable id `POST /v1/sessions` answered.
+      description: The id `POST /v1/sessions` answered (made by the server, or chosen).
       schema:
         type: string
+    SessionIdHeader:
+      name: x-mcmot-session-id
+      in: header
+      required: false
+      description: The session's id, before it exists, for the client or a router to choose (and hash on).
+      schema:
+        type: string
+        pattern: '^[A-Za-z0-9_-]{1,64}$'
   securitySchemes:
     bearerAuth:
       type: http
@@ -400,7 +448,8 @@ components:
       description: |
         Only when the server has `auth_tokens` (`MCMOT_SERVE_AUTH_TOKENS`): then every `/v1`
         route needs `Authorization: Bearer <token>`, and a session is reachable only with the
-        token that opened it (any other gets 404). The other routes are always open.
+        token that opened it (any other gets 404: ids are scoped by token). The other routes
+        are always open.
   responses:
     Unauthorized:
       description: |
@@ -461,7 +510,7 @@ components:
         application/json:
           schema: { $ref: '#/components/schemas/Error' }
     Unavailable:
-      description: The model queue is full or the decoders are busy (retry after `Retry-After` seconds), the worker is down, or the server is draining.
+      description: The model queue is full or the decoders are busy (retry after `Retry-After` seconds), the worker is down, the server is draining, the `state_store` did not answer in time (`store_unavailable`), or another replica moved the session on meanwhile (`session_moved`; the retry is answered from the newest state). A request answered 503 changed nothing.
       headers:
         Retry-After:
           description: Seconds to wait before retrying; sent when the queue is full.
@@ -484,7 +533,7 @@ components:
             code:
               type: string
               description: Stable and machine-readable, e.g. `timestep_not_increasing`.
-              examples: [session_not_found, queue_full, decoders_busy, image_size_mismatch, area_too_large, too_many_cameras, too_many_pixels, area_not_seen, worker_failed, draining]
+              examples: [session_not_found, queue_full, decoders_busy, image_size_mismatch, area_too_large, too_many_cameras, too_many_pixels, area_not_seen, worker_failed, draining, invalid_session_id, session_exists, store_unavailable, session_moved, state_not_removed]
             message:
               type: string
             field:
@@ -495,6 +544,10 @@ components:
       additionalProperties: false
       description: Either `scene`, or `cameras` with `area`.
       properties:
+        session_id:
+          type: string
+          pattern: '^[A-Za-z0-9_-]{1,64}$'
+          description: The id to open the session under; absent, the server makes one.
         scene:
           type: string
           description: A name from `GET /v1/scenes`.

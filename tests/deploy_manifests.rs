@@ -3,7 +3,7 @@
 //! Envoy's API (envoy-data-plane), hadolint, and the invariants the server relies on. The Python
 //! tools come from scripts/requirements-deploy.txt, which `make test` installs in .venv.
 use mcmot::serve::config::ServeConfig;
-use mcmot::serve::session_registry::new_session_id;
+use mcmot::serve::session_key::new_session_id;
 use serde::Deserialize;
 use serde_yaml::Value;
 use std::io::Write;

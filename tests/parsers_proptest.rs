@@ -355,6 +355,7 @@ fn the_session_json_never_panics_and_inline_cameras_round_trip() {
     let scene = br#"{"scene": "wildtrack"}"#.to_vec();
     let geometry = parse(&scene).expect("the bundled scene opens a session");
     let inline = CreateSession {
+        session_id: None,
         scene: None,
         cameras: Some(
             geometry

@@ -384,3 +384,37 @@ fn a_timestep_whose_state_cannot_be_saved_is_refused_and_changes_nothing() {
     assert_eq!(answers, expected);
     assert_eq!(session_files(&state_dir), [format!("{session}.session")]);
 }
+
+#[test]
+fn a_delete_whose_state_cannot_be_removed_is_refused_and_the_session_stays() {
+    let fixture = Fixture::new();
+    let state_dir = fixture.dir.path().join("state");
+    let server = fixture.serve(&[("state_dir", state_dir.to_str().unwrap())]);
+    let client = client();
+    let session = open_session(&client, &server.url, &inline_session(&fixture.dataset()));
+    post_steps(&client, &server.url, &session, &fixture, 0..1);
+
+    // A directory in the file's place: nothing, not even root, removes it as a file.
+    let file = state_dir.join(format!("{session}.session"));
+    std::fs::remove_file(&file).unwrap();
+    std::fs::create_dir_all(file.join("in-the-way")).unwrap();
+    let url = format!("{}/v1/sessions/{session}", server.url);
+    let response = client.delete(&url).send().unwrap();
+    let status = response.status().as_u16();
+    let body: Value = response.json().unwrap();
+    assert_eq!(
+        (status, error_of(&body).0.as_str()),
+        (500, "state_not_removed")
+    );
+    Spec::load().check_json("DELETE", "/v1/sessions/{id}", status, &body);
+    assert_eq!(get_json(&client, &url).0, 200);
+
+    std::fs::remove_dir_all(&file).unwrap();
+    assert_eq!(client.delete(&url).send().unwrap().status(), 204);
+    server.terminate();
+    server.wait_exit();
+    let server = fixture.serve(&[("state_dir", state_dir.to_str().unwrap())]);
+    let (status, _) = get_json(&client, &format!("{}/v1/sessions/{session}", server.url));
+    assert_eq!(status, 404);
+    assert!(session_files(&state_dir).is_empty());
+}

@@ -10,6 +10,7 @@ use super::handlers::{events, frames, ops, sessions, snapshot};
 use super::metrics::Metrics;
 use super::scenes::SceneCatalog;
 use super::session_registry::Sessions;
+use super::store_sync::StoreSync;
 use super::worker::WorkerStatus;
 use super::{body_deadline, middleware, viewer};
 use axum::extract::{DefaultBodyLimit, FromRef};
@@ -26,6 +27,8 @@ pub struct AppState {
     pub sessions: Arc<Sessions>,
     /// Jobs to the model worker, and their answers.
     pub worker: Arc<Dispatcher>,
+    /// The shared session store, if there is one.
+    pub store_sync: Arc<StoreSync>,
     pub worker_status: Arc<WorkerStatus>,
     /// Permits to decode a request's images (`max_concurrent_decodes`).
     pub decoders: Arc<DecodePool>,
@@ -51,6 +54,7 @@ substates! {
     catalog: Arc<SceneCatalog>,
     sessions: Arc<Sessions>,
     worker: Arc<Dispatcher>,
+    store_sync: Arc<StoreSync>,
     worker_status: Arc<WorkerStatus>,
     decoders: Arc<DecodePool>,
     metrics: Arc<Metrics>,
@@ -82,6 +86,10 @@ pub fn router(state: AppState) -> Router {
         .fallback(unknown_route)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(body_limit))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            middleware::sync_session,
+        ))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             middleware::require_token,

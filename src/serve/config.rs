@@ -71,6 +71,13 @@ pub struct ServeConfig {
     /// Where every session's state is saved after each answered timestep, and restored from
     /// on start (unset: sessions live in memory only). Created if missing.
     pub state_dir: Option<PathBuf>,
+    /// A Redis URL (`redis://host:port/`) where every session's state is saved after each
+    /// answered timestep, shared by all replicas: any of them answers any session, and one
+    /// that is lost loses nothing. Not with `state_dir`.
+    pub state_store: Option<String>,
+    /// A call to `state_store` that has not answered by then fails (503, the request changes
+    /// nothing).
+    pub state_store_timeout_ms: u64,
     /// A request's headers must arrive within this, counted from when its connection is ready
     /// for it (also while a kept-alive connection waits for its next request).
     pub header_read_timeout_s: u64,
@@ -125,6 +132,8 @@ impl Default for ServeConfig {
             max_concurrent_decodes: 2,
             shutdown_timeout_s: 30,
             state_dir: None,
+            state_store: None,
+            state_store_timeout_ms: 2000,
             header_read_timeout_s: 30,
             body_read_timeout_s: 60,
             keep_alive_timeout_s: 15,
@@ -250,6 +259,18 @@ impl ServeConfig {
             .with_context(|| format!("serve config field `{AUTH_TOKENS_KEY}`"))?;
         if self.session_idle_timeout_s == 0 {
             bail!("serve config field `session_idle_timeout_s`: must be at least 1 second");
+        }
+        if self.state_dir.is_some() && self.state_store.is_some() {
+            bail!(
+                "serve config fields `state_dir` and `state_store`: set one (a node's own \
+                 directory, or the store all replicas share), not both"
+            );
+        }
+        if !(1..=60_000).contains(&self.state_store_timeout_ms) {
+            bail!(
+                "serve config field `state_store_timeout_ms`: must be 1 to 60000 ms, got {}",
+                self.state_store_timeout_ms
+            );
         }
         self.tracker(TrackerConfig::default_for(
             self.tracker_kind.unwrap_or_default(),

@@ -30,6 +30,14 @@ impl Dispatcher {
         answer.await.map_err(|_| ApiError::worker_failed())?
     }
 
+    /// As `ask`, past the queue's capacity: for small control jobs that must not wait for the
+    /// load to pass (a delete).
+    pub async fn ask_control<T>(&self, make: impl FnOnce(Reply<T>) -> Job) -> Result<T, ApiError> {
+        let (reply, answer) = oneshot::channel();
+        self.queue.push_control(make(reply));
+        answer.await.map_err(|_| ApiError::worker_failed())?
+    }
+
     /// 503 now when the queue could not take a job, before costly work for one.
     pub fn refuse_if_full(&self) -> Result<(), ApiError> {
         if self.queue.is_full() {
@@ -38,8 +46,8 @@ impl Dispatcher {
         Ok(())
     }
 
-    /// The worker forgets the session, after the jobs queued for it.
-    pub fn close(&self, session_id: String) {
-        self.queue.push_control(Job::Close { session_id });
+    /// The worker lets the session go, after the jobs queued for it (`Job::Close`).
+    pub fn close(&self, key: String) {
+        self.queue.push_control(Job::Close { key });
     }
 }

@@ -1,4 +1,5 @@
 //! The one error shape of every 4xx and 5xx answer: `{"error": {"code", "message", "field"}}`.
+use super::persist::session_store::StoreError;
 use super::wire::TIMESTAMP_FIELD;
 use crate::track::elapsed::ClockError;
 use axum::http::{header, HeaderValue, StatusCode};
@@ -16,6 +17,9 @@ pub struct ApiError {
     pub field: Option<String>,
     pub retry_after_s: Option<u64>,
 }
+
+/// A store that failed is worth a retry soon: most outages are a restart or a failover.
+const STORE_RETRY_AFTER_S: u64 = 1;
 
 /// Put on every error response so the metrics middleware can count rejections by reason.
 #[derive(Debug, Clone, Copy)]
@@ -139,6 +143,45 @@ impl ApiError {
                 "the session's state could not be saved, so the request was not taken: {error:#}"
             ),
         )
+    }
+
+    /// 500: a `DELETE` whose saved state could not be removed leaves the session open, or
+    /// it would come back after a restart.
+    pub fn state_not_removed(error: &anyhow::Error) -> Self {
+        Self::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "state_not_removed",
+            format!("the session's saved state could not be removed, so it stays open: {error:#}"),
+        )
+    }
+
+    /// 503: the session store did not answer (in time); the request changed nothing.
+    pub fn store_unavailable(error: &StoreError) -> Self {
+        Self {
+            retry_after_s: Some(STORE_RETRY_AFTER_S),
+            ..Self::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "store_unavailable",
+                format!("{error}; the request changed nothing, retry it"),
+            )
+            .with_field("state_store")
+        }
+    }
+
+    /// 503: another replica moved the session on meanwhile; the request changed nothing, and
+    /// its retry is answered from the newest state.
+    pub fn session_moved(id: &str) -> Self {
+        Self {
+            retry_after_s: Some(0),
+            ..Self::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "session_moved",
+                format!(
+                    "session `{id}` was moved on by another replica meanwhile; the request \
+                     changed nothing, retry it"
+                ),
+            )
+        }
     }
 
     pub fn payload_too_large(limit: usize) -> Self {

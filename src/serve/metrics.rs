@@ -24,6 +24,8 @@ pub struct Metrics {
     pub timesteps: IntCounter,
     /// Of those, the timesteps that lacked at least one of their session's cameras.
     pub missing_camera_frames: IntCounter,
+    /// Sessions this replica loaded from `state_store` (its copy was missing or stale).
+    pub store_loads: IntCounter,
     /// Always 1, labelled with the version that is running.
     pub build_info: IntGaugeVec,
     pub decode_seconds: Histogram,
@@ -68,6 +70,12 @@ impl Metrics {
             missing_camera_frames: IntCounter::new(
                 "missing_camera_frames_total",
                 "Timesteps answered without an image from at least one of the session's cameras",
+            )
+            .expect("valid counter options"),
+            store_loads: IntCounter::new(
+                "state_store_loads_total",
+                "Sessions loaded from the state store because this replica's copy was missing \
+                 or stale",
             )
             .expect("valid counter options"),
             build_info: IntGaugeVec::new(
@@ -115,6 +123,7 @@ impl Metrics {
             Box::new(self.batch_size.clone()),
             Box::new(self.timesteps.clone()),
             Box::new(self.missing_camera_frames.clone()),
+            Box::new(self.store_loads.clone()),
             Box::new(self.build_info.clone()),
             Box::new(self.decode_seconds.clone()),
             Box::new(self.queue_depth.clone()),

@@ -5,7 +5,8 @@ use super::body::read_limited;
 use super::config::ServeConfig;
 use super::error::{ApiError, RejectionReason};
 use super::metrics::Metrics;
-use super::session_registry::Sessions;
+use super::session_key::{session_key, SessionKey};
+use super::store_sync::StoreSync;
 use axum::extract::{MatchedPath, Request, State};
 use axum::http::{header, HeaderValue};
 use axum::middleware::Next;
@@ -14,12 +15,12 @@ use std::sync::Arc;
 use std::time::Instant;
 use tracing::Instrument;
 
-/// `/v1/...` needs a valid token when auth is on, and a session of another token is
-/// answered as if it did not exist (404, so ids of others' sessions leak nothing). Every
-/// request gets its [`Caller`] as an extension.
+/// `/v1/...` needs a valid token when auth is on. Every request gets its [`Caller`] as an
+/// extension, and one whose path names a session the [`SessionKey`] of that id in the
+/// caller's namespace: another token's session of the same id is never reached, and is not
+/// told apart from no session at all.
 pub async fn require_token(
     State(auth): State<Arc<Authenticator>>,
-    State(sessions): State<Arc<Sessions>>,
     State(config): State<Arc<ServeConfig>>,
     mut request: Request,
     next: Next,
@@ -35,12 +36,26 @@ pub async fn require_token(
         Caller { owner: None }
     };
     if let Some(id) = session_id_in(path) {
-        if !sessions.reachable_by(id, caller.owner.as_deref()) {
-            let answer = ApiError::session_not_found(id).into_response();
-            return refuse(&config, request, answer).await;
-        }
+        let key = SessionKey(session_key(caller.owner.as_deref(), id));
+        request.extensions_mut().insert(key);
     }
     request.extensions_mut().insert(caller);
+    next.run(request).await
+}
+
+/// With a `state_store`, a request about a session is answered from the store's newest state
+/// of it: one this replica does not hold, or holds stale, is loaded first.
+pub async fn sync_session(
+    State(store_sync): State<Arc<StoreSync>>,
+    State(config): State<Arc<ServeConfig>>,
+    request: Request,
+    next: Next,
+) -> Response {
+    if let Some(SessionKey(key)) = request.extensions().get::<SessionKey>() {
+        if let Err(error) = store_sync.ensure_current(key).await {
+            return refuse(&config, request, error.into_response()).await;
+        }
+    }
     next.run(request).await
 }
 
@@ -108,9 +123,10 @@ pub async fn observe(
     response.into_response()
 }
 
+/// The id in a `/v1/sessions/{id}...` path (`restore` is an action, not an id).
 pub fn session_id_in(path: &str) -> Option<&str> {
     path.strip_prefix("/v1/sessions/")?
         .split('/')
         .next()
-        .filter(|id| !id.is_empty())
+        .filter(|id| !id.is_empty() && *id != "restore")
 }

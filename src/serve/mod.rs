@@ -5,11 +5,12 @@
 //! - server, listener: start-up, shutdown, connections;
 //! - app, middleware, body_deadline: the router, its state and its middleware;
 //! - handlers, viewer: one file per resource, each taking only the substate it needs;
-//! - dispatch, decode_pool, body, session_geometry, saved_sessions: what handlers and
-//!   start-up ask of the layers below;
+//! - dispatch, decode_pool, body, session_geometry, saved_sessions, store_sync: what
+//!   handlers, middleware and start-up ask of the layers below;
 //! - worker: the model thread, which knows no HTTP;
-//! - session_registry, queue, persist, decode, scenes, limits, config, auth: sessions'
-//!   public records, the job queue, snapshots, images, settings, tokens;
+//! - session_registry, session_key, queue, persist, decode, scenes, limits, config, auth:
+//!   sessions' public records and keys, the job queue, snapshots and the session store,
+//!   images, settings, tokens;
 //! - wire, error, metrics: the wire types, the error answer, the metrics.
 //!
 //! `replay_client` is the other end: the client `mcmot replay` and `mcmot bench` use.
@@ -34,7 +35,9 @@ pub mod saved_sessions;
 pub mod scenes;
 pub mod server;
 pub mod session_geometry;
+pub mod session_key;
 pub mod session_registry;
+pub mod store_sync;
 pub mod viewer;
 pub mod wire;
 pub mod worker;

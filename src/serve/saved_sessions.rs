@@ -42,12 +42,15 @@ fn restore_file(
 ) -> Result<()> {
     let bytes = std::fs::read(file).context("cannot read it")?;
     let state = snapshot::decode(&bytes, model).map_err(|e| anyhow!("{e}"))?;
-    // Saves go to the id's own file: one named otherwise would be left behind, stale.
-    if dir.file_of(&state.record.id) != file {
+    // Saves go to the key's own file: one named otherwise would be left behind, stale. Before
+    // ids were scoped by token, the file of a session with an owner was named by its id.
+    let own_file = dir.file_of(&state.record.key());
+    let legacy = file == dir.file_of(&state.record.id) && file != own_file;
+    if file != own_file && !legacy {
         bail!(
             "it holds session `{}`, whose file is {}",
             state.record.id,
-            dir.file_of(&state.record.id).display()
+            own_file.display()
         );
     }
     let reservation = sessions.reserve().map_err(api_error)?;
@@ -60,7 +63,12 @@ fn restore_file(
     answer
         .blocking_recv()
         .context("the model worker stopped while restoring it")?
-        .map_err(api_error)
+        .map_err(api_error)?;
+    if legacy {
+        // Restoring saved it under its key: the old name would bring it back once deleted.
+        std::fs::remove_file(file).context("cannot remove it after saving it under its key")?;
+    }
+    Ok(())
 }
 
 fn api_error(error: ApiError) -> anyhow::Error {

@@ -8,12 +8,15 @@ use super::dispatch::Dispatcher;
 use super::handlers::ops::Draining;
 use super::listener::{self, ConnectionLimits};
 use super::metrics::Metrics;
+use super::persist::session_store::SessionStore;
 use super::persist::state_dir::StateDir;
 use super::queue::JobQueue;
 use super::saved_sessions::restore_saved_sessions;
 use super::scenes::SceneCatalog;
+use super::session_key::public_id;
 use super::session_registry::Sessions;
-use super::worker::{self, Batching, Job, WorkerHandle, WorkerSettings};
+use super::store_sync::StoreSync;
+use super::worker::{self, Batching, Durability, Job, WorkerHandle, WorkerSettings};
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::PathBuf;
@@ -36,19 +39,39 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         Arc::clone(&metrics),
     ));
     let queue = Arc::new(JobQueue::new(config.queue_capacity, Arc::clone(&metrics)));
+    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    let store = connect_store(&config, &runtime)?;
+    let durability = match (&store, &config.state_dir) {
+        (Some(store), _) => Durability::Store {
+            store: store.clone(),
+            runtime: runtime.handle().clone(),
+        },
+        (None, Some(dir)) => Durability::Dir(StateDir::open(dir)?),
+        (None, None) => Durability::Memory,
+    };
     let worker = start_worker(
         &config,
         checkpoint,
         torch_threads,
+        durability,
         &queue,
         &sessions,
         &metrics,
     )?;
+    let dispatcher = Arc::new(Dispatcher::new(Arc::clone(&queue), config.retry_after_s));
+    let store_sync = Arc::new(StoreSync::new(
+        store,
+        Arc::clone(&sessions),
+        Arc::clone(&dispatcher),
+        worker.status.model_identity,
+        Arc::clone(&metrics),
+    ));
     let state = AppState {
         config: Arc::new(config.clone()),
         catalog: Arc::new(catalog),
         sessions: Arc::clone(&sessions),
-        worker: Arc::new(Dispatcher::new(Arc::clone(&queue), config.retry_after_s)),
+        worker: dispatcher,
+        store_sync,
         worker_status: Arc::new(worker.status.clone()),
         decoders: Arc::new(DecodePool::new(
             &config,
@@ -59,7 +82,6 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         draining: Draining::default(),
         auth: Arc::new(Authenticator::new(&config.auth_tokens)),
     };
-    let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let served = runtime.block_on(serve(config, state, Arc::clone(&queue)));
     // In-flight requests have their answers; let the worker finish what is queued.
     queue.close();
@@ -68,11 +90,29 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
     served
 }
 
+/// The session store of `state_store`, if one is set, connected.
+fn connect_store(
+    config: &ServeConfig,
+    runtime: &tokio::runtime::Runtime,
+) -> Result<Option<SessionStore>> {
+    let Some(url) = &config.state_store else {
+        return Ok(None);
+    };
+    let store = runtime.block_on(SessionStore::connect(
+        url,
+        Duration::from_millis(config.state_store_timeout_ms),
+        Duration::from_secs(config.session_idle_timeout_s),
+    ))?;
+    tracing::info!("sessions are kept in the shared `state_store`");
+    Ok(Some(store))
+}
+
 /// The model worker, loaded, with the sessions of `state_dir` (if any) reopened on it.
 fn start_worker(
     config: &ServeConfig,
     checkpoint: PathBuf,
     torch_threads: i32,
+    durability: Durability,
     queue: &Arc<JobQueue<Job>>,
     sessions: &Arc<Sessions>,
     metrics: &Arc<Metrics>,
@@ -86,11 +126,10 @@ fn start_worker(
         .resolve(device)
         .context("serve config field `precision`")?;
     let tracker_overrides = config.clone();
-    let state_dir = config
-        .state_dir
-        .as_deref()
-        .map(StateDir::open)
-        .transpose()?;
+    let state_dir = match &durability {
+        Durability::Dir(dir) => Some(dir.clone()),
+        _ => None,
+    };
     let worker = worker::spawn(
         WorkerSettings {
             checkpoint,
@@ -104,7 +143,7 @@ fn start_worker(
                 max_delay: Duration::from_millis(config.max_batch_delay_ms),
             },
             max_bev_cells: config.max_bev_cells,
-            state_dir: state_dir.clone(),
+            durability,
         },
         Arc::clone(queue),
         Arc::clone(sessions),
@@ -172,9 +211,9 @@ async fn expire_idle_sessions(
     let mut ticks = tokio::time::interval(period);
     loop {
         ticks.tick().await;
-        for session_id in sessions.expire_idle(Instant::now()) {
-            tracing::info!(%session_id, "session expired after being idle");
-            queue.push_control(Job::Close { session_id });
+        for key in sessions.expire_idle(Instant::now()) {
+            tracing::info!(session_id = %public_id(&key), "session expired after being idle");
+            queue.push_control(Job::Close { key });
         }
     }
 }

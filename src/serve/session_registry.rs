@@ -1,12 +1,13 @@
 //! The public record of every open session: what the HTTP side validates requests against
 //! and answers reads from. The model state of a session (scene cache, track queries) lives
-//! with the worker; the worker publishes each step's tracks here.
+//! with the worker; the worker publishes each step's tracks here. Sessions are filed by key
+//! (`session_key`), so each token sees only its own ids.
 use super::error::ApiError;
 use super::metrics::Metrics;
-use super::wire::{CameraInfo, SessionInfo, TimestepEvent, TrackState, TrackView};
+use super::session_key::{public_id, session_key};
+use super::wire::{CameraInfo, FrameAnswer, SessionInfo, TimestepEvent, TrackState, TrackView};
 use crate::dataset::Area;
 use crate::geometry::Camera;
-use rand::RngCore;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -19,13 +20,6 @@ const VIEWER_BACKLOG: usize = 4;
 
 /// A session's event stream for viewers, each event its JSON text (serialized once).
 pub type EventSender = broadcast::Sender<Arc<str>>;
-
-/// 128 random bits from the OS-seeded CSPRNG, as hex: unguessable, so the id is the capability.
-pub fn new_session_id() -> String {
-    let mut bytes = [0u8; 16];
-    rand::rng().fill_bytes(&mut bytes);
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
 
 /// Serialized whole into a session snapshot (src/serve/persist), all but the idle clock,
 /// which a restored session starts afresh.
@@ -54,6 +48,10 @@ pub struct SessionRecord {
     /// Its events carry camera frames (asked for at creation, allowed by the server).
     #[serde(default)]
     pub viewer_frames: bool,
+    /// The last timestep's answer, so that a client's retry of it (the same request, after
+    /// the answer was lost with a replica) is answered again rather than refused.
+    #[serde(default)]
+    pub last_answer: Option<StoredAnswer>,
     #[serde(skip, default = "Instant::now")]
     last_activity: Instant,
     /// Dropped with the record, which ends every viewer's stream.
@@ -63,6 +61,13 @@ pub struct SessionRecord {
 
 fn viewer_channel() -> EventSender {
     broadcast::channel(VIEWER_BACKLOG).0
+}
+
+/// A timestep's answer, and the digest of the request it answered (`frames_digest`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StoredAnswer {
+    pub request_digest: String,
+    pub answer: FrameAnswer,
 }
 
 /// What a session keeps of a timestep it answered, beside the tracks.
@@ -92,20 +97,27 @@ impl SessionRecord {
             owner: None,
             area,
             viewer_frames: false,
+            last_answer: None,
             last_activity: Instant::now(),
             events: viewer_channel(),
         }
     }
 
+    /// Where the registry, the worker and persistence file it.
+    pub fn key(&self) -> String {
+        session_key(self.owner.as_deref(), &self.id)
+    }
+
     /// One answered timestep: what `publish` records, and what a snapshot of the step holds.
-    pub fn advance(&mut self, step: &AnsweredStep, tracks: Vec<TrackView>) {
+    pub fn advance(&mut self, step: &AnsweredStep, answer: StoredAnswer) {
         self.last_timestep = Some(step.timestep);
         self.last_timestamp = step.timestamp;
         self.frames_processed += 1;
         if step.missing_cameras {
             self.missing_camera_frames += 1;
         }
-        self.tracks = tracks;
+        self.tracks = answer.answer.tracks.clone();
+        self.last_answer = Some(answer);
         self.last_activity = Instant::now();
     }
 
@@ -144,7 +156,7 @@ impl Reservation {
     pub fn commit(mut self, record: SessionRecord) {
         let mut table = self.sessions.lock();
         table.reserved -= 1;
-        table.records.insert(record.id.clone(), record);
+        table.records.insert(record.key(), record);
         self.sessions
             .metrics
             .active_sessions
@@ -193,41 +205,61 @@ impl Sessions {
     /// Reads a session and counts the read as activity (it postpones idle expiry).
     fn read_active<T>(
         &self,
-        id: &str,
+        key: &str,
         read: impl FnOnce(&SessionRecord) -> T,
     ) -> Result<T, ApiError> {
         let mut table = self.lock();
         let record = table
             .records
-            .get_mut(id)
-            .ok_or_else(|| ApiError::session_not_found(id))?;
+            .get_mut(key)
+            .ok_or_else(|| ApiError::session_not_found(public_id(key)))?;
         record.last_activity = Instant::now();
         Ok(read(record))
     }
 
     /// A copy of the session's record, without counting as activity (snapshots read it).
-    pub fn record(&self, id: &str) -> Option<SessionRecord> {
-        self.lock().records.get(id).cloned()
+    pub fn record(&self, key: &str) -> Option<SessionRecord> {
+        self.lock().records.get(key).cloned()
     }
 
-    /// The last answered timestep of session `id`; `None` before its first, or when it is
+    /// How many timesteps the session has answered: the version of its state that the
+    /// session store fences writes with. `None` when it is not open here.
+    pub fn version(&self, key: &str) -> Option<u64> {
+        self.lock().records.get(key).map(|r| r.frames_processed)
+    }
+
+    /// The last answered timestep of the session; `None` before its first, or when it is
     /// gone. The worker orders a session's timesteps by it.
-    pub fn last_timestep(&self, id: &str) -> Option<i64> {
-        self.lock().records.get(id).and_then(|r| r.last_timestep)
+    pub fn last_timestep(&self, key: &str) -> Option<i64> {
+        self.lock().records.get(key).and_then(|r| r.last_timestep)
     }
 
-    /// The last answered timestamp of session `id`, when its timesteps carry them.
-    pub fn last_timestamp(&self, id: &str) -> Option<f64> {
-        self.lock().records.get(id).and_then(|r| r.last_timestamp)
+    /// The last answered timestamp of the session, when its timesteps carry them.
+    pub fn last_timestamp(&self, key: &str) -> Option<f64> {
+        self.lock().records.get(key).and_then(|r| r.last_timestamp)
+    }
+
+    /// The answer to the session's last timestep, if `timestep` is that one and the request
+    /// is the same (`request_digest`): a retry of a timestep that was answered.
+    pub fn answered_before(
+        &self,
+        key: &str,
+        timestep: i64,
+        request_digest: &str,
+    ) -> Option<FrameAnswer> {
+        let table = self.lock();
+        let last = table.records.get(key)?.last_answer.as_ref()?;
+        (last.answer.timestep == timestep && last.request_digest == request_digest)
+            .then(|| last.answer.clone())
     }
 
     /// The session's cameras, marking it as used now.
-    pub fn touch(&self, id: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
-        self.read_active(id, |record| Arc::clone(&record.cameras))
+    pub fn touch(&self, key: &str) -> Result<Arc<Vec<Camera>>, ApiError> {
+        self.read_active(key, |record| Arc::clone(&record.cameras))
     }
 
-    pub fn info(&self, id: &str) -> Result<SessionInfo, ApiError> {
-        self.read_active(id, |record| self.info_of(record))
+    pub fn info(&self, key: &str) -> Result<SessionInfo, ApiError> {
+        self.read_active(key, |record| self.info_of(record))
     }
 
     fn info_of(&self, record: &SessionRecord) -> SessionInfo {
@@ -247,15 +279,6 @@ impl Sessions {
         }
     }
 
-    /// Whether `owner` may reach session `id`: true when there is no such session, so that
-    /// the handler answers its own 404.
-    pub fn reachable_by(&self, id: &str, owner: Option<&str>) -> bool {
-        self.lock()
-            .records
-            .get(id)
-            .is_none_or(|record| record.owner.as_deref() == owner)
-    }
-
     /// The sessions `owner` opened (every session when auth is off).
     pub fn list(&self, owner: Option<&str>) -> Vec<SessionInfo> {
         let table = self.lock();
@@ -269,8 +292,8 @@ impl Sessions {
         infos
     }
 
-    pub fn tracks(&self, id: &str) -> Result<TrackState, ApiError> {
-        self.read_active(id, |record| TrackState {
+    pub fn tracks(&self, key: &str) -> Result<TrackState, ApiError> {
+        self.read_active(key, |record| TrackState {
             session_id: record.id.clone(),
             timestep: record.last_timestep,
             tracks: record.tracks.clone(),
@@ -278,11 +301,22 @@ impl Sessions {
     }
 
     /// The worker's answer to a step becomes the session's public state (if it still exists).
-    pub fn publish(&self, id: &str, step: &AnsweredStep, tracks: Vec<TrackView>) {
+    pub fn publish(&self, key: &str, step: &AnsweredStep, answer: StoredAnswer) {
         let mut table = self.lock();
-        if let Some(record) = table.records.get_mut(id) {
-            record.advance(step, tracks);
+        if let Some(record) = table.records.get_mut(key) {
+            record.advance(step, answer);
         }
+        self.update_track_gauge(&table);
+    }
+
+    /// A newer state of a session open here (from the session store) replaces the record;
+    /// its viewers stay connected.
+    pub fn replace(&self, mut record: SessionRecord) {
+        let mut table = self.lock();
+        if let Some(old) = table.records.get(&record.key()) {
+            record.events = old.events.clone();
+        }
+        table.records.insert(record.key(), record);
         self.update_track_gauge(&table);
     }
 
@@ -290,7 +324,7 @@ impl Sessions {
     /// together, so no timestep falls between them.
     pub fn watch(
         &self,
-        id: &str,
+        key: &str,
     ) -> Result<(TimestepEvent, broadcast::Receiver<Arc<str>>), ApiError> {
         let mut table = self.lock();
         if table.viewing_ended {
@@ -300,8 +334,8 @@ impl Sessions {
         }
         let record = table
             .records
-            .get_mut(id)
-            .ok_or_else(|| ApiError::session_not_found(id))?;
+            .get_mut(key)
+            .ok_or_else(|| ApiError::session_not_found(public_id(key)))?;
         record.last_activity = Instant::now();
         let now = TimestepEvent {
             session_id: record.id.clone(),
@@ -316,19 +350,19 @@ impl Sessions {
 
     /// Whether the session's next event should carry camera frames: it asked for them and
     /// someone is watching (frames nobody sees are not encoded).
-    pub fn frames_wanted(&self, id: &str) -> bool {
+    pub fn frames_wanted(&self, key: &str) -> bool {
         self.lock()
             .records
-            .get(id)
+            .get(key)
             .is_some_and(|r| r.viewer_frames && r.events.receiver_count() > 0)
     }
 
     /// Sends an answered timestep to the session's viewers, if it has any.
-    pub fn broadcast(&self, event: &TimestepEvent) {
+    pub fn broadcast(&self, key: &str, event: &TimestepEvent) {
         let Some(sender) = self
             .lock()
             .records
-            .get(&event.session_id)
+            .get(key)
             .filter(|r| r.events.receiver_count() > 0)
             .map(|r| r.events.clone())
         else {
@@ -354,25 +388,25 @@ impl Sessions {
         }
     }
 
-    pub fn remove(&self, id: &str) -> bool {
+    pub fn remove(&self, key: &str) -> bool {
         let mut table = self.lock();
-        let removed = table.records.remove(id).is_some();
+        let removed = table.records.remove(key).is_some();
         self.metrics.active_sessions.set(table.records.len() as i64);
         self.update_track_gauge(&table);
         removed
     }
 
-    /// Removes and returns the ids of sessions idle for longer than the timeout.
+    /// Removes and returns the keys of sessions idle for longer than the timeout.
     pub fn expire_idle(&self, now: Instant) -> Vec<String> {
         let mut table = self.lock();
         let expired: Vec<String> = table
             .records
-            .values()
-            .filter(|r| now.saturating_duration_since(r.last_activity) > self.idle_timeout)
-            .map(|r| r.id.clone())
+            .iter()
+            .filter(|(_, r)| now.saturating_duration_since(r.last_activity) > self.idle_timeout)
+            .map(|(key, _)| key.clone())
             .collect();
-        for id in &expired {
-            table.records.remove(id);
+        for key in &expired {
+            table.records.remove(key);
         }
         self.metrics.active_sessions.set(table.records.len() as i64);
         self.update_track_gauge(&table);

@@ -15,6 +15,10 @@ pub const RESERVED_PARTS: [&str; 2] = [TIMESTEP_FIELD, TIMESTAMP_FIELD];
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CreateSession {
+    /// The id the session is to have (`[A-Za-z0-9_-]`, 1 to 64), unique within the caller's
+    /// token; absent: the server makes one. The `x-mcmot-session-id` header may carry it too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub session_id: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scene: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -35,6 +39,7 @@ impl CreateSession {
     /// A session with a dataset's own calibration and area, inline.
     pub fn inline(dataset: &Dataset) -> Self {
         Self {
+            session_id: None,
             scene: None,
             cameras: Some(
                 dataset

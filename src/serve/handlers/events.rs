@@ -3,8 +3,9 @@
 //! between. A viewer more than a few events behind skips to the newest rather than making
 //! the server hold more for it; the stream ends when the session closes or the server drains.
 use crate::serve::error::ApiError;
+use crate::serve::session_key::SessionKey;
 use crate::serve::session_registry::Sessions;
-use axum::extract::{Path, State};
+use axum::extract::{Extension, State};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use futures_util::stream::{self, Stream, StreamExt};
 use std::convert::Infallible;
@@ -18,9 +19,9 @@ const KEEP_ALIVE: Duration = Duration::from_secs(10);
 
 pub async fn events(
     State(sessions): State<Arc<Sessions>>,
-    Path(id): Path<String>,
+    Extension(SessionKey(key)): Extension<SessionKey>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
-    let (now, receiver) = sessions.watch(&id)?;
+    let (now, receiver) = sessions.watch(&key)?;
     let first = serde_json::to_string(&now)
         .map_err(|e| ApiError::internal(format!("cannot serialize the session's state: {e}")))?;
     let events = timesteps(first.into(), receiver)

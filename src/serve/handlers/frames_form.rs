@@ -9,6 +9,7 @@ use axum::body::{Body, Bytes};
 use axum::extract::multipart::{Field, MultipartError};
 use axum::extract::{FromRequest, Multipart, Request};
 use axum::http::request::Parts;
+use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 
 /// One timestep's parts, as read from the form; public for tests/parsers_proptest.rs.
@@ -19,6 +20,29 @@ pub struct Timestep {
 }
 
 impl Timestep {
+    /// What tells a retry of this request from another request for the same timestep: a
+    /// SHA-256 of the timestep, the timestamp and every camera's image, in hex. The form's
+    /// boundary and part order, which a retry may change, are not in it.
+    pub fn digest(&self) -> String {
+        let mut hasher = Sha256::new();
+        hasher.update(self.timestep.to_le_bytes());
+        hasher.update(self.timestamp.map_or(u64::MAX, f64::to_bits).to_le_bytes());
+        let mut names: Vec<&String> = self.images.keys().collect();
+        names.sort();
+        for name in names {
+            let image = &self.images[name];
+            for part in [name.as_bytes(), image] {
+                hasher.update((part.len() as u64).to_le_bytes());
+                hasher.update(part);
+            }
+        }
+        hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+
     /// The images in the order of `cameras`, with the index of each one's camera; the
     /// cameras without a part are left out.
     pub fn images_in_order(&mut self, cameras: &[Camera]) -> Vec<(usize, Bytes)> {

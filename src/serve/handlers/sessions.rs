@@ -6,11 +6,12 @@ use crate::serve::dispatch::Dispatcher;
 use crate::serve::error::ApiError;
 use crate::serve::scenes::SceneCatalog;
 use crate::serve::session_geometry::resolve;
-use crate::serve::session_registry::{new_session_id, SessionRecord, Sessions};
+use crate::serve::session_key::{chosen_session_id, new_session_id, session_key, SessionKey};
+use crate::serve::session_registry::{SessionRecord, Sessions};
 use crate::serve::wire::{CreateSession, SessionInfo, SessionList, TrackState};
 use crate::serve::worker::Job;
 use axum::body::Body;
-use axum::extract::{Extension, Path, State};
+use axum::extract::{Extension, State};
 use axum::http::{HeaderMap, StatusCode};
 use axum::Json;
 use std::sync::Arc;
@@ -26,6 +27,7 @@ pub async fn create(
 ) -> Result<(StatusCode, Json<SessionInfo>), ApiError> {
     let body = read_limited(body, config.max_body_bytes).await?;
     let request = parse_json_body(&headers, &body)?;
+    let id = chosen_session_id(request.session_id.as_deref(), &headers)?;
     let viewer_frames = request.viewer_frames;
     if viewer_frames && !config.viewer_frames {
         return Err(ApiError::invalid(
@@ -35,24 +37,23 @@ pub async fn create(
         ));
     }
     let geometry = resolve(request, &catalog, &config)?;
+    let id = id.unwrap_or_else(new_session_id);
+    let key = session_key(caller.owner.as_deref(), &id);
+    if sessions.version(&key).is_some() {
+        return Err(ApiError::session_exists(&id));
+    }
     let reservation = sessions.reserve()?;
-    let mut record = SessionRecord::new(
-        new_session_id(),
-        geometry.scene,
-        geometry.cameras,
-        geometry.area,
-    );
+    let mut record = SessionRecord::new(id, geometry.scene, geometry.cameras, geometry.area);
     record.viewer_frames = viewer_frames;
     record.owner = caller.owner;
-    let id = record.id.clone();
     worker
         .ask(|reply| Job::Open {
-            record,
+            record: Box::new(record),
             reservation,
             reply,
         })
         .await?;
-    Ok((StatusCode::CREATED, Json(sessions.info(&id)?)))
+    Ok((StatusCode::CREATED, Json(sessions.info(&key)?)))
 }
 
 /// A JSON body, with 415 for another content type, 400 for bad syntax and 422 naming the path
@@ -98,26 +99,32 @@ pub async fn list(
 
 pub async fn info(
     State(sessions): State<Arc<Sessions>>,
-    Path(id): Path<String>,
+    Extension(SessionKey(key)): Extension<SessionKey>,
 ) -> Result<Json<SessionInfo>, ApiError> {
-    Ok(Json(sessions.info(&id)?))
+    Ok(Json(sessions.info(&key)?))
 }
 
 pub async fn tracks(
     State(sessions): State<Arc<Sessions>>,
-    Path(id): Path<String>,
+    Extension(SessionKey(key)): Extension<SessionKey>,
 ) -> Result<Json<TrackState>, ApiError> {
-    Ok(Json(sessions.tracks(&id)?))
+    Ok(Json(sessions.tracks(&key)?))
 }
 
+/// The saved state goes first (behind the session's queued timesteps): if it cannot, the
+/// session stays open and the answer is an error, so a deleted session never comes back.
 pub async fn delete(
     State(sessions): State<Arc<Sessions>>,
     State(worker): State<Arc<Dispatcher>>,
-    Path(id): Path<String>,
+    Extension(SessionKey(key)): Extension<SessionKey>,
 ) -> Result<StatusCode, ApiError> {
-    if !sessions.remove(&id) {
-        return Err(ApiError::session_not_found(&id));
-    }
-    worker.close(id);
+    sessions.touch(&key)?;
+    worker
+        .ask_control(|reply| Job::Delete {
+            key: key.clone(),
+            reply,
+        })
+        .await?;
+    sessions.remove(&key);
     Ok(StatusCode::NO_CONTENT)
 }

@@ -10,11 +10,12 @@ use crate::serve::error::ApiError;
 use crate::serve::limits::SessionLimits;
 use crate::serve::persist::snapshot::{self, MEDIA_TYPE};
 use crate::serve::session_geometry::check_restored_cameras;
+use crate::serve::session_key::{chosen_session_id, SessionKey, SESSION_ID_HEADER};
 use crate::serve::session_registry::{SessionRecord, Sessions};
 use crate::serve::wire::SessionInfo;
 use crate::serve::worker::{Job, WorkerStatus};
 use axum::body::Body;
-use axum::extract::{Extension, Path, State};
+use axum::extract::{Extension, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -23,16 +24,11 @@ use std::sync::Arc;
 pub async fn snapshot(
     State(sessions): State<Arc<Sessions>>,
     State(worker): State<Arc<Dispatcher>>,
-    Path(id): Path<String>,
+    Extension(SessionKey(key)): Extension<SessionKey>,
 ) -> Result<Response, ApiError> {
-    sessions.touch(&id)?;
+    sessions.touch(&key)?;
     // Behind the session's queued timesteps: the snapshot holds every one answered before it.
-    let bytes = worker
-        .ask(|reply| Job::Snapshot {
-            session_id: id,
-            reply,
-        })
-        .await?;
+    let bytes = worker.ask(|reply| Job::Snapshot { key, reply }).await?;
     Ok(([(header::CONTENT_TYPE, MEDIA_TYPE)], bytes).into_response())
 }
 
@@ -52,7 +48,15 @@ pub async fn restore(
     // With auth on, whoever holds the snapshot and restores it owns the session from now on.
     session.record.owner = caller.owner;
     let id = session.record.id.clone();
-    if sessions.record(&id).is_some() {
+    if chosen_session_id(None, &headers)?.is_some_and(|chosen| chosen != id) {
+        return Err(ApiError::invalid(
+            "invalid_session_id",
+            SESSION_ID_HEADER,
+            format!("the snapshot holds session `{id}`, not the one the header names"),
+        ));
+    }
+    let key = session.record.key();
+    if sessions.version(&key).is_some() {
         return Err(ApiError::session_exists(&id));
     }
     let reservation = sessions.reserve()?;
@@ -63,7 +67,7 @@ pub async fn restore(
             reply,
         })
         .await?;
-    Ok((StatusCode::CREATED, Json(sessions.info(&id)?)))
+    Ok((StatusCode::CREATED, Json(sessions.info(&key)?)))
 }
 
 /// A checksum is no signature: a snapshot from a client gets the limits a new session gets.

@@ -1,7 +1,9 @@
 //! Durable sessions (docs/design.md §11): a session's whole state as one versioned,
-//! checksummed snapshot, kept in `state_dir` after every answered timestep, read back on
-//! start (`saved_sessions`), and moved between servers by `GET .../snapshot` and
-//! `POST /v1/sessions/restore`.
+//! checksummed snapshot, kept after every answered timestep in `state_dir` (one node) or in
+//! `state_store` (shared by replicas), read back on start (`saved_sessions`) or when a
+//! replica is asked about a session it does not hold (`store_sync`), and moved between
+//! servers by `GET .../snapshot` and `POST /v1/sessions/restore`.
 pub mod cameras;
+pub mod session_store;
 pub mod snapshot;
 pub mod state_dir;

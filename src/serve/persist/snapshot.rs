@@ -19,10 +19,12 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"MCMOTSES";
 /// Bumped whenever `SessionState` or anything in it changes shape. Version 2 added the
-/// session's last timestamp and its count of timesteps with a missing camera.
-pub const FORMAT_VERSION: u32 = 2;
+/// session's last timestamp and its count of timesteps with a missing camera; version 3 its
+/// last answer.
+pub const FORMAT_VERSION: u32 = 3;
 /// The oldest version this server reads: what later versions added has serde defaults (a
-/// version-1 session has sent no timestamps and missed no camera).
+/// version-1 session has sent no timestamps and missed no camera; before version 3, no last
+/// answer was kept).
 pub const OLDEST_READABLE_VERSION: u32 = 1;
 const HEADER_LEN: usize = 8 + 4 + 32 + 8;
 const CHECKSUM_LEN: usize = 32;

@@ -25,10 +25,10 @@ impl Batching {
         open_sessions: usize,
     ) -> Vec<StepJob> {
         let max_more = self.max_batch.min(open_sessions).saturating_sub(1);
-        let mut in_batch = vec![first.session_id.clone()];
+        let mut in_batch = vec![first.key.clone()];
         let more = queue.pop_batch(max_more, self.max_delay, |job| match job {
-            Job::Step(step) if !in_batch.contains(&step.session_id) => {
-                in_batch.push(step.session_id.clone());
+            Job::Step(step) if !in_batch.contains(&step.key) => {
+                in_batch.push(step.key.clone());
                 true
             }
             _ => false,

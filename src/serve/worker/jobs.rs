@@ -1,8 +1,7 @@
 //! What the worker is asked to do, and where each job's answer goes.
 use crate::serve::error::ApiError;
 use crate::serve::persist::snapshot::SessionState;
-use crate::serve::session_registry::AnsweredStep;
-use crate::serve::session_registry::{Reservation, SessionRecord};
+use crate::serve::session_registry::{AnsweredStep, Reservation, SessionRecord, StoredAnswer};
 use crate::serve::wire::{FrameAnswer, Timings, TrackView};
 use tch::Tensor;
 use tokio::sync::oneshot;
@@ -12,17 +11,24 @@ pub type Reply<T> = oneshot::Sender<Result<T, ApiError>>;
 
 pub enum Job {
     Open {
-        record: SessionRecord,
+        record: Box<SessionRecord>,
         reservation: Reservation,
         reply: Reply<()>,
     },
     Step(StepJob),
+    /// The worker lets the session go (it was idle); its saved state goes only where it is
+    /// this node's own (`Persistence::release`).
     Close {
-        session_id: String,
+        key: String,
+    },
+    /// A client deletes the session: its saved state first, then the session.
+    Delete {
+        key: String,
+        reply: Reply<()>,
     },
     /// The session's state as snapshot bytes (`snapshot::encode`).
     Snapshot {
-        session_id: String,
+        key: String,
         reply: Reply<Vec<u8>>,
     },
     /// Recreates a session from a decoded snapshot, under its own id.
@@ -31,24 +37,36 @@ pub enum Job {
         reservation: Reservation,
         reply: Reply<()>,
     },
+    /// A session's newest state, read from the session store, in place of this worker's copy
+    /// (if it has one, then `reservation` is `None`).
+    Adopt {
+        state: Box<SessionState>,
+        reservation: Option<Reservation>,
+        reply: Reply<()>,
+    },
 }
 
 impl Job {
-    /// The sessions this job is about (a batch's others are in `Worker::in_batch`).
+    /// The keys of the sessions this job is about (a batch's others are in
+    /// `Worker::in_batch`).
     pub fn sessions(&self) -> Vec<String> {
         match self {
-            Job::Open { record, .. } => vec![record.id.clone()],
-            Job::Restore { state, .. } => vec![state.record.id.clone()],
-            Job::Step(StepJob { session_id, .. })
-            | Job::Close { session_id }
-            | Job::Snapshot { session_id, .. } => vec![session_id.clone()],
+            Job::Open { record, .. } => vec![record.key()],
+            Job::Restore { state, .. } | Job::Adopt { state, .. } => vec![state.record.key()],
+            Job::Step(StepJob { key, .. })
+            | Job::Close { key }
+            | Job::Delete { key, .. }
+            | Job::Snapshot { key, .. } => vec![key.clone()],
         }
     }
 }
 
 /// One session's timestep, for the worker to run.
 pub struct StepJob {
-    pub session_id: String,
+    /// The session's key (`session_key`).
+    pub key: String,
+    /// What makes a retry of this request recognizable (`frames_digest`).
+    pub request_digest: String,
     pub timestep: i64,
     pub timestamp: Option<f64>,
     /// The indices of the session's cameras the timestep has images of, increasing.
@@ -63,13 +81,6 @@ pub struct StepJob {
     pub reply: Reply<FrameAnswer>,
 }
 
-/// What the model and the tracker made of one timestep, and how long each took.
-pub struct StepOutcome {
-    pub tracks: Vec<TrackView>,
-    pub model_ms: f64,
-    pub track_ms: f64,
-}
-
 impl StepJob {
     /// What the session keeps of this timestep once answered.
     pub fn answered(&self) -> AnsweredStep {
@@ -80,19 +91,27 @@ impl StepJob {
         }
     }
 
-    /// Sends the client its answer: the outcome, with this job's timestep and decode time.
-    pub fn answer(self, outcome: Result<StepOutcome, ApiError>) {
-        let answer = outcome.map(|outcome| FrameAnswer {
-            timestep: self.timestep,
-            timestamp: self.timestamp,
-            cameras_used: self.cameras_used,
-            tracks: outcome.tracks,
-            timings_ms: Timings {
-                decode: self.decode_ms,
-                model: outcome.model_ms,
-                track: outcome.track_ms,
+    /// The answer to this job, once the model and the tracker gave `tracks`, in the times
+    /// given; kept with the request's digest.
+    pub fn answer_with(
+        &self,
+        tracks: Vec<TrackView>,
+        model_ms: f64,
+        track_ms: f64,
+    ) -> StoredAnswer {
+        StoredAnswer {
+            request_digest: self.request_digest.clone(),
+            answer: FrameAnswer {
+                timestep: self.timestep,
+                timestamp: self.timestamp,
+                cameras_used: self.cameras_used.clone(),
+                tracks,
+                timings_ms: Timings {
+                    decode: self.decode_ms,
+                    model: model_ms,
+                    track: track_ms,
+                },
             },
-        });
-        let _ = self.reply.send(answer);
+        }
     }
 }

@@ -140,7 +140,7 @@ impl ModelSessions {
         let partial: Vec<Option<SceneCache>> = jobs
             .iter()
             .map(|(job, _)| {
-                let session = &self.sessions[&job.session_id];
+                let session = &self.sessions[&job.key];
                 job.missing_cameras
                     .then(|| session.cache.select_cameras(&job.cameras))
                     .transpose()
@@ -151,7 +151,7 @@ impl ModelSessions {
             .iter()
             .zip(&partial)
             .map(|((job, elapsed), partial)| {
-                let session = &self.sessions[&job.session_id];
+                let session = &self.sessions[&job.key];
                 SessionStep {
                     tracker: &session.tracker,
                     images: &job.images,

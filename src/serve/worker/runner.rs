@@ -1,14 +1,15 @@
 //! The worker's loop: each job in queue order, timesteps batched, a panicking job contained.
 use super::batching::Batching;
-use super::jobs::{Job, Reply, StepJob, StepOutcome};
+use super::jobs::{Job, Reply, StepJob};
 use super::model_sessions::ModelSessions;
 use super::persistence::Persistence;
 use crate::serve::error::ApiError;
 use crate::serve::metrics::Metrics;
 use crate::serve::persist::snapshot::SessionState;
 use crate::serve::queue::JobQueue;
-use crate::serve::session_registry::{AnsweredStep, Reservation, SessionRecord, Sessions};
-use crate::serve::wire::TrackView;
+use crate::serve::session_key::public_id;
+use crate::serve::session_registry::{Reservation, SessionRecord, Sessions, StoredAnswer};
+use crate::serve::wire::FrameAnswer;
 use crate::track::online::Observation;
 use crate::track::Elapsed;
 use std::sync::Arc;
@@ -68,9 +69,9 @@ impl Worker {
                     .rejected_requests
                     .with_label_values(&["worker_failed"])
                     .inc();
-                for id in &sessions {
-                    self.close(id);
-                    self.registry.remove(id);
+                for key in &sessions {
+                    self.close(key);
+                    self.registry.remove(key);
                 }
             }
         }
@@ -83,20 +84,30 @@ impl Worker {
                 record,
                 reservation,
                 reply,
-            } => self.answer_unless_gone(reply, |worker| worker.open(record, reservation)),
+            } => self.answer_unless_gone(reply, |worker| worker.open(*record, reservation)),
             Job::Step(first) => {
                 let batch = self.batching.gather(first, queue, self.models.len());
                 self.run_batch(batch);
             }
-            Job::Close { session_id } => self.close(&session_id),
-            Job::Snapshot { session_id, reply } => {
-                let _ = reply.send(self.snapshot(&session_id));
+            Job::Close { key } => self.close(&key),
+            Job::Delete { key, reply } => {
+                let _ = reply.send(self.delete(&key));
+            }
+            Job::Snapshot { key, reply } => {
+                let _ = reply.send(self.snapshot(&key));
             }
             Job::Restore {
                 state,
                 reservation,
                 reply,
             } => self.answer_unless_gone(reply, |worker| worker.restore(*state, reservation)),
+            Job::Adopt {
+                state,
+                reservation,
+                reply,
+            } => {
+                let _ = reply.send(self.adopt(*state, reservation));
+            }
         }
     }
 
@@ -123,9 +134,13 @@ impl Worker {
     }
 
     fn open(&mut self, record: SessionRecord, reservation: Reservation) -> Result<(), ApiError> {
+        let key = record.key();
+        if self.models.contains(&key) {
+            return Err(ApiError::session_exists(&record.id));
+        }
         let session = self.models.open(&record.cameras, record.area)?;
-        self.persistence.save(&session, record.clone())?;
-        self.models.insert(record.id.clone(), session);
+        self.persistence.create(&session, record.clone())?;
+        self.models.insert(key, session);
         tracing::info!(session_id = %record.id, cameras = record.cameras.len(), "session opened");
         reservation.commit(record);
         Ok(())
@@ -138,34 +153,63 @@ impl Worker {
             tracker,
             motion,
         } = state;
-        let id = record.id.clone();
-        if self.models.contains(&id) || self.registry.record(&id).is_some() {
-            return Err(ApiError::session_exists(&id));
+        let key = record.key();
+        if self.models.contains(&key) || self.registry.record(&key).is_some() {
+            return Err(ApiError::session_exists(&record.id));
         }
         let session = self.models.resume(&record, tracker, motion)?;
         // A session restored over HTTP must survive a restart from here on too.
-        self.persistence.save(&session, record.clone())?;
-        self.models.insert(id.clone(), session);
-        tracing::info!(session_id = %id, last_timestep = ?record.last_timestep, "session restored");
+        self.persistence.create(&session, record.clone())?;
+        self.models.insert(key, session);
+        tracing::info!(session_id = %record.id, last_timestep = ?record.last_timestep, "session restored");
         reservation.commit(record);
         Ok(())
     }
 
-    /// Forgets the session, and its saved state with it.
-    fn close(&mut self, id: &str) {
-        self.models.remove(id);
-        self.persistence.forget(id);
+    /// The session store's newest state of a session, in place of this worker's copy (if
+    /// any): nothing is written, the store has it already.
+    fn adopt(
+        &mut self,
+        state: SessionState,
+        reservation: Option<Reservation>,
+    ) -> Result<(), ApiError> {
+        let SessionState {
+            record,
+            tracker,
+            motion,
+        } = state;
+        let key = record.key();
+        let session = self.models.resume(&record, tracker, motion)?;
+        self.models.insert(key, session);
+        tracing::info!(session_id = %record.id, last_timestep = ?record.last_timestep, "session loaded from the store");
+        match reservation {
+            Some(reservation) => reservation.commit(record),
+            None => self.registry.replace(record),
+        }
+        Ok(())
     }
 
-    fn snapshot(&self, id: &str) -> Result<Vec<u8>, ApiError> {
-        let session = self
-            .models
-            .get(id)
-            .ok_or_else(|| ApiError::session_not_found(id))?;
-        let record = self
-            .registry
-            .record(id)
-            .ok_or_else(|| ApiError::session_not_found(id))?;
+    /// Lets the session go here (`Persistence::release`).
+    fn close(&mut self, key: &str) {
+        self.models.remove(key);
+        self.persistence.release(key);
+    }
+
+    /// Deletes the session's saved state, then the session; if the state stays, so does the
+    /// session.
+    fn delete(&mut self, key: &str) -> Result<(), ApiError> {
+        if !self.models.contains(key) {
+            return Err(ApiError::session_not_found(public_id(key)));
+        }
+        self.persistence.forget(key)?;
+        self.models.remove(key);
+        Ok(())
+    }
+
+    fn snapshot(&self, key: &str) -> Result<Vec<u8>, ApiError> {
+        let not_found = || ApiError::session_not_found(public_id(key));
+        let session = self.models.get(key).ok_or_else(not_found)?;
+        let record = self.registry.record(key).ok_or_else(not_found)?;
         Ok(self.persistence.snapshot(session, record))
     }
 
@@ -187,12 +231,12 @@ impl Worker {
         if runnable.is_empty() {
             return;
         }
-        self.in_batch = runnable.iter().map(|(j, _)| j.session_id.clone()).collect();
+        self.in_batch = runnable.iter().map(|(j, _)| j.key.clone()).collect();
         self.metrics.batch_size.observe(runnable.len() as f64);
         match self.step_batch(&runnable) {
             Ok(outcomes) => {
                 for ((job, _), outcome) in runnable.into_iter().zip(outcomes) {
-                    job.answer(outcome);
+                    let _ = job.reply.send(outcome);
                 }
             }
             Err(err) => {
@@ -208,9 +252,9 @@ impl Worker {
     /// so do its timestamps once it sends them, counted from the last the registry published.
     /// The interval since that one, for the tracker.
     fn check_step(&self, job: &StepJob) -> Result<Elapsed, ApiError> {
-        let id = &job.session_id;
+        let id = &job.key;
         if !self.models.contains(id) {
-            return Err(ApiError::session_not_found(id));
+            return Err(ApiError::session_not_found(public_id(id)));
         }
         if let Some(last) = self.registry.last_timestep(id) {
             if job.timestep <= last {
@@ -228,7 +272,7 @@ impl Worker {
     fn step_batch(
         &mut self,
         jobs: &[(StepJob, Elapsed)],
-    ) -> Result<Vec<Result<StepOutcome, ApiError>>, ApiError> {
+    ) -> Result<Vec<Result<FrameAnswer, ApiError>>, ApiError> {
         let start = Instant::now();
         let observations = self.models.observe(jobs)?;
         let model_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -245,13 +289,13 @@ impl Worker {
         job: &StepJob,
         observation: &Observation,
         model_ms: f64,
-    ) -> Result<StepOutcome, ApiError> {
+    ) -> Result<FrameAnswer, ApiError> {
         let track_start = Instant::now();
-        let id = &job.session_id;
+        let key = &job.key;
         let session = self
             .models
-            .get_mut(id)
-            .expect("checked sessions stay open within a batch");
+            .get_mut(key)
+            .ok_or_else(|| ApiError::session_not_found(public_id(key)))?;
         // What a timestep whose state cannot be saved reverts to.
         let before = self
             .persistence
@@ -261,52 +305,43 @@ impl Worker {
             .tracker
             .apply(observation)
             .map_err(|e| ApiError::internal(format!("tracker update failed: {e:#}")))?;
-        let tracks = session.tracks();
-        let step = job.answered();
-        if let Err(err) = self.save_step(id, &step, &tracks) {
-            if let Some(tracker) = before {
-                self.models
-                    .get_mut(id)
-                    .expect("checked sessions stay open within a batch")
-                    .tracker = tracker;
+        let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
+        let answer = job.answer_with(session.tracks(), model_ms, track_ms);
+        if let Err(err) = self.save_step(job, &answer) {
+            if let (Some(tracker), Some(session)) = (before, self.models.get_mut(key)) {
+                session.tracker = tracker;
+            }
+            if err.code == "session_moved" {
+                // This copy is stale: the next request loads the newest state.
+                self.models.remove(key);
+                self.registry.remove(key);
             }
             return Err(err);
         }
-        let track_ms = track_start.elapsed().as_secs_f64() * 1e3;
         self.metrics
             .model_step_seconds
             .observe((model_ms + track_ms) / 1e3);
-        self.registry.publish(id, &step, tracks.clone());
+        self.registry.publish(key, &job.answered(), answer.clone());
         self.metrics.timesteps.inc();
-        if step.missing_cameras {
+        if job.missing_cameras {
             self.metrics.missing_camera_frames.inc();
         }
-        Ok(StepOutcome {
-            tracks,
-            model_ms,
-            track_ms,
-        })
+        Ok(answer.answer)
     }
 
-    /// Saves a session after its timestep `step` gave `tracks` (not yet published).
+    /// Saves a session after its timestep `job` gave `answer` (not yet published).
     /// A session deleted meanwhile is not saved: its Close job is queued.
-    fn save_step(
-        &self,
-        id: &str,
-        step: &AnsweredStep,
-        tracks: &[TrackView],
-    ) -> Result<(), ApiError> {
+    fn save_step(&self, job: &StepJob, answer: &StoredAnswer) -> Result<(), ApiError> {
         if !self.persistence.is_durable() {
             return Ok(());
         }
-        let Some(mut record) = self.registry.record(id) else {
+        let Some(mut record) = self.registry.record(&job.key) else {
             return Ok(());
         };
-        record.advance(step, tracks.to_vec());
-        let session = self
-            .models
-            .get(id)
-            .expect("checked sessions stay open within a batch");
-        self.persistence.save(session, record)
+        let Some(session) = self.models.get(&job.key) else {
+            return Ok(());
+        };
+        record.advance(&job.answered(), answer.clone());
+        self.persistence.commit(session, record)
     }
 }

@@ -3,12 +3,11 @@
 use super::batching::Batching;
 use super::jobs::Job;
 use super::model_sessions::ModelSessions;
-use super::persistence::Persistence;
+use super::persistence::{Durability, Persistence};
 use super::runner::Worker;
 use crate::model::checkpoint;
 use crate::serve::metrics::Metrics;
 use crate::serve::persist::snapshot::ModelIdentity;
-use crate::serve::persist::state_dir::StateDir;
 use crate::serve::queue::JobQueue;
 use crate::serve::session_registry::Sessions;
 use crate::track::stored_config::read_tracker_config;
@@ -33,8 +32,9 @@ pub struct WorkerSettings {
     pub batching: Batching,
     /// A session's BEV grid may have at most this many cells (`max_bev_cells`).
     pub max_bev_cells: i64,
-    /// Where each session's state is saved after every answered timestep (`state_dir`).
-    pub state_dir: Option<StateDir>,
+    /// Where each session's state is saved after every answered timestep (`state_dir`,
+    /// `state_store`).
+    pub durability: Durability,
 }
 
 /// What the HTTP side knows about the worker.
@@ -152,7 +152,7 @@ fn load(
     );
     Ok(Worker::new(
         ModelSessions::new(model, tracker_config, settings.max_bev_cells),
-        Persistence::new(settings.state_dir, model_identity),
+        Persistence::new(settings.durability, model_identity),
         settings.batching,
         registry,
         metrics,

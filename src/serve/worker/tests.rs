@@ -2,7 +2,7 @@
 use super::batching::Batching;
 use super::jobs::{Job, StepJob};
 use super::model_sessions::ModelSessions;
-use super::persistence::Persistence;
+use super::persistence::{Durability, Persistence};
 use super::runner::Worker;
 use crate::dataset::SceneConfig;
 use crate::geometry::Camera;
@@ -38,7 +38,7 @@ fn tiny_worker(
             TrackerConfig::default_for(TrackerKind::Queries),
             40_000,
         ),
-        Persistence::new(None, ModelIdentity([0; 32])),
+        Persistence::new(Durability::Memory, ModelIdentity([0; 32])),
         batching,
         registry,
         metrics,
@@ -51,7 +51,8 @@ fn step(
 ) -> (Job, oneshot::Receiver<Result<FrameAnswer, ApiError>>) {
     let (reply, answer) = oneshot::channel();
     let job = Job::Step(StepJob {
-        session_id: session_id.to_owned(),
+        key: session_id.to_owned(),
+        request_digest: String::new(),
         timestep,
         timestamp: None,
         cameras: vec![0, 1],
@@ -80,7 +81,7 @@ fn open(
         .collect();
     let (reply, opened) = oneshot::channel();
     queue.push_control(Job::Open {
-        record: SessionRecord::new(id.into(), None, cameras, scene.area),
+        record: Box::new(SessionRecord::new(id.into(), None, cameras, scene.area)),
         reservation: registry.reserve().unwrap(),
         reply,
     });
