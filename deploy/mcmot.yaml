@@ -1,6 +1,7 @@
-# `mcmot serve` on Kubernetes: the server replicas and the headless Service the router
-# (router.yaml) finds them through. Apply both: kubectl -n NAMESPACE apply -f deploy/
-# See deploy/README.md for how sessions are pinned, probes and shutdown.
+# `mcmot serve` on Kubernetes: 3 server replicas sharing the session store (redis.yaml) and
+# the headless Service the router (router.yaml) finds them through. Apply all three:
+# kubectl -n NAMESPACE apply -f deploy/
+# See deploy/README.md for how sessions are shared and pinned, probes and shutdown.
 apiVersion: v1
 kind: Service
 metadata:
@@ -15,7 +16,8 @@ metadata:
     app.kubernetes.io/component: server
 spec:
   # Headless: DNS answers one address per ready pod, so the router hashes sessions over pods.
-  # A ClusterIP would let kube-proxy choose a pod per connection and undo the pinning.
+  # A ClusterIP would let kube-proxy choose a pod per connection: still correct with the
+  # shared store, but every timestep would read its session from Redis.
   clusterIP: None
   selector:
     app.kubernetes.io/name: mcmot
@@ -33,9 +35,9 @@ metadata:
     app.kubernetes.io/name: mcmot
     app.kubernetes.io/component: server
 spec:
-  # Sessions live in one replica's memory and are created before their id is known to the
-  # router, so more replicas need the server change described in README.md ("Scaling").
-  replicas: 1
+  # Any replica answers any session (the shared store); the PodDisruptionBudget below lets
+  # one of the three go at a time.
+  replicas: 3
   strategy:
     type: RollingUpdate
     rollingUpdate:
@@ -95,9 +97,13 @@ spec:
             # In-flight requests get this long after SIGTERM; the grace period covers it.
             - name: MCMOT_SERVE_SHUTDOWN_TIMEOUT_S
               value: "30"
-            # Every session saved after each timestep, restored when the container restarts.
-            - name: MCMOT_SERVE_STATE_DIR
-              value: /var/lib/mcmot
+            # The shared session store (redis.yaml): every timestep's state is written there
+            # before its answer, and a replica loads a session it does not hold from it.
+            - name: MCMOT_SERVE_STATE_STORE
+              value: redis://mcmot-redis:6379/
+            # A store slower than this answers 503 store_unavailable (with Retry-After).
+            - name: MCMOT_SERVE_STATE_STORE_TIMEOUT_MS
+              value: "2000"
             # API tokens (comma-separated) from the Secret `mcmot-auth`, when it exists: then
             # every /v1 route needs `Authorization: Bearer <token>`.
             - name: MCMOT_SERVE_AUTH_TOKENS
@@ -153,19 +159,13 @@ spec:
           volumeMounts:
             - name: tmp
               mountPath: /tmp
-            # state_dir: one snapshot file per session.
-            - name: state
-              mountPath: /var/lib/mcmot
       volumes:
         - name: tmp
           emptyDir:
             sizeLimit: 256Mi
-        - name: state
-          emptyDir:
-            sizeLimit: 1Gi
 ---
-# Voluntary disruptions (node drains) take at most one replica at a time; with one replica
-# a drain still proceeds, and its sessions are lost as with any restart (README.md).
+# Voluntary disruptions (node drains) take at most one of the 3 replicas at a time; its
+# sessions go on from the store on the other two.
 apiVersion: policy/v1
 kind: PodDisruptionBudget
 metadata:

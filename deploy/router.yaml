@@ -1,6 +1,6 @@
-# The router: Envoy in front of the mcmot replicas, pinning every session to one replica by
-# consistent hashing (ring hash) on the session id in the path /v1/sessions/{id}/... Clients
-# talk to the Service `mcmot-router`. See deploy/README.md ("Sessions and replicas").
+# The router: HAProxy in front of the mcmot replicas, hashing every session's requests on its
+# id (consistent hashing) over the pods of the headless Service `mcmot`. Clients talk to the
+# Service `mcmot-router`. See deploy/README.md ("Sessions and replicas").
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -9,121 +9,98 @@ metadata:
     app.kubernetes.io/name: mcmot
     app.kubernetes.io/component: router
 data:
-  envoy.yaml: |
-    # Admin on loopback only: it can stop Envoy, so nothing outside the pod reaches it.
-    admin:
-      address:
-        socket_address: { address: 127.0.0.1, port_value: 9901 }
-    static_resources:
-      listeners:
-        - name: http
-          address:
-            socket_address: { address: 0.0.0.0, port_value: 8080 }
-          filter_chains:
-            - filters:
-                - name: envoy.filters.network.http_connection_manager
-                  typed_config:
-                    "@type": type.googleapis.com/envoy.extensions.filters.network.http_connection_manager.v3.HttpConnectionManager
-                    stat_prefix: mcmot
-                    # Uploads of up to max_body_bytes (64 MiB) of frames stream through.
-                    stream_idle_timeout: 300s
-                    route_config:
-                      name: mcmot
-                      virtual_hosts:
-                        - name: mcmot
-                          domains: ["*"]
-                          routes:
-                            # Restore (README.md): the id is in the body, which the
-                            # router does not read, so the client names it in a header. Not
-                            # hashing the path here keeps "restore" from being taken for an id.
-                            - name: session-restore
-                              match: { path: /v1/sessions/restore }
-                              route:
-                                cluster: mcmot
-                                timeout: 60s
-                                hash_policy:
-                                  - header: { header_name: x-mcmot-session-id }
-                            # Everything about one session: hash only its id, so /frames,
-                            # /tracks and the session itself reach the same replica.
-                            - name: session
-                              match:
-                                safe_regex: { regex: "/v1/sessions/[^/]+(/.*)?" }
-                              route:
-                                cluster: mcmot
-                                # A model step may wait behind others in the server's queue.
-                                timeout: 60s
-                                hash_policy:
-                                  - header:
-                                      header_name: ":path"
-                                      regex_rewrite:
-                                        pattern: { regex: "^/v1/sessions/([^/?]+).*$" }
-                                        substitution: "\\1"
-                            # Creating a session, the list, scenes, health, metrics, the
-                            # contract: no hash, so any ready replica.
-                            - name: other
-                              match: { prefix: / }
-                              route:
-                                cluster: mcmot
-                                timeout: 60s
-                    http_filters:
-                      # The router's own probe; it answers 503 while Envoy drains.
-                      - name: envoy.filters.http.health_check
-                        typed_config:
-                          "@type": type.googleapis.com/envoy.extensions.filters.http.health_check.v3.HealthCheck
-                          pass_through_mode: false
-                          headers:
-                            - name: ":path"
-                              string_match: { exact: /router/healthz }
-                      - name: envoy.filters.http.router
-                        typed_config:
-                          "@type": type.googleapis.com/envoy.extensions.filters.http.router.v3.Router
-      clusters:
-        - name: mcmot
-          # One host per address the headless Service `mcmot` answers (one per ready pod);
-          # the short name resolves through the pod's DNS search path, in any namespace.
-          type: STRICT_DNS
-          dns_lookup_family: V4_PREFERRED
-          dns_refresh_rate: 5s
-          connect_timeout: 2s
-          # Consistent hashing: adding or losing a replica moves only that replica's share
-          # of sessions. Every router replica sees the same hosts and so builds the same ring.
-          lb_policy: RING_HASH
-          ring_hash_lb_config:
-            minimum_ring_size: 1024
-          common_lb_config:
-            # Never send a session to a replica that fails /readyz, however few are left.
-            healthy_panic_threshold: { value: 0 }
-          health_checks:
-            - timeout: 2s
-              interval: 5s
-              unhealthy_threshold: 2
-              healthy_threshold: 1
-              http_health_check:
-                path: /readyz
-          load_assignment:
-            cluster_name: mcmot
-            endpoints:
-              - lb_endpoints:
-                  - endpoint:
-                      address:
-                        socket_address: { address: mcmot, port_value: 8080 }
----
-apiVersion: v1
-kind: Service
-metadata:
-  # Not `mcmot-serve-*`: see the Service in mcmot.yaml (service links).
-  name: mcmot-router
-  labels:
-    app.kubernetes.io/name: mcmot
-    app.kubernetes.io/component: router
-spec:
-  selector:
-    app.kubernetes.io/name: mcmot
-    app.kubernetes.io/component: router
-  ports:
-    - name: http
-      port: 80
-      targetPort: http
+  # deploy/haproxy.cfg verbatim (tests/deploy_manifests.rs keeps them equal; scripts/cluster.sh
+  # runs the same file locally).
+  haproxy.cfg: |
+    # The router in front of the mcmot replicas: HAProxy, hashing every request about a session
+    # on that session's id (consistent hashing), so a session keeps landing on the replica that
+    # already holds it in memory. With the shared session store (Redis) any replica can answer any
+    # session; the hashing only spares the store reads of a session moving between replicas.
+    #
+    # One file for both uses (deploy/README.md):
+    # - Kubernetes (deploy/router.yaml mounts this file from a ConfigMap): MCMOT_REPLICAS_DNS names
+    #   the headless Service, whose pods fill the server-template's slots through DNS.
+    # - scripts/cluster.sh: MCMOT_REPLICAS_DNS unset; it appends one `server` line per local
+    #   replica, which belong to the backend below since it is this file's last section.
+    # Variables: MCMOT_PROXY_LISTEN (bind address, e.g. :8080), MCMOT_REPLICAS_DNS (host:port),
+    # MCMOT_PROXY_ADMIN (optional: the runtime API's address, for cluster.sh's drains).
+
+    global
+        log stderr format raw local0 notice
+        maxconn 2048
+        # Room for a session's JSON (an inline calibration) when POST /v1/sessions is read for
+        # the id it names.
+        tune.bufsize 65536
+    .if defined(MCMOT_PROXY_ADMIN)
+        stats socket "${MCMOT_PROXY_ADMIN}" level admin
+    .endif
+
+    defaults
+        mode http
+        log global
+        option httplog
+        timeout connect 2s
+        # A model step may wait behind others in a replica's queue.
+        timeout server 60s
+        timeout client 120s
+        timeout http-request 60s
+        timeout queue 10s
+        timeout check 2s
+        # A connection refused or reset before the request went out is tried again on another
+        # replica; nothing else is (a POST that reached a replica may have been applied).
+        retries 2
+        retry-on conn-failure
+        option redispatch 1
+        # One request per server connection: a replica that closes its idle connections while
+        # it drains (SIGTERM) never has a request sent on one of them.
+        option http-server-close
+        # The proxy's own errors in the service's error shape, with a Retry-After on the ones a
+        # client should retry.
+        http-error status 502 content-type application/json hdr retry-after 1 string "{\"error\":{\"code\":\"bad_gateway\",\"message\":\"the replica's answer was lost; retry the request\",\"field\":null}}"
+        http-error status 503 content-type application/json hdr retry-after 1 string "{\"error\":{\"code\":\"no_replica\",\"message\":\"no mcmot replica is available; retry the request\",\"field\":null}}"
+        http-error status 504 content-type application/json string "{\"error\":{\"code\":\"gateway_timeout\",\"message\":\"the replica did not answer in time\",\"field\":null}}"
+
+    frontend mcmot
+        bind "${MCMOT_PROXY_LISTEN}"
+        # The proxy's own liveness, answered without a replica.
+        monitor-uri /proxy/healthz
+        acl create path /v1/sessions
+        acl restore path /v1/sessions/restore
+        acl one_session path_beg /v1/sessions/
+        acl named var(txn.session_id) -m found
+        acl has_header req.hdr(x-mcmot-session-id) -m found
+        # /v1/sessions/{id} and everything under it: the id, whatever follows.
+        http-request set-var(txn.session_id) path,field(4,/) if one_session !restore
+        # Creation may name its id in the JSON body.
+        http-request wait-for-body time 2s if METH_POST create
+        http-request set-var(txn.session_id) req.body,json_query('$.session_id') if METH_POST create
+        # Creation and restore: the header (a restore's id is in its binary body).
+        http-request set-var(txn.session_id) req.hdr(x-mcmot-session-id) if !named has_header
+        # A creation naming no id gets one here, so the replica it is hashed to now is the one
+        # its later requests are hashed to (the server takes the header as a client-chosen id).
+        http-request set-header x-mcmot-session-id %[uuid()] if METH_POST create !named
+        http-request set-var(txn.session_id) req.hdr(x-mcmot-session-id) if METH_POST create !named
+        default_backend mcmot
+
+    resolvers k8s
+        parse-resolv-conf
+        hold valid 5s
+        hold obsolete 5s
+
+    # Last on purpose: scripts/cluster.sh appends its `server` lines here.
+    backend mcmot
+        # No id (the list, scenes, health, metrics): round robin.
+        balance hash var(txn.session_id)
+        hash-type consistent
+        option httpchk
+        http-check send meth GET uri /readyz
+        http-check expect status 200
+        # Health every 500 ms: a replica that fails twice (or refuses a connection) leaves the
+        # ring; one good check brings it back.
+        default-server check inter 500ms fall 2 rise 1 observe layer4 error-limit 1 on-error mark-down
+    .if defined(MCMOT_REPLICAS_DNS)
+        server-template mcmot 8 "${MCMOT_REPLICAS_DNS}" resolvers k8s init-addr none
+    .endif
 ---
 apiVersion: apps/v1
 kind: Deployment
@@ -133,7 +110,9 @@ metadata:
     app.kubernetes.io/name: mcmot
     app.kubernetes.io/component: router
 spec:
-  # Stateless: any router replica sends a session to the same server replica.
+  # Two routers for availability. Each fills its server slots from DNS on its own, so two may
+  # hash a session to different replicas; with the shared store that costs a store read, not
+  # a wrong answer (README.md).
   replicas: 2
   selector:
     matchLabels:
@@ -144,6 +123,9 @@ spec:
       labels:
         app.kubernetes.io/name: mcmot
         app.kubernetes.io/component: router
+      annotations:
+        # A new ConfigMap needs a new pod: `kubectl rollout restart deployment/mcmot-router`.
+        mcmot/config: haproxy.cfg
     spec:
       enableServiceLinks: false
       automountServiceAccountToken: false
@@ -155,40 +137,46 @@ spec:
         seccompProfile:
           type: RuntimeDefault
       containers:
-        - name: envoy
-          image: envoyproxy/envoy:v1.37.2
+        - name: haproxy
+          image: haproxy:2.6.12
           imagePullPolicy: IfNotPresent
-          command: ["envoy"]
-          # One worker per CPU of the limit; no hot restart, so no shared memory to write.
-          args:
-            - --config-path
-            - /etc/envoy/envoy.yaml
-            - --concurrency
-            - "2"
-            - --disable-hot-restart
+          # -db: in the foreground, logging to stderr (the config's `log stderr`).
+          command: ["haproxy", "-db", "-f", "/usr/local/etc/haproxy/haproxy.cfg"]
           ports:
             - name: http
               containerPort: 8080
+          env:
+            - name: MCMOT_PROXY_LISTEN
+              value: ":8080"
+            - name: POD_NAMESPACE
+              valueFrom:
+                fieldRef:
+                  fieldPath: metadata.namespace
+            # HAProxy's resolver uses no DNS search path: the Service's full name, in the
+            # namespace the router runs in (the cluster domain is the default cluster.local).
+            - name: MCMOT_REPLICAS_DNS
+              value: "mcmot.$(POD_NAMESPACE).svc.cluster.local:8080"
           resources:
             requests:
-              cpu: 100m
-              memory: 64Mi
+              cpu: 250m
+              memory: 128Mi
             limits:
-              cpu: "2"
+              cpu: "1"
               memory: 256Mi
-          readinessProbe:
-            httpGet:
-              path: /router/healthz
-              port: http
-            periodSeconds: 5
+          # /proxy/healthz is HAProxy's own answer (monitor-uri), not a replica's.
           livenessProbe:
             httpGet:
-              path: /router/healthz
+              path: /proxy/healthz
               port: http
             periodSeconds: 10
             failureThreshold: 3
+          readinessProbe:
+            httpGet:
+              path: /proxy/healthz
+              port: http
+            periodSeconds: 5
           lifecycle:
-            # Leave the Service's endpoints before SIGTERM, which Envoy does not drain on.
+            # HAProxy stops at once on SIGTERM; meanwhile the pod leaves the Service.
             preStop:
               exec:
                 command: ["sleep", "10"]
@@ -201,7 +189,7 @@ spec:
               drop: ["ALL"]
           volumeMounts:
             - name: config
-              mountPath: /etc/envoy
+              mountPath: /usr/local/etc/haproxy
               readOnly: true
             - name: tmp
               mountPath: /tmp
@@ -211,4 +199,20 @@ spec:
             name: mcmot-router
         - name: tmp
           emptyDir:
-            sizeLimit: 64Mi
+            sizeLimit: 16Mi
+---
+apiVersion: v1
+kind: Service
+metadata:
+  name: mcmot-router
+  labels:
+    app.kubernetes.io/name: mcmot
+    app.kubernetes.io/component: router
+spec:
+  selector:
+    app.kubernetes.io/name: mcmot
+    app.kubernetes.io/component: router
+  ports:
+    - name: http
+      port: 80
+      targetPort: http

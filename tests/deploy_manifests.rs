@@ -1,9 +1,9 @@
-//! deploy/ (Kubernetes manifests, the Envoy router), the Dockerfiles and .dockerignore, checked
-//! offline: kubernetes-validate (its bundled schemas, strict), the router's config against
-//! Envoy's API (envoy-data-plane), hadolint, and the invariants the server relies on. The Python
-//! tools come from scripts/requirements-deploy.txt, which `make test` installs in .venv.
+//! deploy/ (Kubernetes manifests, the HAProxy router's config, the Redis store), the Dockerfiles
+//! and .dockerignore, checked offline: kubernetes-validate (its bundled schemas, strict), the
+//! router's config by `haproxy -c`, hadolint, and the invariants the server relies on. The
+//! Python tools come from scripts/requirements-deploy.txt, which `make test` installs in .venv;
+//! haproxy is Debian's (`make test` installs it too).
 use mcmot::serve::config::ServeConfig;
-use mcmot::serve::session_registry::new_session_id;
 use serde::Deserialize;
 use serde_yaml::Value;
 use std::io::Write;
@@ -147,9 +147,30 @@ fn serve_config(env: Vec<(String, String)>) -> anyhow::Result<ServeConfig> {
     ServeConfig::load(Some(&root().join("configs/serve.toml")), env)
 }
 
-fn envoy_config(all: &[Value]) -> Value {
-    let config_map = object(all, "ConfigMap", "mcmot-router");
-    serde_yaml::from_str(str_of(&config_map["data"]["envoy.yaml"])).unwrap()
+/// The router's HAProxy config as the ConfigMap mounts it.
+fn router_config(all: &[Value]) -> &str {
+    str_of(&object(all, "ConfigMap", "mcmot-router")["data"]["haproxy.cfg"])
+}
+
+/// A container's variable by name, literal value only.
+fn env_value(container: &Value, name: &str) -> String {
+    env_of(container)
+        .into_iter()
+        .find(|(k, _)| k == name)
+        .unwrap_or_else(|| panic!("no {name} in the container's env"))
+        .1
+}
+
+/// The lines of `section` (e.g. `backend mcmot`) in an HAProxy config, trimmed, comments out.
+fn haproxy_section<'a>(config: &'a str, section: &str) -> Vec<&'a str> {
+    config
+        .lines()
+        .skip_while(|l| l.trim() != section)
+        .skip(1)
+        .take_while(|l| l.starts_with(' ') || l.starts_with('.') || l.trim().is_empty())
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect()
 }
 
 /// Seconds a preStop hook waits: `exec: sleep N` or the kubelet's own `sleep` action.
@@ -201,187 +222,158 @@ fn manifests_pass_kubernetes_validate_strict() {
     assert!(text(&output).contains("livenesProbe"), "{}", text(&output));
 }
 
-/// Parses the router's config as Envoy's Bootstrap message: every field name, enum value and
-/// typed_config (by its @type) must exist in Envoy's API.
-const ENVOY_CHECK: &str = r#"
-import importlib, sys, yaml
-from envoy_data_plane.envoy.config.bootstrap.v3 import Bootstrap
-config = yaml.safe_load(sys.stdin)
-def register(node):
-    if isinstance(node, dict):
-        if "@type" in node:
-            name = node["@type"].split("/", 1)[1].rsplit(".", 1)[0]
-            importlib.import_module("envoy_data_plane." + name)
-        for value in node.values():
-            register(value)
-    elif isinstance(node, list):
-        for value in node:
-            register(value)
-register(config)
-Bootstrap.from_dict(config)
-"#;
-
-#[test]
-fn router_config_is_valid_envoy() {
-    let all = objects();
-    let config = str_of(&object(&all, "ConfigMap", "mcmot-router")["data"]["envoy.yaml"]);
-    let python = venv_tool("python");
-    let check = |yaml: &str| {
-        let mut command = Command::new(&python);
-        command.args(["-c", ENVOY_CHECK]);
-        run(command, yaml)
-    };
-    let output = check(config);
-    assert!(output.status.success(), "{}", text(&output));
-    // A misspelt field deep inside a typed_config is caught.
-    let typo = config.replace("pass_through_mode", "pass_through_mod");
-    assert_ne!(typo, config);
-    let output = check(&typo);
-    assert!(!output.status.success());
-    assert!(
-        text(&output).contains("pass_through_mod"),
-        "{}",
-        text(&output)
-    );
+/// `haproxy -c` on `config` with the router Deployment's variables.
+fn haproxy_check(all: &[Value], config: &str) -> Output {
+    let router = container(object(all, "Deployment", "mcmot-router"), "haproxy");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("haproxy.cfg");
+    std::fs::write(&file, config).unwrap();
+    // The kubelet expands $(POD_NAMESPACE) from the downward API.
+    let dns = env_value(router, "MCMOT_REPLICAS_DNS").replace("$(POD_NAMESPACE)", "mcmot");
+    let mut command = Command::new("haproxy");
+    command
+        .args(["-c", "-f"])
+        .arg(&file)
+        .env(
+            "MCMOT_PROXY_LISTEN",
+            env_value(router, "MCMOT_PROXY_LISTEN"),
+        )
+        .env("MCMOT_REPLICAS_DNS", dns);
+    command
+        .output()
+        .expect("haproxy: `make test` installs Debian's haproxy")
 }
 
-/// Envoy's first-match route selection and header hash policies (with regex_rewrite), replayed
-/// with Python's re (the same syntax as RE2 for these patterns) on request paths.
-const ROUTE_REPLAY: &str = r#"
-import json, re, sys
-routes, paths = json.load(sys.stdin)
-answers = []
-for path in paths:
-    bare = path.split("?", 1)[0]
-    for route in routes:
-        match = route["match"]
-        if "path" in match:
-            hit = bare == match["path"]
-        elif "prefix" in match:
-            hit = bare.startswith(match["prefix"])
-        elif "safe_regex" in match:
-            hit = re.fullmatch(match["safe_regex"]["regex"], bare) is not None
-        else:
-            sys.exit("unknown route match: %r" % match)
-        if hit:
-            break
-    else:
-        sys.exit("no route for " + path)
-    keys = []
-    for policy in route["route"].get("hash_policy", []):
-        header = policy["header"]
-        # Only the pseudo-header :path is on these requests.
-        if header["header_name"] != ":path":
-            continue
-        value = path
-        rewrite = header.get("regex_rewrite")
-        if rewrite:
-            value = re.sub(rewrite["pattern"]["regex"], rewrite["substitution"], value)
-        keys.append(value)
-    answers.append([route["name"], route["route"]["cluster"], "".join(keys) or None])
-print(json.dumps(answers))
-"#;
+#[test]
+fn router_config_is_deploy_haproxy_cfg_and_haproxy_accepts_it() {
+    let all = objects();
+    let config = router_config(&all);
+    let file = std::fs::read_to_string(root().join("deploy/haproxy.cfg")).unwrap();
+    assert_eq!(
+        config, file,
+        "the ConfigMap mcmot-router must hold deploy/haproxy.cfg verbatim (cluster.sh runs it)"
+    );
+    let output = haproxy_check(&all, config);
+    assert!(output.status.success(), "{}", text(&output));
+    // It does check: a misspelt keyword is refused.
+    let typo = config.replace("hash-type consistent", "hash-typ consistent");
+    assert_ne!(typo, config);
+    let output = haproxy_check(&all, &typo);
+    assert!(!output.status.success());
+    assert!(text(&output).contains("hash-typ"), "{}", text(&output));
+}
 
 #[test]
-fn router_pins_each_session_by_its_id_over_the_headless_service() {
+fn router_hashes_on_the_session_id_over_the_headless_service() {
     let all = objects();
-    let envoy = envoy_config(&all);
-    let resources = &envoy["static_resources"];
-    let hcm = &resources["listeners"][0]["filter_chains"][0]["filters"][0]["typed_config"];
-    let routes = &hcm["route_config"]["virtual_hosts"][0]["routes"];
-
-    let id = new_session_id();
-    let other = new_session_id();
-    let paths = [
-        format!("/v1/sessions/{id}/frames"),
-        format!("/v1/sessions/{id}/tracks?since=3"),
-        format!("/v1/sessions/{id}"),
-        format!("/v1/sessions/{other}/frames"),
-        "/v1/sessions".to_owned(),
-        "/v1/sessions/restore".to_owned(),
-        "/healthz".to_owned(),
-        "/readyz".to_owned(),
-        "/metrics".to_owned(),
-    ];
-    let input = serde_json::to_string(&(serde_json::to_value(routes).unwrap(), &paths)).unwrap();
-    let mut command = Command::new(venv_tool("python"));
-    command.args(["-c", ROUTE_REPLAY]);
-    let output = run(command, &input);
-    assert!(output.status.success(), "{}", text(&output));
-    let answers: Vec<(String, String, Option<String>)> =
-        serde_json::from_slice(&output.stdout).unwrap();
-    let routed: Vec<(&str, Option<&str>)> = answers
-        .iter()
-        .map(|(route, _, key)| (route.as_str(), key.as_deref()))
-        .collect();
-    // Every request about one session hashes on exactly its id, whatever the rest of the path.
-    for (path, answer) in paths.iter().zip(&routed).take(3) {
-        assert_eq!(*answer, ("session", Some(id.as_str())), "{path}");
+    let config = router_config(&all);
+    let backend = haproxy_section(config, "backend mcmot");
+    for line in [
+        "balance hash var(txn.session_id)",
+        "hash-type consistent",
+        "http-check send meth GET uri /readyz",
+    ] {
+        assert!(
+            backend.contains(&line),
+            "backend lacks {line:?}: {backend:?}"
+        );
     }
-    assert_eq!(routed[3], ("session", Some(other.as_str())));
-    // Creation, restore (hashed on its header, not on the word "restore") and the operations
-    // endpoints carry no id in the path.
-    assert_eq!(routed[4], ("other", None));
-    assert_eq!(routed[5], ("session-restore", None));
-    for (path, answer) in paths.iter().zip(&routed).skip(6) {
-        assert_eq!(*answer, ("other", None), "{path}");
-    }
-    let restore = list(routes)
-        .iter()
-        .find(|r| r["name"] == "session-restore")
-        .unwrap();
-    assert_eq!(
-        restore["route"]["hash_policy"][0]["header"]["header_name"],
-        "x-mcmot-session-id"
-    );
-
-    // The one cluster every route uses: consistent hashing over the pods of the headless
-    // Service, health-checked on /readyz, with no panic routing to unhealthy replicas.
-    assert!(answers.iter().all(|a| a.1 == "mcmot"), "{answers:?}");
-    let clusters = list(&resources["clusters"]);
-    assert_eq!(clusters.len(), 1);
-    let cluster = &clusters[0];
-    assert_eq!(cluster["name"], "mcmot");
+    let defaults = haproxy_section(config, "defaults");
+    // Only a refused connection is retried: a POST that reached a replica may have been run.
+    assert!(defaults.contains(&"retry-on conn-failure"), "{defaults:?}");
+    assert!(defaults.contains(&"option redispatch 1"), "{defaults:?}");
+    let frontend = haproxy_section(config, "frontend mcmot");
     assert!(
-        ["RING_HASH", "MAGLEV"].contains(&str_of(&cluster["lb_policy"])),
-        "{:?}",
-        cluster["lb_policy"]
+        frontend
+            .iter()
+            .any(|l| l.starts_with("http-request set-var(txn.session_id) path,field(4,/)")),
+        "{frontend:?}"
     );
-    assert_eq!(cluster["type"], "STRICT_DNS");
+
+    // The slots fill from the headless Service's DNS: one address per ready pod.
+    let router = object(&all, "Deployment", "mcmot-router");
+    let dns = env_value(container(router, "haproxy"), "MCMOT_REPLICAS_DNS");
+    let (host, port) = dns.rsplit_once(':').unwrap();
+    let service_name = host.split('.').next().unwrap();
     assert_eq!(
-        cluster["health_checks"][0]["http_health_check"]["path"],
-        "/readyz"
+        host,
+        format!("{service_name}.$(POD_NAMESPACE).svc.cluster.local")
     );
-    assert_eq!(
-        cluster["common_lb_config"]["healthy_panic_threshold"]["value"]
-            .as_f64()
-            .unwrap(),
-        0.0
-    );
-    let upstream = &cluster["load_assignment"]["endpoints"][0]["lb_endpoints"][0]["endpoint"]
-        ["address"]["socket_address"];
-    let service = object(&all, "Service", str_of(&upstream["address"]));
+    let service = object(&all, "Service", service_name);
     assert_eq!(
         service["spec"]["clusterIP"], "None",
-        "a ClusterIP undoes the hashing"
+        "a ClusterIP hides the pods from the ring"
     );
-    assert_eq!(service["spec"]["ports"][0]["port"], upstream["port_value"]);
+    assert_eq!(
+        service["spec"]["ports"][0]["port"]
+            .as_u64()
+            .unwrap()
+            .to_string(),
+        port
+    );
     let server = object(&all, "Deployment", "mcmot");
     let pod_labels = &server["spec"]["template"]["metadata"]["labels"];
     for (key, value) in service["spec"]["selector"].as_mapping().unwrap() {
         assert_eq!(&pod_labels[key.as_str().unwrap()], value);
     }
 
-    // The router's Service reaches Envoy's listener.
-    let router = object(&all, "Deployment", "mcmot-router");
-    let listener_port = &resources["listeners"][0]["address"]["socket_address"]["port_value"];
-    let envoy_port = list(&container(router, "envoy")["ports"])
+    // The router's Service reaches HAProxy's listener.
+    let haproxy = container(router, "haproxy");
+    let listen = env_value(haproxy, "MCMOT_PROXY_LISTEN");
+    let http = list(&haproxy["ports"])
         .iter()
         .find(|p| p["name"] == "http")
         .unwrap();
-    assert_eq!(&envoy_port["containerPort"], listener_port);
+    assert_eq!(
+        listen.rsplit_once(':').unwrap().1,
+        http["containerPort"].as_u64().unwrap().to_string()
+    );
     let router_service = object(&all, "Service", "mcmot-router");
     assert_eq!(router_service["spec"]["ports"][0]["targetPort"], "http");
+}
+
+#[test]
+fn three_replicas_share_the_redis_store_and_one_may_be_down() {
+    let all = objects();
+    let server = object(&all, "Deployment", "mcmot");
+    assert_eq!(server["spec"]["replicas"], 3);
+    let pod_labels = &server["spec"]["template"]["metadata"]["labels"];
+    let budget = object(&all, "PodDisruptionBudget", "mcmot");
+    assert_eq!(budget["spec"]["maxUnavailable"], 1);
+    for (key, value) in budget["spec"]["selector"]["matchLabels"]
+        .as_mapping()
+        .unwrap()
+    {
+        assert_eq!(&pod_labels[key.as_str().unwrap()], value);
+    }
+
+    // MCMOT_SERVE_STATE_STORE names the Redis Service and its port.
+    let store = env_value(container(server, "mcmot"), "MCMOT_SERVE_STATE_STORE");
+    let address = store
+        .strip_prefix("redis://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("not redis://HOST:PORT/: {store}"));
+    let (host, port) = address.rsplit_once(':').unwrap();
+    let service = object(&all, "Service", host);
+    let service_port = &list(&service["spec"]["ports"])[0];
+    assert_eq!(service_port["port"].as_u64().unwrap().to_string(), port);
+    let redis = object(&all, "StatefulSet", "mcmot-redis");
+    assert_eq!(redis["spec"]["replicas"], 1, "one writer");
+    let redis_labels = &redis["spec"]["template"]["metadata"]["labels"];
+    for (key, value) in service["spec"]["selector"].as_mapping().unwrap() {
+        assert_eq!(&redis_labels[key.as_str().unwrap()], value);
+    }
+    let redis_port = list(&container(redis, "redis")["ports"])
+        .iter()
+        .find(|p| p["name"] == service_port["targetPort"])
+        .expect("the Service's targetPort is a port of the Redis container");
+    assert_eq!(redis_port["containerPort"], service_port["port"]);
+    // The store's NetworkPolicy lets the server pods in.
+    let policy = object(&all, "NetworkPolicy", "mcmot-redis");
+    let allowed = &policy["spec"]["ingress"][0]["from"][0]["podSelector"]["matchLabels"];
+    for (key, value) in allowed.as_mapping().unwrap() {
+        assert_eq!(&pod_labels[key.as_str().unwrap()], value);
+    }
 }
 
 #[test]
@@ -423,17 +415,22 @@ fn server_starts_with_the_deployment_environment_and_no_service_looks_like_confi
 #[test]
 fn pods_run_as_non_root_without_service_links() {
     let all = objects();
-    let deployments: Vec<&Value> = of_kind(&all, "Deployment").collect();
-    assert_eq!(deployments.len(), 2);
-    for deployment in deployments {
-        let name = str_of(&deployment["metadata"]["name"]);
-        let pod = &deployment["spec"]["template"]["spec"];
+    let workloads: Vec<&Value> = of_kind(&all, "Deployment")
+        .chain(of_kind(&all, "StatefulSet"))
+        .collect();
+    assert_eq!(workloads.len(), 3, "server, router, store");
+    for workload in workloads {
+        let name = str_of(&workload["metadata"]["name"]);
+        let pod = &workload["spec"]["template"]["spec"];
         assert_eq!(pod["enableServiceLinks"], false, "{name}");
         assert_eq!(pod["securityContext"]["runAsNonRoot"], true, "{name}");
         assert_eq!(pod["securityContext"]["runAsUser"], 10001, "{name}");
+        // Writable: emptyDirs and a StatefulSet's own volumes (the store's data).
+        let claims = list(&workload["spec"]["volumeClaimTemplates"]);
         let empty_dirs: Vec<&str> = list(&pod["volumes"])
             .iter()
             .filter(|v| v["emptyDir"].is_mapping())
+            .chain(claims.iter().map(|c| &c["metadata"]))
             .map(|v| str_of(&v["name"]))
             .collect();
         for c in list(&pod["containers"]) {
@@ -445,7 +442,7 @@ fn pods_run_as_non_root_without_service_links() {
                 "{name}"
             );
             assert_ne!(security["runAsUser"], 0, "{name}");
-            // With a read-only root, whatever is written goes to an emptyDir.
+            // With a read-only root, whatever is written goes to an emptyDir or a claim.
             for mount in list(&c["volumeMounts"]) {
                 if mount["readOnly"] != true {
                     assert!(
@@ -485,7 +482,7 @@ fn server_probes_resources_and_shutdown_fit_together() {
     let sleep = pre_stop_seconds(server);
     assert!(
         sleep >= 5,
-        "the router's DNS refresh (5 s) must see the pod leave"
+        "the router's DNS (answers held 5 s) must see the pod leave"
     );
     assert!(
         grace > sleep + deadline,
@@ -495,7 +492,7 @@ fn server_probes_resources_and_shutdown_fit_together() {
     let router_grace = router["spec"]["template"]["spec"]["terminationGracePeriodSeconds"]
         .as_u64()
         .unwrap();
-    assert!(router_grace > pre_stop_seconds(container(router, "envoy")));
+    assert!(router_grace > pre_stop_seconds(container(router, "haproxy")));
 
     let resources = &server["resources"];
     assert_eq!(resources["requests"]["cpu"], "2");
