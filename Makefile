@@ -20,6 +20,10 @@ TRACKEVAL_STAMP := $(EVAL_VENV)/.trackeval-requirements
 CHROMIUM      := /usr/bin/chromium
 # What tests/python_client_video.rs makes its H.264 test videos with: Debian's ffmpeg (root).
 FFMPEG        := /usr/bin/ffmpeg
+# What scripts/cluster.sh runs for tests/cluster.rs (the session store and the router), and
+# what tests/deploy_manifests.rs checks deploy/haproxy.cfg with: Debian's packages (root).
+REDIS         := /usr/bin/redis-server
+HAPROXY       := /usr/sbin/haproxy
 # tch builds against the venv's torch; its python must come first on PATH.
 export LIBTORCH_USE_PYTORCH := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
@@ -69,10 +73,18 @@ $(FFMPEG):
 	DEBIAN_FRONTEND=noninteractive apt-get update --quiet
 	DEBIAN_FRONTEND=noninteractive apt-get install --quiet --yes ffmpeg
 
+$(REDIS):
+	DEBIAN_FRONTEND=noninteractive apt-get update --quiet
+	DEBIAN_FRONTEND=noninteractive apt-get install --quiet --yes redis-server
+
+$(HAPROXY):
+	DEBIAN_FRONTEND=noninteractive apt-get update --quiet
+	DEBIAN_FRONTEND=noninteractive apt-get install --quiet --yes haproxy
+
 build: $(TORCH_STAMP)
 	cargo build --release
 
-test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(OPENAPI_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM) $(FFMPEG)
+test: $(TORCH_STAMP) $(BENCH_STAMP) $(DEPLOY_STAMP) $(CLIENT_STAMP) $(OPENAPI_STAMP) $(TORCHVISION_STAMP) $(TRACKEVAL_STAMP) $(CHROMIUM) $(FFMPEG) $(REDIS) $(HAPROXY)
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo test --no-fail-fast
