@@ -169,6 +169,51 @@ fn sessions_opened_through_the_proxy_with_or_without_an_id_answer_from_the_first
     }
 }
 
+#[test]
+fn the_proxy_sends_every_request_naming_one_session_to_one_replica() {
+    let _one = one_at_a_time();
+    let fixture = Fixture::new();
+    let cluster = Cluster::up(&fixture, 3, &[]);
+    let client = client();
+    let proxy = &cluster.proxy;
+    let mut owners = Vec::new();
+    for id in ["rig-a", "rig-b", "rig-c", "rig-d", "rig-e", "rig-f"] {
+        let before = cluster.requests_per_replica();
+        // The answers do not matter here (the session may not exist): where they go does.
+        let url = format!("{proxy}/v1/sessions/{id}");
+        client.get(&url).send().unwrap();
+        client.get(format!("{url}/tracks?since=0")).send().unwrap();
+        client.post(format!("{url}/frames")).send().unwrap();
+        client.delete(&url).send().unwrap();
+        client
+            .post(format!("{proxy}/v1/sessions"))
+            .json(&json!({ "session_id": id }))
+            .send()
+            .unwrap();
+        for route in ["/v1/sessions", "/v1/sessions/restore"] {
+            client
+                .post(format!("{proxy}{route}"))
+                .header("x-mcmot-session-id", id)
+                .header("content-type", "application/octet-stream")
+                .body("not json")
+                .send()
+                .unwrap();
+        }
+        let after = cluster.requests_per_replica();
+        let got: Vec<u64> = after.iter().zip(&before).map(|(a, b)| a - b).collect();
+        let owner = got.iter().position(|&n| n > 0).unwrap();
+        assert_eq!(got.iter().sum::<u64>(), 7, "{id}: {got:?}");
+        assert_eq!(got[owner], 7, "{id}: one replica gets them all: {got:?}");
+        owners.push(owner);
+    }
+    owners.sort_unstable();
+    owners.dedup();
+    assert!(
+        owners.len() > 1,
+        "six ids spread over the replicas: {owners:?}"
+    );
+}
+
 /// `SESSIONS` sessions stream every frame through the proxy from threads of their own; at
 /// `pause` timesteps each waits for `between` (run once, by the last to arrive) to finish.
 /// Returns each session's answers and retries.

@@ -229,7 +229,7 @@ pub fn alive(pid: u32) -> bool {
         // The state follows the command name's closing parenthesis.
         Ok(stat) => stat
             .rsplit_once(')')
-            .is_some_and(|(_, rest)| rest.trim_start().chars().next() != Some('Z')),
+            .is_some_and(|(_, rest)| !rest.trim_start().starts_with('Z')),
         Err(_) => false,
     }
 }
