@@ -166,6 +166,18 @@ class LiveServerTest(unittest.TestCase):
             self.client.restore_session(snapshot[: len(snapshot) // 2])
         self.assertEqual((raised.exception.status, raised.exception.field), (422, "body"))
 
+    def test_a_chosen_id_names_the_session_and_is_taken_until_it_closes(self) -> None:
+        with self.client.open_session(self.scene, session_id="rig-7") as session:
+            self.assertEqual(session.session_id, "rig-7")
+            with self.assertRaises(ApiError) as raised:
+                self.client.create_session(self.scene, session_id="rig-7")
+            self.assertEqual((raised.exception.status, raised.exception.code), (409, "session_exists"))
+        with self.assertRaises(ApiError) as raised:
+            self.client.create_session(self.scene, session_id="not.plain")
+        refused = raised.exception
+        self.assertEqual((refused.status, refused.code), (422, "invalid_session_id"))
+        self.client.delete_session(self.client.create_session(self.scene, session_id="rig-7").session_id)
+
     def test_the_event_stream_says_each_answered_timestep(self) -> None:
         session = self.client.create_session(self.scene)
         try:

@@ -107,13 +107,18 @@ class Client:
         area: Area | None = None,
         left_handed_world: bool = False,
         viewer_frames: bool = False,
+        session_id: str | None = None,
     ) -> SessionInfo:
         """Opens a session for a configured scene by name, or for inline `cameras` and `area`.
 
         `viewer_frames` asks for each timestep's camera frames, downscaled, in its events
-        (422 `viewer_frames_disabled` unless the server allows it).
+        (422 `viewer_frames_disabled` unless the server allows it). `session_id` chooses the
+        session's id (1 to 64 of `[A-Za-z0-9_-]`, unique within the token; 409 if open);
+        without it the server makes one.
         """
         body: JsonObject = {"left_handed_world": left_handed_world, "viewer_frames": viewer_frames}
+        if session_id is not None:
+            body["session_id"] = session_id
         if scene is not None:
             body["scene"] = scene
         if cameras is not None:
@@ -130,11 +135,16 @@ class Client:
         cameras: Sequence[InlineCamera] | None = None,
         area: Area | None = None,
         left_handed_world: bool = False,
+        session_id: str | None = None,
     ) -> Iterator[SessionInfo]:
         """`create_session`, closed again when the block ends, also when it stops early or a
         request fails; a session the server already closed (404) is no error."""
         session = self.create_session(
-            scene, cameras=cameras, area=area, left_handed_world=left_handed_world
+            scene,
+            cameras=cameras,
+            area=area,
+            left_handed_world=left_handed_world,
+            session_id=session_id,
         )
         try:
             yield session
