@@ -289,7 +289,8 @@ paths:
         '422':
           description: |
             The snapshot is refused, with `field` `body` and no session created:
-            `snapshot_truncated`, `snapshot_corrupt` (checksum mismatch), `snapshot_version`
+            `snapshot_truncated`, `snapshot_corrupt` (checksum mismatch), `snapshot_forged`
+            (with `snapshot_key` set: not signed with this service's key), `snapshot_version`
             (another format version), `snapshot_foreign_model` (taken with another model),
             `snapshot_foreign_tracker` (another `tracker_kind`), `snapshot_invalid` (not a
             snapshot, or a state that does not decode), or a scene over this server's limits or

@@ -5,6 +5,7 @@
 //! be saved is refused (500 `state_not_saved`) and leaves the session as it was.
 mod serve_support;
 
+use mcmot::serve::persist::seal::SnapshotSeal;
 use mcmot::serve::persist::snapshot::{self as snapshot_format, ModelIdentity};
 use reqwest::blocking::Client;
 use serde_json::Value;
@@ -188,8 +189,8 @@ fn a_restart_keeps_each_sessions_motion_features_and_tracks_on_as_if_uninterrupt
     let session = open_session(&client, &first.url, &inline_session(&fixture.dataset()));
     let mut answers = post_steps(&client, &first.url, &session, &fixture, 0..SPLIT);
     let snapshot = snapshot_of(&client, &first.url, &session);
-    let model = ModelIdentity(snapshot[12..44].try_into().unwrap());
-    let state = snapshot_format::decode(&snapshot, model).unwrap();
+    let model = SnapshotSeal::unkeyed(ModelIdentity(snapshot[12..44].try_into().unwrap()));
+    let state = snapshot_format::decode(&snapshot, &model).unwrap();
     let motion = state
         .motion
         .expect("the snapshot carries the motion features");
@@ -252,16 +253,16 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
     let checksum = Sha256::digest(&foreign);
     foreign.extend_from_slice(&checksum);
     // A well-formed snapshot is still a client's input: it gets a new session's limits.
-    let model = ModelIdentity(snapshot[12..44].try_into().unwrap());
-    let mut huge = snapshot_format::decode(&snapshot, model).unwrap();
+    let model = SnapshotSeal::unkeyed(ModelIdentity(snapshot[12..44].try_into().unwrap()));
+    let mut huge = snapshot_format::decode(&snapshot, &model).unwrap();
     huge.record.area.xmax += 1e6;
-    let huge = snapshot_format::encode(&huge, model);
+    let huge = snapshot_format::encode(&huge, &model);
     // A forged snapshot whose cameras a new session would refuse: one id twice.
-    let mut twice = snapshot_format::decode(&snapshot, model).unwrap();
+    let mut twice = snapshot_format::decode(&snapshot, &model).unwrap();
     let mut cameras = twice.record.cameras.as_ref().clone();
     cameras.push(cameras[0].clone());
     twice.record.cameras = std::sync::Arc::new(cameras);
-    let twice = snapshot_format::encode(&twice, model);
+    let twice = snapshot_format::encode(&twice, &model);
     for (name, bytes, code) in [
         ("one byte flipped", flipped, "snapshot_corrupt"),
         (

@@ -1,8 +1,11 @@
 //! Bearer tokens (`auth_tokens`): with any configured, every `/v1/...` request needs one, and
 //! a session belongs to the token that opened it. A token is only ever held as its SHA-256
 //! digest past start-up, compared in constant time, and never logged; a session's owner is the
-//! digest in hex, so a persisted session record holds no secret. The middleware that asks
-//! for a token is `middleware::require_token`.
+//! digest in hex, so a persisted session record holds no secret. With `snapshot_key` set the
+//! owner is the token's HMAC-SHA256 under the key instead: the same on every replica that
+//! shares the key, and not brute-forceable offline by whoever holds a snapshot. The
+//! middleware that asks for a token is `middleware::require_token`.
+use super::persist::seal::SnapshotKey;
 use anyhow::{bail, Result};
 use axum::http::HeaderValue;
 use serde::{Deserialize, Serialize};
@@ -40,9 +43,10 @@ pub struct Caller {
     pub owner: Option<String>,
 }
 
-/// The digests of the configured tokens.
+/// The digests of the configured tokens, and the key owners are digested with.
 pub struct Authenticator {
     digests: Vec<[u8; 32]>,
+    owner_key: Option<SnapshotKey>,
 }
 
 fn digest(token: &[u8]) -> [u8; 32] {
@@ -60,9 +64,10 @@ pub enum Refusal {
 }
 
 impl Authenticator {
-    pub fn new(tokens: &AuthTokens) -> Self {
+    pub fn new(tokens: &AuthTokens, owner_key: Option<&SnapshotKey>) -> Self {
         Self {
             digests: tokens.0.iter().map(|t| digest(t.as_bytes())).collect(),
+            owner_key: owner_key.cloned(),
         }
     }
 
@@ -80,14 +85,19 @@ impl Authenticator {
                 scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
             })
             .ok_or(Refusal::Missing)?;
-        let presented = digest(presented.as_bytes());
+        let token = presented.as_bytes();
+        let presented = digest(token);
         let mut matched = false;
         for known in &self.digests {
             matched |= constant_time_eq::constant_time_eq(known, &presented);
         }
         if matched {
+            let owner = match &self.owner_key {
+                Some(key) => key.mac(token),
+                None => presented,
+            };
             Ok(Caller {
-                owner: Some(hex(&presented)),
+                owner: Some(hex(&owner)),
             })
         } else {
             Err(Refusal::Invalid)
@@ -105,7 +115,7 @@ mod tests {
 
     #[test]
     fn only_configured_tokens_pass_and_each_has_its_own_owner() {
-        let auth = Authenticator::new(&AuthTokens(vec!["alpha".into(), "beta".into()]));
+        let auth = Authenticator::new(&AuthTokens(vec!["alpha".into(), "beta".into()]), None);
         let a = auth.caller(Some(&bearer("alpha"))).ok().unwrap();
         let b = auth.caller(Some(&bearer("beta"))).ok().unwrap();
         assert_ne!(a, b);
@@ -117,6 +127,29 @@ mod tests {
             .caller(Some(&HeaderValue::from_static("Basic alpha")))
             .is_err());
         assert!(auth.caller(None).is_err());
+    }
+
+    #[test]
+    fn with_a_key_owners_are_keyed_digests_the_same_on_every_replica() {
+        let tokens = AuthTokens(vec!["alpha".into()]);
+        let key = SnapshotKey::new("shared-by-replicas");
+        let owner = |key: Option<&SnapshotKey>| {
+            Authenticator::new(&tokens, key)
+                .caller(Some(&bearer("alpha")))
+                .ok()
+                .unwrap()
+                .owner
+                .unwrap()
+        };
+        let plain = owner(None);
+        assert_eq!(plain, hex(&digest(b"alpha")));
+        let keyed = owner(Some(&key));
+        assert_ne!(keyed, plain);
+        assert_eq!(keyed.len(), 64);
+        assert_eq!(keyed, owner(Some(&SnapshotKey::new("shared-by-replicas"))));
+        assert_ne!(keyed, owner(Some(&SnapshotKey::new("another-replica-key"))));
+        let keyed_auth = Authenticator::new(&tokens, Some(&key));
+        assert!(keyed_auth.caller(Some(&bearer("beta"))).is_err());
     }
 
     #[test]

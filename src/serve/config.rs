@@ -1,6 +1,7 @@
 //! `configs/serve.toml`: where to listen, which model and scenes to serve, and the limits that
 //! keep the service bounded. Every key can be overridden by an `MCMOT_SERVE_<KEY>` variable.
 use super::auth::AuthTokens;
+use super::persist::seal::SnapshotKey;
 use crate::model::{DeviceSpec, Precision};
 use crate::track::{TrackerConfig, TrackerKind};
 use anyhow::{bail, Context, Result};
@@ -87,9 +88,18 @@ pub struct ServeConfig {
     /// Whether sessions may ask (`viewer_frames` at creation) for downscaled camera frames in
     /// their `/v1/sessions/{id}/events`, which `/viewer` shows. Off: viewers get tracks only.
     pub viewer_frames: bool,
+    /// Signs snapshots (HMAC-SHA256) and keys session owners' token digests; replicas that
+    /// trade sessions share it. Unset: snapshots are only checksummed, so anyone can edit one.
+    pub snapshot_key: Option<SnapshotKey>,
+    /// Event streams (`GET /v1/sessions/{id}/events`) open at once on one session ...
+    pub max_event_streams_per_session: usize,
+    /// ... and on the whole server: below `max_connections`, since each holds a connection.
+    pub max_event_streams: usize,
 }
 
 const AUTH_TOKENS_KEY: &str = "auth_tokens";
+/// A secret is a string however it looks: `MCMOT_SERVE_SNAPSHOT_KEY=1234...` is not a number.
+const SNAPSHOT_KEY_KEY: &str = "snapshot_key";
 /// Every connection holds a file descriptor; far beyond this the process runs out of them.
 pub const MAX_CONNECTIONS_LIMIT: usize = 65_536;
 /// Batches beyond this gain nothing on a CPU and hold every session in them back.
@@ -131,6 +141,9 @@ impl Default for ServeConfig {
             max_connections: 128,
             auth_tokens: AuthTokens::default(),
             viewer_frames: false,
+            snapshot_key: None,
+            max_event_streams_per_session: 8,
+            max_event_streams: 32,
         }
     }
 }
@@ -168,6 +181,8 @@ impl ServeConfig {
             }
             let value = if key == AUTH_TOKENS_KEY {
                 comma_separated(&raw)
+            } else if key == SNAPSHOT_KEY_KEY {
+                toml::Value::String(raw)
             } else {
                 env_value(&raw)
             };
@@ -196,6 +211,11 @@ impl ServeConfig {
             ("max_cameras", self.max_cameras),
             ("max_concurrent_decodes", self.max_concurrent_decodes),
             ("max_connections", self.max_connections),
+            (
+                "max_event_streams_per_session",
+                self.max_event_streams_per_session,
+            ),
+            ("max_event_streams", self.max_event_streams),
             ("max_bev_cells", self.max_bev_cells.max(0) as usize),
             ("max_image_pixels", self.max_image_pixels as usize),
             ("max_request_pixels", self.max_request_pixels as usize),
@@ -245,6 +265,7 @@ impl ServeConfig {
                 self.max_connections
             );
         }
+        self.validate_streams_and_key()?;
         self.auth_tokens
             .validate()
             .with_context(|| format!("serve config field `{AUTH_TOKENS_KEY}`"))?;
@@ -255,6 +276,24 @@ impl ServeConfig {
             self.tracker_kind.unwrap_or_default(),
         ))
         .map(|_| ())
+    }
+
+    /// The stream caps (streams hold connections: some must be left for everyone else) and
+    /// the snapshot key.
+    fn validate_streams_and_key(&self) -> Result<()> {
+        if self.max_event_streams >= self.max_connections {
+            bail!(
+                "serve config field `max_event_streams`: must be below `max_connections` ({}), \
+                 got {}: each stream holds a connection",
+                self.max_connections,
+                self.max_event_streams
+            );
+        }
+        if let Some(key) = &self.snapshot_key {
+            key.validate()
+                .with_context(|| format!("serve config field `{SNAPSHOT_KEY_KEY}`"))?;
+        }
+        Ok(())
     }
 
     /// The tracker thresholds: this config's over `base` (the checkpoint's).
@@ -353,6 +392,14 @@ mod tests {
             ("MCMOT_SERVE_MAX_CONNECTIONS", "0", "max_connections"),
             ("MCMOT_SERVE_AUTH_TOKENS", "a,,b", "auth_tokens"),
             ("MCMOT_SERVE_DEVICE", "gpu", "gpu"),
+            ("MCMOT_SERVE_SNAPSHOT_KEY", "too-short", "snapshot_key"),
+            (
+                "MCMOT_SERVE_MAX_EVENT_STREAMS_PER_SESSION",
+                "0",
+                "max_event_streams_per_session",
+            ),
+            ("MCMOT_SERVE_MAX_EVENT_STREAMS", "0", "max_event_streams"),
+            ("MCMOT_SERVE_MAX_EVENT_STREAMS", "128", "max_event_streams"),
         ] {
             let err = ServeConfig::load(None, vars(&[(key, value)])).unwrap_err();
             assert!(format!("{err:#}").contains(field), "{key}={value}: {err:#}");
@@ -375,6 +422,16 @@ mod tests {
         assert!(none.auth_tokens.0.is_empty());
         assert_eq!(config.precision, Precision::Fp32);
         assert_eq!(config.max_batch, 4);
+    }
+
+    #[test]
+    fn a_snapshot_key_is_a_string_however_it_looks_and_debug_hides_it() {
+        let digits = "12345678901234567890";
+        let config =
+            ServeConfig::load(None, vars(&[("MCMOT_SERVE_SNAPSHOT_KEY", digits)])).unwrap();
+        assert_eq!(config.snapshot_key, Some(SnapshotKey::new(digits)));
+        assert!(!format!("{config:?}").contains(digits));
+        assert_eq!(ServeConfig::default().snapshot_key, None);
     }
 
     #[test]

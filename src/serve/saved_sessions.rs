@@ -2,7 +2,8 @@
 //! listens, so a client goes on with its next timestep after a restart or a crash. A file
 //! that cannot be restored is logged by name and left where it is, for its operator.
 use super::error::ApiError;
-use super::persist::snapshot::{self, ModelIdentity};
+use super::persist::seal::SnapshotSeal;
+use super::persist::snapshot;
 use super::persist::state_dir::StateDir;
 use super::queue::JobQueue;
 use super::session_registry::Sessions;
@@ -15,13 +16,13 @@ use tokio::sync::oneshot;
 /// How many sessions came back.
 pub fn restore_saved_sessions(
     dir: &StateDir,
-    model: ModelIdentity,
+    seal: &SnapshotSeal,
     queue: &JobQueue<Job>,
     sessions: &Arc<Sessions>,
 ) -> Result<usize> {
     let mut restored = 0;
     for file in dir.session_files()? {
-        match restore_file(dir, &file, model, queue, sessions) {
+        match restore_file(dir, &file, seal, queue, sessions) {
             Ok(()) => restored += 1,
             Err(err) => tracing::error!(
                 file = %file.display(),
@@ -36,12 +37,12 @@ pub fn restore_saved_sessions(
 fn restore_file(
     dir: &StateDir,
     file: &Path,
-    model: ModelIdentity,
+    seal: &SnapshotSeal,
     queue: &JobQueue<Job>,
     sessions: &Arc<Sessions>,
 ) -> Result<()> {
     let bytes = std::fs::read(file).context("cannot read it")?;
-    let state = snapshot::decode(&bytes, model).map_err(|e| anyhow!("{e}"))?;
+    let state = snapshot::decode(&bytes, seal).map_err(|e| anyhow!("{e}"))?;
     // Saves go to the id's own file: one named otherwise would be left behind, stale.
     if dir.file_of(&state.record.id) != file {
         bail!(

@@ -29,6 +29,12 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         .clone()
         .context("no model to serve: pass --model or set `model` in the serve config")?;
     let catalog = SceneCatalog::load(&config.scenes_dir)?;
+    if config.snapshot_key.is_none() {
+        tracing::warn!(
+            "no `snapshot_key`: session snapshots are checksummed, not authenticated, so \
+             anyone holding one can edit it before it is restored"
+        );
+    }
     let metrics = Arc::new(Metrics::new());
     let sessions = Arc::new(Sessions::new(
         config.max_sessions,
@@ -57,7 +63,10 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         )),
         metrics,
         draining: Draining::default(),
-        auth: Arc::new(Authenticator::new(&config.auth_tokens)),
+        auth: Arc::new(Authenticator::new(
+            &config.auth_tokens,
+            config.snapshot_key.as_ref(),
+        )),
     };
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     let served = runtime.block_on(serve(config, state, Arc::clone(&queue)));
@@ -105,13 +114,14 @@ fn start_worker(
             },
             max_bev_cells: config.max_bev_cells,
             state_dir: state_dir.clone(),
+            snapshot_key: config.snapshot_key.clone(),
         },
         Arc::clone(queue),
         Arc::clone(sessions),
         Arc::clone(metrics),
     )?;
     if let Some(dir) = &state_dir {
-        restore_saved_sessions(dir, worker.status.model_identity, queue, sessions)?;
+        restore_saved_sessions(dir, &worker.status.snapshot_seal, queue, sessions)?;
     }
     Ok(worker)
 }

@@ -47,7 +47,7 @@ pub async fn restore(
 ) -> Result<(StatusCode, Json<SessionInfo>), ApiError> {
     let body = read_limited(body, config.max_body_bytes).await?;
     require_content_type(&headers, MEDIA_TYPE)?;
-    let mut session = snapshot::decode(&body, status.model_identity)?;
+    let mut session = snapshot::decode(&body, &status.snapshot_seal)?;
     within_limits(&session.record, &SessionLimits::of(&config))?;
     // With auth on, whoever holds the snapshot and restores it owns the session from now on.
     session.record.owner = caller.owner;
@@ -66,7 +66,8 @@ pub async fn restore(
     Ok((StatusCode::CREATED, Json(sessions.info(&id)?)))
 }
 
-/// A checksum is no signature: a snapshot from a client gets the limits a new session gets.
+/// Even a signed snapshot is a client's input (the key may have leaked, or a replica have
+/// other limits): it gets the limits a new session gets.
 fn within_limits(record: &SessionRecord, limits: &SessionLimits) -> Result<(), ApiError> {
     let refuse = |code, message: String| Err(ApiError::invalid(code, "body", message));
     if limits.too_many_cameras(record.cameras.len()) {

@@ -2,11 +2,13 @@
 //!
 //! ```text
 //! magic "MCMOTSES" | version u32 LE | model SHA-256 (32) | payload length u64 LE
-//! | payload (CBOR of `SessionState`) | SHA-256 of everything before it (32)
+//! | payload (CBOR of `SessionState`) | trailer (32) over everything before it
 //! ```
 //!
+//! The trailer is a SHA-256, or with `snapshot_key` set an HMAC-SHA256 under it (`seal`).
 //! The version comes first because a later version may lay out the rest differently; the
-//! checksum is checked before the model, so a flipped byte is called corrupt, not foreign.
+//! trailer is checked before the model, so a flipped byte is called corrupt, not foreign.
+use super::seal::{SnapshotSeal, Verdict};
 use crate::serve::error::ApiError;
 use crate::serve::session_registry::SessionRecord;
 use crate::track::motion_state::MotionState;
@@ -70,11 +72,21 @@ pub struct SessionState {
 /// Why a snapshot is refused; each is a 422 with its own code.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum SnapshotError {
-    Truncated { expected: usize, got: usize },
+    Truncated {
+        expected: usize,
+        got: usize,
+    },
     NotASnapshot,
     Version(u32),
     Corrupt,
-    ForeignModel { snapshot: String, served: String },
+    /// A server with a key got a snapshot with a plain checksum.
+    Unsigned,
+    /// A server with a key got a snapshot its key did not sign.
+    Forged,
+    ForeignModel {
+        snapshot: String,
+        served: String,
+    },
     Undecodable(String),
     BadSessionId(String),
 }
@@ -95,7 +107,21 @@ impl std::fmt::Display for SnapshotError {
                 "snapshot format version {version}; this server reads versions \
                  {OLDEST_READABLE_VERSION} to {FORMAT_VERSION}"
             ),
-            Self::Corrupt => write!(f, "the snapshot's checksum does not match: it is corrupt"),
+            Self::Corrupt => write!(
+                f,
+                "the snapshot's checksum does not match: it is corrupt (or it was signed with \
+                 a `snapshot_key`, which this server has none of)"
+            ),
+            Self::Unsigned => write!(
+                f,
+                "the snapshot is not signed: it was made by a server without `snapshot_key`, \
+                 and this server takes only snapshots signed with its own key"
+            ),
+            Self::Forged => write!(
+                f,
+                "the snapshot is not signed by this service's `snapshot_key`: it was edited, \
+                 corrupted, or signed with another key"
+            ),
             Self::ForeignModel { snapshot, served } => write!(
                 f,
                 "the snapshot was tracked with model sha256 {snapshot}; this server serves \
@@ -117,6 +143,7 @@ impl From<SnapshotError> for ApiError {
             SnapshotError::NotASnapshot | SnapshotError::Undecodable(_) => "snapshot_invalid",
             SnapshotError::Version(_) => "snapshot_version",
             SnapshotError::Corrupt => "snapshot_corrupt",
+            SnapshotError::Unsigned | SnapshotError::Forged => "snapshot_forged",
             SnapshotError::ForeignModel { .. } => "snapshot_foreign_model",
             SnapshotError::BadSessionId(_) => "snapshot_invalid",
         };
@@ -132,22 +159,22 @@ fn is_plain_id(id: &str) -> bool {
             .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
-pub fn encode(state: &SessionState, model: ModelIdentity) -> Vec<u8> {
+pub fn encode(state: &SessionState, seal: &SnapshotSeal) -> Vec<u8> {
     let mut payload = Vec::new();
     ciborium::into_writer(state, &mut payload)
         .expect("a session state serializes to memory (no map has non-string keys)");
     let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len() + CHECKSUM_LEN);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    bytes.extend_from_slice(&model.0);
+    bytes.extend_from_slice(&seal.model.0);
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&payload);
-    let checksum: [u8; 32] = Sha256::digest(&bytes).into();
-    bytes.extend_from_slice(&checksum);
+    let trailer = seal.trailer(&bytes);
+    bytes.extend_from_slice(&trailer);
     bytes
 }
 
-pub fn decode(bytes: &[u8], model: ModelIdentity) -> Result<SessionState, SnapshotError> {
+pub fn decode(bytes: &[u8], seal: &SnapshotSeal) -> Result<SessionState, SnapshotError> {
     if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
         return Err(if MAGIC.starts_with(bytes) {
             SnapshotError::Truncated {
@@ -184,14 +211,17 @@ pub fn decode(bytes: &[u8], model: ModelIdentity) -> Result<SessionState, Snapsh
         // A length past any memory, or bytes after the checksum: the header was altered.
         _ => return Err(SnapshotError::Corrupt),
     }
-    let (body, checksum) = bytes.split_at(bytes.len() - CHECKSUM_LEN);
-    if Sha256::digest(body).as_slice() != checksum {
-        return Err(SnapshotError::Corrupt);
+    let (body, trailer) = bytes.split_at(bytes.len() - CHECKSUM_LEN);
+    match seal.verify(body, trailer) {
+        Verdict::Sealed => {}
+        Verdict::Corrupt => return Err(SnapshotError::Corrupt),
+        Verdict::Unsigned => return Err(SnapshotError::Unsigned),
+        Verdict::Forged => return Err(SnapshotError::Forged),
     }
-    if snapshot_model != model.0 {
+    if snapshot_model != seal.model.0 {
         return Err(SnapshotError::ForeignModel {
             snapshot: ModelIdentity(snapshot_model).hex(),
-            served: model.hex(),
+            served: seal.model.hex(),
         });
     }
     let state: SessionState = ciborium::from_reader(&body[HEADER_LEN..])
@@ -210,6 +240,17 @@ mod tests {
 
     const MODEL: ModelIdentity = ModelIdentity([7; 32]);
 
+    fn plain() -> SnapshotSeal {
+        SnapshotSeal::unkeyed(MODEL)
+    }
+
+    fn keyed() -> SnapshotSeal {
+        SnapshotSeal {
+            model: MODEL,
+            key: Some(super::super::seal::SnapshotKey::new("a-key-of-16-bytes+")),
+        }
+    }
+
     fn state() -> SessionState {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let scene = SceneConfig::read(&root.join("configs/scenes/wildtrack.toml")).unwrap();
@@ -227,23 +268,23 @@ mod tests {
 
     #[test]
     fn a_snapshot_reads_back_to_the_same_bytes() {
-        let bytes = encode(&state(), MODEL);
-        let back = decode(&bytes, MODEL).unwrap();
+        let bytes = encode(&state(), &plain());
+        let back = decode(&bytes, &plain()).unwrap();
         assert_eq!(back.record.owner, state().record.owner);
         assert_eq!(*back.record.cameras, *state().record.cameras);
-        assert_eq!(encode(&back, MODEL), bytes);
+        assert_eq!(encode(&back, &plain()), bytes);
     }
 
     #[test]
     fn every_flipped_byte_and_every_truncation_is_refused() {
-        let bytes = encode(&state(), MODEL);
+        let bytes = encode(&state(), &plain());
         for at in 0..bytes.len() {
             let mut flipped = bytes.clone();
             flipped[at] ^= 0x20;
-            assert!(decode(&flipped, MODEL).is_err(), "byte {at} flipped");
+            assert!(decode(&flipped, &plain()).is_err(), "byte {at} flipped");
         }
         for len in 0..bytes.len() {
-            let error = decode(&bytes[..len], MODEL).unwrap_err();
+            let error = decode(&bytes[..len], &plain()).unwrap_err();
             if len >= MAGIC.len() {
                 assert!(
                     matches!(error, SnapshotError::Truncated { .. }),
@@ -253,25 +294,61 @@ mod tests {
         }
         let mut longer = bytes.clone();
         longer.push(0);
-        assert_eq!(decode(&longer, MODEL).unwrap_err(), SnapshotError::Corrupt);
+        assert_eq!(
+            decode(&longer, &plain()).unwrap_err(),
+            SnapshotError::Corrupt
+        );
     }
 
     #[test]
     fn version_model_and_ids_are_checked_and_named() {
-        let mut future = encode(&state(), MODEL);
+        let mut future = encode(&state(), &plain());
         future[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
         assert_eq!(
-            decode(&future, MODEL).unwrap_err(),
+            decode(&future, &plain()).unwrap_err(),
             SnapshotError::Version(FORMAT_VERSION + 1)
         );
-        let error = decode(&encode(&state(), MODEL), ModelIdentity([8; 32])).unwrap_err();
+        let error = decode(
+            &encode(&state(), &plain()),
+            &SnapshotSeal::unkeyed(ModelIdentity([8; 32])),
+        )
+        .unwrap_err();
         assert!(error.to_string().contains(&"07".repeat(32)), "{error}");
         assert_eq!(ApiError::from(error).code, "snapshot_foreign_model");
         let mut escaping = state();
         escaping.record.id = "../../etc/passwd".into();
         assert!(matches!(
-            decode(&encode(&escaping, MODEL), MODEL).unwrap_err(),
+            decode(&encode(&escaping, &plain()), &plain()).unwrap_err(),
             SnapshotError::BadSessionId(_)
         ));
+    }
+
+    #[test]
+    fn a_keyed_server_takes_only_snapshots_its_key_signed() {
+        let signed = encode(&state(), &keyed());
+        assert_eq!(signed.len(), encode(&state(), &plain()).len(), "one layout");
+        assert!(decode(&signed, &keyed()).is_ok());
+        let error = decode(&encode(&state(), &plain()), &keyed()).unwrap_err();
+        assert_eq!(error, SnapshotError::Unsigned);
+        assert_eq!(ApiError::from(error).code, "snapshot_forged");
+        // A forger without the key: one payload byte changed, the checksum recomputed.
+        let mut edited = signed[..signed.len() - CHECKSUM_LEN].to_vec();
+        edited[HEADER_LEN + 3] ^= 0x01;
+        let checksum = Sha256::digest(&edited);
+        edited.extend_from_slice(&checksum);
+        assert_eq!(
+            decode(&edited, &keyed()).unwrap_err(),
+            SnapshotError::Unsigned
+        );
+        let mut flipped = signed.clone();
+        flipped[HEADER_LEN + 3] ^= 0x01;
+        assert_eq!(
+            decode(&flipped, &keyed()).unwrap_err(),
+            SnapshotError::Forged
+        );
+        assert_eq!(
+            decode(&signed, &plain()).unwrap_err(),
+            SnapshotError::Corrupt
+        );
     }
 }

@@ -1,26 +1,25 @@
 //! With a `state_dir`, every change the worker makes to a session is saved before it is
-//! answered, so the session outlives a restart; a snapshot is bound to the served model.
+//! answered, so the session outlives a restart; a snapshot is bound to the served model and
+//! signed with `snapshot_key` if there is one.
 use super::model_sessions::ModelSession;
 use crate::serve::error::ApiError;
-use crate::serve::persist::snapshot::{self, ModelIdentity};
+use crate::serve::persist::seal::SnapshotSeal;
+use crate::serve::persist::snapshot;
 use crate::serve::persist::state_dir::StateDir;
 use crate::serve::session_registry::SessionRecord;
 
 pub struct Persistence {
     state_dir: Option<StateDir>,
-    model_identity: ModelIdentity,
+    seal: SnapshotSeal,
 }
 
 impl Persistence {
-    pub fn new(state_dir: Option<StateDir>, model_identity: ModelIdentity) -> Self {
-        Self {
-            state_dir,
-            model_identity,
-        }
+    pub fn new(state_dir: Option<StateDir>, seal: SnapshotSeal) -> Self {
+        Self { state_dir, seal }
     }
 
-    pub fn model_identity(&self) -> ModelIdentity {
-        self.model_identity
+    pub fn seal(&self) -> &SnapshotSeal {
+        &self.seal
     }
 
     /// Whether sessions are saved (there is a `state_dir`).
@@ -30,7 +29,7 @@ impl Persistence {
 
     /// The session as snapshot bytes; `record` is its public record.
     pub fn snapshot(&self, session: &ModelSession, record: SessionRecord) -> Vec<u8> {
-        snapshot::encode(&session.state(record), self.model_identity)
+        snapshot::encode(&session.state(record), &self.seal)
     }
 
     /// Saves the session's state to `state_dir`, if there is one; `record` is its public

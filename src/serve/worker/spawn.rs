@@ -7,6 +7,7 @@ use super::persistence::Persistence;
 use super::runner::Worker;
 use crate::model::checkpoint;
 use crate::serve::metrics::Metrics;
+use crate::serve::persist::seal::{SnapshotKey, SnapshotSeal};
 use crate::serve::persist::snapshot::ModelIdentity;
 use crate::serve::persist::state_dir::StateDir;
 use crate::serve::queue::JobQueue;
@@ -35,6 +36,8 @@ pub struct WorkerSettings {
     pub max_bev_cells: i64,
     /// Where each session's state is saved after every answered timestep (`state_dir`).
     pub state_dir: Option<StateDir>,
+    /// What snapshots are signed with (`snapshot_key`).
+    pub snapshot_key: Option<SnapshotKey>,
 }
 
 /// What the HTTP side knows about the worker.
@@ -43,8 +46,8 @@ pub struct WorkerStatus {
     pub model_name: String,
     /// [width, height] of the model's input images.
     pub model_image_size: [u32; 2],
-    /// What snapshots are bound to: only a server of this model takes them.
-    pub model_identity: ModelIdentity,
+    /// What snapshots are bound to: only a server of this model (and key) takes them.
+    pub snapshot_seal: SnapshotSeal,
     alive: Arc<AtomicBool>,
 }
 
@@ -81,7 +84,7 @@ impl Drop for AliveGuard {
 struct Loaded {
     model_name: String,
     model_image_size: [u32; 2],
-    model_identity: ModelIdentity,
+    snapshot_seal: SnapshotSeal,
 }
 
 /// Starts the worker and waits until it has loaded the model (or failed to).
@@ -111,7 +114,7 @@ pub fn spawn(
             let _ = loaded_tx.send(Ok(Loaded {
                 model_name: config.name.clone(),
                 model_image_size: config.image_size,
-                model_identity: worker.persistence().model_identity(),
+                snapshot_seal: worker.persistence().seal().clone(),
             }));
             worker.run(&queue);
         })
@@ -123,7 +126,7 @@ pub fn spawn(
         status: WorkerStatus {
             model_name: loaded.model_name,
             model_image_size: loaded.model_image_size,
-            model_identity: loaded.model_identity,
+            snapshot_seal: loaded.snapshot_seal,
             alive,
         },
         thread,
@@ -141,7 +144,10 @@ fn load(
     let tracker_config = (settings.tracker)(read_tracker_config(path, settings.tracker_kind)?)?;
     let tracker_kind = tracker_config.kind();
     tracker_kind.check_model(model.config())?;
-    let model_identity = ModelIdentity::of_checkpoint(path)?;
+    let seal = SnapshotSeal {
+        model: ModelIdentity::of_checkpoint(path)?,
+        key: settings.snapshot_key,
+    };
     tracing::info!(
         model = %model.config().name,
         checkpoint = %path.display(),
@@ -152,7 +158,7 @@ fn load(
     );
     Ok(Worker::new(
         ModelSessions::new(model, tracker_config, settings.max_bev_cells),
-        Persistence::new(settings.state_dir, model_identity),
+        Persistence::new(settings.state_dir, seal),
         settings.batching,
         registry,
         metrics,

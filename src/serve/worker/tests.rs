@@ -9,6 +9,7 @@ use crate::geometry::Camera;
 use crate::model::{Mcmot, ModelConfig};
 use crate::serve::error::ApiError;
 use crate::serve::metrics::Metrics;
+use crate::serve::persist::seal::SnapshotSeal;
 use crate::serve::persist::snapshot::ModelIdentity;
 use crate::serve::queue::JobQueue;
 use crate::serve::session_registry::{SessionRecord, Sessions};
@@ -38,7 +39,7 @@ fn tiny_worker(
             TrackerConfig::default_for(TrackerKind::Queries),
             40_000,
         ),
-        Persistence::new(None, ModelIdentity([0; 32])),
+        Persistence::new(None, SnapshotSeal::unkeyed(ModelIdentity([0; 32]))),
         batching,
         registry,
         metrics,
