@@ -209,7 +209,8 @@ paths:
         than a few events behind skips to the newest. The stream ends when the session
         closes or the server drains. With auth on it needs the session's bearer token like
         every `/v1` route, so a browser reads it with `fetch()` (EventSource sends no
-        headers).
+        headers). At most `max_event_streams_per_session` (8) streams are open on one session
+        and `max_event_streams` (32) in all; a stream past either is refused with 429.
       security:
         - bearerAuth: []
         - {}
@@ -222,6 +223,18 @@ paths:
               schema:
                 type: string
         '404': { $ref: '#/components/responses/NotFound' }
+        '429':
+          description: |
+            `too_many_event_streams`: as many streams are open as the cap the message names
+            (`max_event_streams_per_session` or `max_event_streams`) allows. Sent with
+            `Connection: close`, so a refused viewer holds no connection.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              schema: { type: integer }
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Error' }
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/sessions/{id}/snapshot:
     parameters:

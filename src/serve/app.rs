@@ -5,6 +5,7 @@ use super::config::ServeConfig;
 use super::decode_pool::DecodePool;
 use super::dispatch::Dispatcher;
 use super::error::ApiError;
+use super::event_streams::EventStreams;
 use super::handlers::ops::Draining;
 use super::handlers::{events, frames, ops, sessions, snapshot};
 use super::metrics::Metrics;
@@ -33,6 +34,8 @@ pub struct AppState {
     pub draining: Draining,
     /// The digests of `auth_tokens`.
     pub auth: Arc<Authenticator>,
+    /// Open event streams (`max_event_streams_per_session`, `max_event_streams`).
+    pub event_streams: Arc<EventStreams>,
 }
 
 /// `impl FromRef<AppState> for $substate`, each from its field.
@@ -56,6 +59,7 @@ substates! {
     metrics: Arc<Metrics>,
     draining: Draining,
     auth: Arc<Authenticator>,
+    event_streams: Arc<EventStreams>,
 }
 
 pub fn router(state: AppState) -> Router {

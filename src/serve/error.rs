@@ -117,6 +117,21 @@ impl ApiError {
         Self::new(status, code, error.to_string()).with_field(TIMESTAMP_FIELD)
     }
 
+    /// 429: a viewer past `max_event_streams_per_session` or `max_event_streams` (`field`).
+    pub fn too_many_event_streams(field: &str, limit: usize, retry_after_s: u64) -> Self {
+        Self {
+            retry_after_s: Some(retry_after_s),
+            ..Self::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "too_many_event_streams",
+                format!(
+                    "{limit} event streams are open, the most this service keeps (`{field}`); \
+                     close one or retry later"
+                ),
+            )
+        }
+    }
+
     pub fn too_many_sessions(max_sessions: usize) -> Self {
         Self::new(
             StatusCode::TOO_MANY_REQUESTS,

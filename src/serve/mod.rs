@@ -8,8 +8,9 @@
 //! - dispatch, decode_pool, body, session_geometry, saved_sessions: what handlers and
 //!   start-up ask of the layers below;
 //! - worker: the model thread, which knows no HTTP;
-//! - session_registry, queue, persist, decode, scenes, limits, config, auth: sessions'
-//!   public records, the job queue, snapshots, images, settings, tokens;
+//! - session_registry, event_streams, queue, persist, decode, scenes, limits, config, auth:
+//!   sessions' public records, open event streams, the job queue, snapshots, images,
+//!   settings, tokens;
 //! - wire, error, metrics: the wire types, the error answer, the metrics.
 //!
 //! `replay_client` is the other end: the client `mcmot replay` and `mcmot bench` use.
@@ -22,6 +23,7 @@ pub mod decode;
 pub mod decode_pool;
 pub mod dispatch;
 pub mod error;
+pub mod event_streams;
 pub mod handlers;
 pub mod limits;
 pub mod listener;

@@ -5,6 +5,7 @@ use super::auth::Authenticator;
 use super::config::ServeConfig;
 use super::decode_pool::DecodePool;
 use super::dispatch::Dispatcher;
+use super::event_streams::EventStreams;
 use super::handlers::ops::Draining;
 use super::listener::{self, ConnectionLimits};
 use super::metrics::Metrics;
@@ -66,6 +67,10 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         auth: Arc::new(Authenticator::new(
             &config.auth_tokens,
             config.snapshot_key.as_ref(),
+        )),
+        event_streams: Arc::new(EventStreams::new(
+            config.max_event_streams_per_session,
+            config.max_event_streams,
         )),
     };
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;

@@ -2,10 +2,16 @@
 //! event per answered timestep (the first is the state at connecting), keep-alive comments in
 //! between. A viewer more than a few events behind skips to the newest rather than making
 //! the server hold more for it; the stream ends when the session closes or the server drains.
+//! Streams are capped (`event_streams`); one past a cap is refused and its connection closed,
+//! so that refused viewers cannot hold connections either.
+use crate::serve::config::ServeConfig;
 use crate::serve::error::ApiError;
+use crate::serve::event_streams::EventStreams;
 use crate::serve::session_registry::Sessions;
 use axum::extract::{Path, State};
+use axum::http::{header, HeaderValue};
 use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
 use futures_util::stream::{self, Stream, StreamExt};
 use std::convert::Infallible;
 use std::sync::Arc;
@@ -18,13 +24,27 @@ const KEEP_ALIVE: Duration = Duration::from_secs(10);
 
 pub async fn events(
     State(sessions): State<Arc<Sessions>>,
+    State(streams): State<Arc<EventStreams>>,
+    State(config): State<Arc<ServeConfig>>,
     Path(id): Path<String>,
-) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
-    let (now, receiver) = sessions.watch(&id)?;
-    let first = serde_json::to_string(&now)
-        .map_err(|e| ApiError::internal(format!("cannot serialize the session's state: {e}")))?;
-    let events = timesteps(first.into(), receiver)
-        .map(|json| Ok(Event::default().event(EVENT_NAME).data(&*json)));
+) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, Response> {
+    let (now, receiver) = sessions.watch(&id).map_err(IntoResponse::into_response)?;
+    let slot = streams.admit(&id).map_err(|cap| {
+        let refusal = ApiError::too_many_event_streams(cap.field, cap.limit, config.retry_after_s);
+        let mut response = refusal.into_response();
+        response
+            .headers_mut()
+            .insert(header::CONNECTION, HeaderValue::from_static("close"));
+        response
+    })?;
+    let first = serde_json::to_string(&now).map_err(|e| {
+        ApiError::internal(format!("cannot serialize the session's state: {e}")).into_response()
+    })?;
+    // The stream holds the slot: the place is freed when the stream is dropped.
+    let events = timesteps(first.into(), receiver).map(move |json| {
+        let _held = &slot;
+        Ok(Event::default().event(EVENT_NAME).data(&*json))
+    });
     Ok(Sse::new(events).keep_alive(KeepAlive::new().interval(KEEP_ALIVE)))
 }
 
