@@ -501,9 +501,14 @@ components:
               examples: [session_not_found, queue_full, decoders_busy, image_size_mismatch, area_too_large, too_many_cameras, too_many_pixels, area_not_seen, worker_failed, draining]
             message:
               type: string
+              description: |
+                For people. At most 1024 characters and `…(truncated)`: a value the client sent
+                is quoted in part at most, so no answer is much larger than its request.
             field:
               type: [string, 'null']
-              description: The request field, part, path or header at fault.
+              description: |
+                The request field, part, path or header at fault; a name the client sent is
+                cut to 200 characters and `…(truncated)`.
     CreateSession:
       type: object
       additionalProperties: false

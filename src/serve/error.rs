@@ -1,10 +1,50 @@
 //! The one error shape of every 4xx and 5xx answer: `{"error": {"code", "message", "field"}}`.
+//! A message or field may repeat what the client sent (a part's name, serde's quote of a
+//! value); both are cut when the error is built, so no answer echoes a large body back.
 use super::wire::TIMESTAMP_FIELD;
 use crate::track::elapsed::ClockError;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Serialize;
+use std::borrow::Cow;
+
+/// The most characters of a client's text an error repeats where it names one (`field`, a
+/// part's name) ...
+pub const MAX_ECHO_CHARS: usize = 200;
+/// ... and the most of a whole message, which may quote a value the client sent.
+pub const MAX_MESSAGE_CHARS: usize = 1024;
+/// A cut message keeps its end too: serde's ends with where in the body the fault is.
+const MESSAGE_TAIL_CHARS: usize = 100;
+pub const TRUNCATED: &str = "…(truncated)";
+
+/// `text` cut to its first `max_chars` characters, marked as cut.
+pub fn truncate_echo(text: &str, max_chars: usize) -> Cow<'_, str> {
+    match text.char_indices().nth(max_chars) {
+        None => Cow::Borrowed(text),
+        Some((end, _)) => Cow::Owned(format!("{}{TRUNCATED}", &text[..end])),
+    }
+}
+
+/// A message of at most `MAX_MESSAGE_CHARS` characters and the marker: its start and its end.
+fn capped_message(message: String) -> String {
+    let Some((head_end, _)) = message
+        .char_indices()
+        .nth(MAX_MESSAGE_CHARS - MESSAGE_TAIL_CHARS)
+    else {
+        return message;
+    };
+    let tail_start = message
+        .char_indices()
+        .rev()
+        .nth(MESSAGE_TAIL_CHARS - 1)
+        .map_or(head_end, |(start, _)| start.max(head_end));
+    format!(
+        "{}{TRUNCATED}{}",
+        &message[..head_end],
+        &message[tail_start..]
+    )
+}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApiError {
@@ -38,14 +78,15 @@ impl ApiError {
         Self {
             status,
             code,
-            message: message.into(),
+            message: capped_message(message.into()),
             field: None,
             retry_after_s: None,
         }
     }
 
     pub fn with_field(mut self, field: impl Into<String>) -> Self {
-        self.field = Some(field.into());
+        let field = field.into();
+        self.field = Some(truncate_echo(&field, MAX_ECHO_CHARS).into_owned());
         self
     }
 
@@ -237,5 +278,32 @@ impl IntoResponse for ApiError {
         }
         response.extensions_mut().insert(RejectionReason(self.code));
         response
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_fields_and_messages_are_cut_on_char_boundaries_and_marked() {
+        let long = "é".repeat(3 * MAX_MESSAGE_CHARS);
+        let error = ApiError::invalid("invalid_field", long.clone(), format!("`{long}` at 7"));
+        let field = error.field.unwrap();
+        assert_eq!(
+            field.chars().count(),
+            MAX_ECHO_CHARS + TRUNCATED.chars().count()
+        );
+        assert!(field.ends_with(TRUNCATED));
+        let shown = MAX_MESSAGE_CHARS + TRUNCATED.chars().count();
+        assert_eq!(error.message.chars().count(), shown);
+        assert!(error.message.starts_with("`é") && error.message.ends_with("é` at 7"));
+        let short = ApiError::invalid("invalid_field", "cameras", "short");
+        assert_eq!(
+            (short.field.unwrap(), short.message),
+            ("cameras".into(), "short".into())
+        );
+        assert_eq!(truncate_echo("ab", 2), "ab");
+        assert_eq!(truncate_echo("abc", 2), format!("ab{TRUNCATED}"));
     }
 }

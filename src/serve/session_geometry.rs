@@ -1,7 +1,7 @@
 //! A `POST /v1/sessions` body → the session's cameras (metres) and ground area, with every
 //! rejection naming the field at fault.
 use super::config::ServeConfig;
-use super::error::ApiError;
+use super::error::{truncate_echo, ApiError};
 use super::limits::SessionLimits;
 use super::scenes::SceneCatalog;
 use super::wire::{CreateSession, InlineCamera, LengthUnit, RESERVED_PARTS};
@@ -187,10 +187,7 @@ fn check_id(camera: &InlineCamera, index: usize, before: &[Camera]) -> Result<()
 /// A client's text as an error repeats it: at most `SHOWN_NAME_CHARS` characters, so an
 /// answer never echoes a large body back.
 fn shortened(text: &str) -> String {
-    match text.char_indices().nth(SHOWN_NAME_CHARS) {
-        Some((end, _)) => format!("{}…", &text[..end]),
-        None => text.to_owned(),
-    }
+    truncate_echo(text, SHOWN_NAME_CHARS).into_owned()
 }
 
 /// A restored snapshot's cameras, checked as a new session's inline cameras are: a checksum

@@ -3,7 +3,7 @@
 //! a `timestep` field (a `timestamp` optional). Every part is checked against the session's
 //! cameras before any image is decoded.
 use crate::geometry::Camera;
-use crate::serve::error::ApiError;
+use crate::serve::error::{truncate_echo, ApiError, MAX_ECHO_CHARS};
 use crate::serve::wire::{TIMESTAMP_FIELD, TIMESTEP_FIELD};
 use axum::body::{Body, Bytes};
 use axum::extract::multipart::{Field, MultipartError};
@@ -63,7 +63,10 @@ pub async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Ti
             return Err(ApiError::invalid(
                 "duplicate_part",
                 name.as_str(),
-                format!("part `{name}` appears twice"),
+                format!(
+                    "part `{}` appears twice",
+                    truncate_echo(&name, MAX_ECHO_CHARS)
+                ),
             ));
         }
         match name.as_str() {
@@ -78,7 +81,8 @@ pub async fn read_parts(mut multipart: Multipart, cameras: &[&str]) -> Result<Ti
                     "unknown_camera",
                     other,
                     format!(
-                        "part `{other}` is not a camera of this session ({})",
+                        "part `{}` is not a camera of this session ({})",
+                        truncate_echo(other, MAX_ECHO_CHARS),
                         cameras.join(", ")
                     ),
                 ))
@@ -115,7 +119,10 @@ fn parse_timestep(text: &str) -> Result<i64, ApiError> {
         ApiError::invalid(
             "invalid_field",
             TIMESTEP_FIELD,
-            format!("`{text}` is not an integer timestep"),
+            format!(
+                "`{}` is not an integer timestep",
+                truncate_echo(text, MAX_ECHO_CHARS)
+            ),
         )
     })
 }
@@ -129,7 +136,10 @@ fn parse_timestamp(text: &str) -> Result<f64, ApiError> {
             ApiError::invalid(
                 "invalid_field",
                 TIMESTAMP_FIELD,
-                format!("`{text}` is not a finite number of seconds"),
+                format!(
+                    "`{}` is not a finite number of seconds",
+                    truncate_echo(text, MAX_ECHO_CHARS)
+                ),
             )
         })
 }
@@ -141,7 +151,10 @@ async fn text_of(field: Field<'_>) -> Result<String, ApiError> {
         ApiError::invalid(
             "invalid_field",
             name.as_str(),
-            format!("part `{name}` is not UTF-8 text"),
+            format!(
+                "part `{}` is not UTF-8 text",
+                truncate_echo(&name, MAX_ECHO_CHARS)
+            ),
         )
     })
 }
