@@ -106,6 +106,14 @@ spec:
                   name: mcmot-auth
                   key: tokens
                   optional: true
+            # The key snapshots are signed with and owners keyed by (at least 16 bytes), the
+            # same for every replica, from the Secret `mcmot-auth` when it has one.
+            - name: MCMOT_SERVE_SNAPSHOT_KEY
+              valueFrom:
+                secretKeyRef:
+                  name: mcmot-auth
+                  key: snapshot-key
+                  optional: true
           resources:
             # Requests equal to limits: Guaranteed QoS, so the model worker is not throttled
             # or evicted first under node pressure.

@@ -3,7 +3,7 @@
 //! unkeyed server, is 422 `snapshot_forged`); session owners are keyed digests of their
 //! tokens, the same on every replica sharing the key; and a snapshot signed with the key is
 //! still checked as a new session would be (cameras twice, unnamed, or out of range: 422),
-//! with a key or without.
+//! with a key or without. A session saved in `state_dir` comes back only under the same key.
 mod serve_support;
 
 use mcmot::serve::persist::seal::{SnapshotKey, SnapshotSeal};
@@ -198,4 +198,40 @@ fn without_a_key_snapshots_are_checksummed_and_bad_cameras_still_refused() {
     )];
     cases.extend(bad_cameras(&state, &unkeyed));
     assert_refused(&client, &server.url, &spec, cases);
+}
+
+fn session_status(client: &Client, url: &str, session: &str) -> u16 {
+    client
+        .get(format!("{url}/v1/sessions/{session}"))
+        .header("authorization", bearer())
+        .send()
+        .unwrap()
+        .status()
+        .as_u16()
+}
+
+#[test]
+fn a_saved_session_comes_back_only_on_a_server_with_the_same_key_and_stays_its_owners() {
+    let fixture = Fixture::new();
+    let state_dir = fixture.dir.path().join("state");
+    let dir = state_dir.to_str().unwrap();
+    let mut settings = keyed_settings();
+    settings.push(("state_dir", dir));
+    let client = client();
+    let first = fixture.serve(&settings);
+    let session = open(&client, &first.url, &fixture);
+    drop(first); // SIGKILL
+
+    // Another key's server leaves the file unrestored (logged by name), and untouched.
+    let other = fixture.serve(&[
+        ("snapshot_key", "another-replica-key"),
+        ("auth_tokens", TOKEN),
+        ("state_dir", dir),
+    ]);
+    assert_eq!(session_status(&client, &other.url, &session), 404);
+    drop(other);
+
+    // The same key: the session is back, and the token digests to the owner it had.
+    let second = fixture.serve(&settings);
+    assert_eq!(session_status(&client, &second.url, &session), 200);
 }
