@@ -235,3 +235,39 @@ fn a_saved_session_comes_back_only_on_a_server_with_the_same_key_and_stays_its_o
     let second = fixture.serve(&settings);
     assert_eq!(session_status(&client, &second.url, &session), 200);
 }
+
+/// The stderr of an `mcmot serve` with `key` that stops before serving: its model is missing.
+fn start_up_log(fixture: &Fixture, key: Option<&str>) -> String {
+    let mut command = std::process::Command::new(BIN);
+    command
+        .args(["serve", "--config"])
+        .arg(repo().join("configs/serve.toml"))
+        .args(["--listen", "127.0.0.1:0", "--model"])
+        .arg(fixture.dir.path().join("missing.safetensors"))
+        .env("MCMOT_SERVE_SCENES_DIR", &fixture.scenes)
+        .env("RUST_LOG", "warn");
+    if let Some(key) = key {
+        command.env("MCMOT_SERVE_SNAPSHOT_KEY", key);
+    }
+    let output = command.output().unwrap();
+    assert!(!output.status.success(), "served without a model");
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+#[test]
+fn without_a_key_the_server_warns_and_a_short_key_stops_it_naming_the_field() {
+    let fixture = Fixture::new();
+    let unkeyed = start_up_log(&fixture, None);
+    assert!(
+        unkeyed.contains("not authenticated"),
+        "warns of unsigned snapshots: {unkeyed}"
+    );
+    let keyed = start_up_log(&fixture, Some(KEY));
+    assert!(!keyed.contains("not authenticated"), "{keyed}");
+    assert!(!keyed.contains(KEY), "the key is never logged: {keyed}");
+    let short = start_up_log(&fixture, Some("short"));
+    assert!(
+        short.contains("snapshot_key") && short.contains("16 bytes"),
+        "{short}"
+    );
+}
