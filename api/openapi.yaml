@@ -245,7 +245,8 @@ paths:
         than a few events behind skips to the newest. The stream ends when the session
         closes or the server drains. With auth on it needs the session's bearer token like
         every `/v1` route, so a browser reads it with `fetch()` (EventSource sends no
-        headers).
+        headers). At most `max_event_streams_per_session` (8) streams are open on one session
+        and `max_event_streams` (32) in all; a stream past either is refused with 429.
       security:
         - bearerAuth: []
         - {}
@@ -258,6 +259,18 @@ paths:
               schema:
                 type: string
         '404': { $ref: '#/components/responses/NotFound' }
+        '429':
+          description: |
+            `too_many_event_streams`: as many streams are open as the cap the message names
+            (`max_event_streams_per_session` or `max_event_streams`) allows. Sent with
+            `Connection: close`, so a refused viewer holds no connection.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              schema: { type: integer }
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Error' }
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/sessions/{id}/snapshot:
     parameters:
@@ -329,7 +342,8 @@ paths:
         '422':
           description: |
             The snapshot is refused, with `field` `body` and no session created:
-            `snapshot_truncated`, `snapshot_corrupt` (checksum mismatch), `snapshot_version`
+            `snapshot_truncated`, `snapshot_corrupt` (checksum mismatch), `snapshot_forged`
+            (with `snapshot_key` set: not signed with this service's key), `snapshot_version`
             (another format version), `snapshot_foreign_model` (taken with another model),
             `snapshot_foreign_tracker` (another `tracker_kind`), `snapshot_invalid` (not a
             snapshot, or a state that does not decode), or a scene over this server's limits or
@@ -536,9 +550,14 @@ components:
               examples: [session_not_found, queue_full, decoders_busy, image_size_mismatch, area_too_large, too_many_cameras, too_many_pixels, area_not_seen, worker_failed, draining, invalid_session_id, session_exists, store_unavailable, session_moved, state_not_removed]
             message:
               type: string
+              description: |
+                For people. At most 1024 characters and `…(truncated)`: a value the client sent
+                is quoted in part at most, so no answer is much larger than its request.
             field:
               type: [string, 'null']
-              description: The request field, part, path or header at fault.
+              description: |
+                The request field, part, path or header at fault; a name the client sent is
+                cut to 200 characters and `…(truncated)`.
     CreateSession:
       type: object
       additionalProperties: false

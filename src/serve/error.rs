@@ -1,4 +1,6 @@
 //! The one error shape of every 4xx and 5xx answer: `{"error": {"code", "message", "field"}}`.
+//! A message or field may repeat what the client sent (a part's name, serde's quote of a
+//! value); both are cut when the error is built, so no answer echoes a large body back.
 use super::persist::session_store::StoreError;
 use super::wire::TIMESTAMP_FIELD;
 use crate::track::elapsed::ClockError;
@@ -6,6 +8,44 @@ use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Serialize;
+use std::borrow::Cow;
+
+/// The most characters of a client's text an error repeats where it names one (`field`, a
+/// part's name) ...
+pub const MAX_ECHO_CHARS: usize = 200;
+/// ... and the most of a whole message, which may quote a value the client sent.
+pub const MAX_MESSAGE_CHARS: usize = 1024;
+/// A cut message keeps its end too: serde's ends with where in the body the fault is.
+const MESSAGE_TAIL_CHARS: usize = 100;
+pub const TRUNCATED: &str = "…(truncated)";
+
+/// `text` cut to its first `max_chars` characters, marked as cut.
+pub fn truncate_echo(text: &str, max_chars: usize) -> Cow<'_, str> {
+    match text.char_indices().nth(max_chars) {
+        None => Cow::Borrowed(text),
+        Some((end, _)) => Cow::Owned(format!("{}{TRUNCATED}", &text[..end])),
+    }
+}
+
+/// A message of at most `MAX_MESSAGE_CHARS` characters and the marker: its start and its end.
+fn capped_message(message: String) -> String {
+    let Some((head_end, _)) = message
+        .char_indices()
+        .nth(MAX_MESSAGE_CHARS - MESSAGE_TAIL_CHARS)
+    else {
+        return message;
+    };
+    let tail_start = message
+        .char_indices()
+        .rev()
+        .nth(MESSAGE_TAIL_CHARS - 1)
+        .map_or(head_end, |(start, _)| start.max(head_end));
+    format!(
+        "{}{TRUNCATED}{}",
+        &message[..head_end],
+        &message[tail_start..]
+    )
+}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApiError {
@@ -42,14 +82,15 @@ impl ApiError {
         Self {
             status,
             code,
-            message: message.into(),
+            message: capped_message(message.into()),
             field: None,
             retry_after_s: None,
         }
     }
 
     pub fn with_field(mut self, field: impl Into<String>) -> Self {
-        self.field = Some(field.into());
+        let field = field.into();
+        self.field = Some(truncate_echo(&field, MAX_ECHO_CHARS).into_owned());
         self
     }
 
@@ -119,6 +160,21 @@ impl ApiError {
             ClockError::Missing { .. } => (StatusCode::UNPROCESSABLE_ENTITY, "missing_field"),
         };
         Self::new(status, code, error.to_string()).with_field(TIMESTAMP_FIELD)
+    }
+
+    /// 429: a viewer past `max_event_streams_per_session` or `max_event_streams` (`field`).
+    pub fn too_many_event_streams(field: &str, limit: usize, retry_after_s: u64) -> Self {
+        Self {
+            retry_after_s: Some(retry_after_s),
+            ..Self::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "too_many_event_streams",
+                format!(
+                    "{limit} event streams are open, the most this service keeps (`{field}`); \
+                     close one or retry later"
+                ),
+            )
+        }
     }
 
     pub fn too_many_sessions(max_sessions: usize) -> Self {
@@ -265,5 +321,32 @@ impl IntoResponse for ApiError {
         }
         response.extensions_mut().insert(RejectionReason(self.code));
         response
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_fields_and_messages_are_cut_on_char_boundaries_and_marked() {
+        let long = "é".repeat(3 * MAX_MESSAGE_CHARS);
+        let error = ApiError::invalid("invalid_field", long.clone(), format!("`{long}` at 7"));
+        let field = error.field.unwrap();
+        assert_eq!(
+            field.chars().count(),
+            MAX_ECHO_CHARS + TRUNCATED.chars().count()
+        );
+        assert!(field.ends_with(TRUNCATED));
+        let shown = MAX_MESSAGE_CHARS + TRUNCATED.chars().count();
+        assert_eq!(error.message.chars().count(), shown);
+        assert!(error.message.starts_with("`é") && error.message.ends_with("é` at 7"));
+        let short = ApiError::invalid("invalid_field", "cameras", "short");
+        assert_eq!(
+            (short.field.unwrap(), short.message),
+            ("cameras".into(), "short".into())
+        );
+        assert_eq!(truncate_echo("ab", 2), "ab");
+        assert_eq!(truncate_echo("abc", 2), format!("ab{TRUNCATED}"));
     }
 }

@@ -8,9 +8,9 @@
 //! - dispatch, decode_pool, body, session_geometry, saved_sessions, store_sync: what
 //!   handlers, middleware and start-up ask of the layers below;
 //! - worker: the model thread, which knows no HTTP;
-//! - session_registry, session_key, queue, persist, decode, scenes, limits, config, auth:
-//!   sessions' public records and keys, the job queue, snapshots and the session store,
-//!   images, settings, tokens;
+//! - session_registry, session_key, event_streams, queue, persist, decode, scenes, limits,
+//!   config, auth: sessions' public records and keys, open event streams, the job queue,
+//!   snapshots and the session store, images, settings, tokens;
 //! - wire, error, metrics: the wire types, the error answer, the metrics.
 //!
 //! `replay_client` is the other end: the client `mcmot replay` and `mcmot bench` use.
@@ -23,6 +23,7 @@ pub mod decode;
 pub mod decode_pool;
 pub mod dispatch;
 pub mod error;
+pub mod event_streams;
 pub mod handlers;
 pub mod limits;
 pub mod listener;

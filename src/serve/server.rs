@@ -5,6 +5,7 @@ use super::auth::Authenticator;
 use super::config::ServeConfig;
 use super::decode_pool::DecodePool;
 use super::dispatch::Dispatcher;
+use super::event_streams::EventStreams;
 use super::handlers::ops::Draining;
 use super::listener::{self, ConnectionLimits};
 use super::metrics::Metrics;
@@ -32,6 +33,12 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         .clone()
         .context("no model to serve: pass --model or set `model` in the serve config")?;
     let catalog = SceneCatalog::load(&config.scenes_dir)?;
+    if config.snapshot_key.is_none() {
+        tracing::warn!(
+            "no `snapshot_key`: session snapshots are checksummed, not authenticated, so \
+             anyone holding one can edit it before it is restored"
+        );
+    }
     let metrics = Arc::new(Metrics::new());
     let sessions = Arc::new(Sessions::new(
         config.max_sessions,
@@ -63,7 +70,7 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         store,
         Arc::clone(&sessions),
         Arc::clone(&dispatcher),
-        worker.status.model_identity,
+        worker.status.snapshot_seal.clone(),
         Arc::clone(&metrics),
     ));
     let state = AppState {
@@ -80,7 +87,14 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         )),
         metrics,
         draining: Draining::default(),
-        auth: Arc::new(Authenticator::new(&config.auth_tokens)),
+        auth: Arc::new(Authenticator::new(
+            &config.auth_tokens,
+            config.snapshot_key.as_ref(),
+        )),
+        event_streams: Arc::new(EventStreams::new(
+            config.max_event_streams_per_session,
+            config.max_event_streams,
+        )),
     };
     let served = runtime.block_on(serve(config, state, Arc::clone(&queue)));
     // In-flight requests have their answers; let the worker finish what is queued.
@@ -144,13 +158,14 @@ fn start_worker(
             },
             max_bev_cells: config.max_bev_cells,
             durability,
+            snapshot_key: config.snapshot_key.clone(),
         },
         Arc::clone(queue),
         Arc::clone(sessions),
         Arc::clone(metrics),
     )?;
     if let Some(dir) = &state_dir {
-        restore_saved_sessions(dir, worker.status.model_identity, queue, sessions)?;
+        restore_saved_sessions(dir, &worker.status.snapshot_seal, queue, sessions)?;
     }
     Ok(worker)
 }

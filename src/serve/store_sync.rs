@@ -4,8 +4,9 @@
 use super::dispatch::Dispatcher;
 use super::error::ApiError;
 use super::metrics::Metrics;
+use super::persist::seal::SnapshotSeal;
 use super::persist::session_store::{SessionStore, StoreError};
-use super::persist::snapshot::{self, ModelIdentity};
+use super::persist::snapshot;
 use super::session_key::public_id;
 use super::session_registry::Sessions;
 use super::worker::Job;
@@ -15,7 +16,7 @@ pub struct StoreSync {
     store: Option<SessionStore>,
     sessions: Arc<Sessions>,
     worker: Arc<Dispatcher>,
-    model: ModelIdentity,
+    seal: SnapshotSeal,
     metrics: Arc<Metrics>,
 }
 
@@ -24,14 +25,14 @@ impl StoreSync {
         store: Option<SessionStore>,
         sessions: Arc<Sessions>,
         worker: Arc<Dispatcher>,
-        model: ModelIdentity,
+        seal: SnapshotSeal,
         metrics: Arc<Metrics>,
     ) -> Self {
         Self {
             store,
             sessions,
             worker,
-            model,
+            seal,
             metrics,
         }
     }
@@ -67,7 +68,7 @@ impl StoreSync {
             // Deleted between the two reads: the request's own 404 follows.
             return Ok(());
         };
-        let state = snapshot::decode(&stored.state, self.model).map_err(|e| {
+        let state = snapshot::decode(&stored.state, &self.seal).map_err(|e| {
             ApiError::internal(format!(
                 "the session store holds session `{}` in a form this server cannot read: {e}",
                 public_id(key)

@@ -1,10 +1,12 @@
 //! Where sessions outlive their worker: nowhere, a `state_dir` of this node, or a
 //! `state_store` that every replica shares. Every change the worker makes to a session is
-//! saved before it is answered; a snapshot is bound to the served model.
+//! saved before it is answered; a snapshot is bound to the served model and signed with
+//! `snapshot_key` if there is one.
 use super::model_sessions::ModelSession;
 use crate::serve::error::ApiError;
+use crate::serve::persist::seal::SnapshotSeal;
 use crate::serve::persist::session_store::{SessionStore, Written};
-use crate::serve::persist::snapshot::{self, ModelIdentity};
+use crate::serve::persist::snapshot;
 use crate::serve::persist::state_dir::StateDir;
 use crate::serve::session_key::public_id;
 use crate::serve::session_registry::SessionRecord;
@@ -23,19 +25,16 @@ pub enum Durability {
 
 pub struct Persistence {
     durability: Durability,
-    model_identity: ModelIdentity,
+    seal: SnapshotSeal,
 }
 
 impl Persistence {
-    pub fn new(durability: Durability, model_identity: ModelIdentity) -> Self {
-        Self {
-            durability,
-            model_identity,
-        }
+    pub fn new(durability: Durability, seal: SnapshotSeal) -> Self {
+        Self { durability, seal }
     }
 
-    pub fn model_identity(&self) -> ModelIdentity {
-        self.model_identity
+    pub fn seal(&self) -> &SnapshotSeal {
+        &self.seal
     }
 
     /// Whether sessions are saved somewhere.
@@ -45,7 +44,7 @@ impl Persistence {
 
     /// The session as snapshot bytes; `record` is its public record.
     pub fn snapshot(&self, session: &ModelSession, record: SessionRecord) -> Vec<u8> {
-        snapshot::encode(&session.state(record), self.model_identity)
+        snapshot::encode(&session.state(record), &self.seal)
     }
 
     /// Saves a session that is new here (opened or restored). The store takes it only if it
