@@ -256,13 +256,13 @@ fn a_snapshot_moves_a_session_to_another_server_and_bad_snapshots_create_nothing
     let model = SnapshotSeal::unkeyed(ModelIdentity(snapshot[12..44].try_into().unwrap()));
     let mut huge = snapshot_format::decode(&snapshot, &model).unwrap();
     huge.record.area.xmax += 1e6;
-    let huge = snapshot_format::encode(&huge, &model);
+    let huge = snapshot_format::encode(&huge, &model).unwrap();
     // A forged snapshot whose cameras a new session would refuse: one id twice.
     let mut twice = snapshot_format::decode(&snapshot, &model).unwrap();
     let mut cameras = twice.record.cameras.as_ref().clone();
     cameras.push(cameras[0].clone());
     twice.record.cameras = std::sync::Arc::new(cameras);
-    let twice = snapshot_format::encode(&twice, &model);
+    let twice = snapshot_format::encode(&twice, &model).unwrap();
     for (name, bytes, code) in [
         ("one byte flipped", flipped, "snapshot_corrupt"),
         (

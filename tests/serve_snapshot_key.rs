@@ -85,7 +85,7 @@ fn bad_cameras(
         let mut cameras = state.record.cameras.as_ref().clone();
         edit(&mut cameras);
         state.record.cameras = std::sync::Arc::new(cameras);
-        snapshot_format::encode(&state, seal)
+        snapshot_format::encode(&state, seal).unwrap()
     };
     vec![
         (
@@ -159,7 +159,7 @@ fn a_keyed_server_takes_only_what_its_key_signed_and_replicas_agree_on_owners() 
         ("one byte flipped", flipped, "snapshot_forged"),
         (
             "made without the key",
-            snapshot_format::encode(&state, &unkeyed),
+            snapshot_format::encode(&state, &unkeyed).unwrap(),
             "snapshot_forged",
         ),
     ];
@@ -193,7 +193,7 @@ fn without_a_key_snapshots_are_checksummed_and_bad_cameras_still_refused() {
     );
     let mut cases = vec![(
         "signed with a key this server has not",
-        snapshot_format::encode(&state, &keyed),
+        snapshot_format::encode(&state, &keyed).unwrap(),
         "snapshot_corrupt",
     )];
     cases.extend(bad_cameras(&state, &unkeyed));

@@ -68,7 +68,11 @@ pub fn decode_timestep(
             .collect();
         decoders
             .into_iter()
-            .map(|decoder| decoder.join().expect("an image decoder thread panicked"))
+            .map(|decoder| {
+                decoder
+                    .join()
+                    .unwrap_or_else(|_| Err(ApiError::internal("an image decoder thread panicked")))
+            })
             .collect::<Result<Vec<(RgbImage, Option<CameraFrame>)>, ApiError>>()
     })?;
     let (decoded, frames): (Vec<RgbImage>, Vec<Option<CameraFrame>>) = decoded.into_iter().unzip();

@@ -44,8 +44,10 @@ pub async fn serve(
     loop {
         let permit = tokio::select! {
             _ = &mut shutdown => break,
-            permit = Arc::clone(&permits).acquire_owned() => {
-                permit.expect("the connection semaphore is never closed")
+            permit = Arc::clone(&permits).acquire_owned() => match permit {
+                Ok(permit) => permit,
+                // Only this loop could close the semaphore, and it never does.
+                Err(_) => break,
             }
         };
         let stream = tokio::select! {
@@ -74,7 +76,7 @@ pub async fn serve(
     drop(listener);
     let _ = stop.send(());
     // Every connection holds a permit until it closes: all of them back means all closed.
-    let all = u32::try_from(limits.max_connections).expect("max_connections is validated");
+    let all = u32::try_from(limits.max_connections).unwrap_or(u32::MAX);
     let _ = permits.acquire_many(all).await;
 }
 

@@ -38,6 +38,10 @@ pub struct Metrics {
 }
 
 impl Metrics {
+    #[expect(
+        clippy::expect_used,
+        reason = "built once at start-up from constant, valid options (every test builds it)"
+    )]
     pub fn new() -> Self {
         let registry = Registry::new_custom(Some("mcmot".into()), None).expect("a valid prefix");
         let histogram = |name: &str, help: &str| {
@@ -113,6 +117,10 @@ impl Metrics {
     }
 
     /// Puts every metric on the service's registry, the process collector on its own.
+    #[expect(
+        clippy::expect_used,
+        reason = "once, at start-up, with unique names (every test registers them)"
+    )]
     fn register(&self) {
         self.process
             .register(Box::new(ProcessCollector::for_self()))
@@ -140,11 +148,13 @@ impl Metrics {
     /// The text exposition format.
     pub fn render(&self) -> String {
         let mut buffer = Vec::new();
-        TextEncoder::new()
+        let encoded = TextEncoder::new()
             .encode(&self.registry.gather(), &mut buffer)
-            .and_then(|()| TextEncoder::new().encode(&self.process.gather(), &mut buffer))
-            .expect("encoding to memory cannot fail");
-        String::from_utf8(buffer).expect("the text format is UTF-8")
+            .and_then(|()| TextEncoder::new().encode(&self.process.gather(), &mut buffer));
+        if let Err(error) = encoded {
+            tracing::error!(%error, "cannot encode the metrics");
+        }
+        String::from_utf8_lossy(&buffer).into_owned()
     }
 }
 

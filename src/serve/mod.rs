@@ -14,6 +14,10 @@
 //! - wire, error, metrics: the wire types, the error answer, the metrics.
 //!
 //! `replay_client` is the other end: the client `mcmot replay` and `mcmot bench` use.
+//!
+//! No code here may panic where a request can reach it: `unwrap` and `expect` are denied
+//! (start-up code that cannot fail says why where it allows one).
+#![deny(clippy::unwrap_used, clippy::expect_used)]
 pub mod app;
 pub mod auth;
 pub mod body;

@@ -83,7 +83,7 @@ impl SessionRecord {
     pub fn new(id: String, scene: Option<String>, cameras: Vec<Camera>, area: Area) -> Self {
         let created_at = time::OffsetDateTime::now_utc()
             .format(&time::format_description::well_known::Rfc3339)
-            .expect("the current time formats as RFC 3339");
+            .unwrap_or_default();
         Self {
             id,
             scene,

@@ -154,10 +154,9 @@ impl From<SnapshotError> for ApiError {
     }
 }
 
-pub fn encode(state: &SessionState, seal: &SnapshotSeal) -> Vec<u8> {
+pub fn encode(state: &SessionState, seal: &SnapshotSeal) -> Result<Vec<u8>> {
     let mut payload = Vec::new();
-    ciborium::into_writer(state, &mut payload)
-        .expect("a session state serializes to memory (no map has non-string keys)");
+    ciborium::into_writer(state, &mut payload).context("cannot serialize the session's state")?;
     let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len() + CHECKSUM_LEN);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -166,7 +165,14 @@ pub fn encode(state: &SessionState, seal: &SnapshotSeal) -> Vec<u8> {
     bytes.extend_from_slice(&payload);
     let trailer = seal.trailer(&bytes);
     bytes.extend_from_slice(&trailer);
-    bytes
+    Ok(bytes)
+}
+
+/// The `N` bytes at `at` of a header whose length was checked.
+fn header_field<const N: usize>(bytes: &[u8], at: usize) -> [u8; N] {
+    let mut field = [0; N];
+    field.copy_from_slice(&bytes[at..at + N]);
+    field
 }
 
 pub fn decode(bytes: &[u8], seal: &SnapshotSeal) -> Result<SessionState, SnapshotError> {
@@ -186,12 +192,12 @@ pub fn decode(bytes: &[u8], seal: &SnapshotSeal) -> Result<SessionState, Snapsho
             got: bytes.len(),
         });
     }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    let version = u32::from_le_bytes(header_field(bytes, 8));
     if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(SnapshotError::Version(version));
     }
-    let snapshot_model: [u8; 32] = bytes[12..44].try_into().expect("32 bytes");
-    let payload_len = u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes"));
+    let snapshot_model: [u8; 32] = header_field(bytes, 12);
+    let payload_len = u64::from_le_bytes(header_field(bytes, 44));
     let expected = usize::try_from(payload_len)
         .ok()
         .and_then(|n| n.checked_add(HEADER_LEN + CHECKSUM_LEN));
@@ -264,16 +270,16 @@ mod tests {
 
     #[test]
     fn a_snapshot_reads_back_to_the_same_bytes() {
-        let bytes = encode(&state(), &plain());
+        let bytes = encode(&state(), &plain()).unwrap();
         let back = decode(&bytes, &plain()).unwrap();
         assert_eq!(back.record.owner, state().record.owner);
         assert_eq!(*back.record.cameras, *state().record.cameras);
-        assert_eq!(encode(&back, &plain()), bytes);
+        assert_eq!(encode(&back, &plain()).unwrap(), bytes);
     }
 
     #[test]
     fn every_flipped_byte_and_every_truncation_is_refused() {
-        let bytes = encode(&state(), &plain());
+        let bytes = encode(&state(), &plain()).unwrap();
         for at in 0..bytes.len() {
             let mut flipped = bytes.clone();
             flipped[at] ^= 0x20;
@@ -298,14 +304,14 @@ mod tests {
 
     #[test]
     fn version_model_and_ids_are_checked_and_named() {
-        let mut future = encode(&state(), &plain());
+        let mut future = encode(&state(), &plain()).unwrap();
         future[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
         assert_eq!(
             decode(&future, &plain()).unwrap_err(),
             SnapshotError::Version(FORMAT_VERSION + 1)
         );
         let error = decode(
-            &encode(&state(), &plain()),
+            &encode(&state(), &plain()).unwrap(),
             &SnapshotSeal::unkeyed(ModelIdentity([8; 32])),
         )
         .unwrap_err();
@@ -314,17 +320,21 @@ mod tests {
         let mut escaping = state();
         escaping.record.id = "../../etc/passwd".into();
         assert!(matches!(
-            decode(&encode(&escaping, &plain()), &plain()).unwrap_err(),
+            decode(&encode(&escaping, &plain()).unwrap(), &plain()).unwrap_err(),
             SnapshotError::BadSessionId(_)
         ));
     }
 
     #[test]
     fn a_keyed_server_takes_only_snapshots_its_key_signed() {
-        let signed = encode(&state(), &keyed());
-        assert_eq!(signed.len(), encode(&state(), &plain()).len(), "one layout");
+        let signed = encode(&state(), &keyed()).unwrap();
+        assert_eq!(
+            signed.len(),
+            encode(&state(), &plain()).unwrap().len(),
+            "one layout"
+        );
         assert!(decode(&signed, &keyed()).is_ok());
-        let error = decode(&encode(&state(), &plain()), &keyed()).unwrap_err();
+        let error = decode(&encode(&state(), &plain()).unwrap(), &keyed()).unwrap_err();
         assert_eq!(error, SnapshotError::Unsigned);
         assert_eq!(ApiError::from(error).code, "snapshot_forged");
         // A forger without the key: one payload byte changed, the checksum recomputed.

@@ -43,8 +43,13 @@ impl Persistence {
     }
 
     /// The session as snapshot bytes; `record` is its public record.
-    pub fn snapshot(&self, session: &ModelSession, record: SessionRecord) -> Vec<u8> {
+    pub fn snapshot(
+        &self,
+        session: &ModelSession,
+        record: SessionRecord,
+    ) -> Result<Vec<u8>, ApiError> {
         snapshot::encode(&session.state(record), &self.seal)
+            .map_err(|e| ApiError::internal(format!("{e:#}")))
     }
 
     /// Saves a session that is new here (opened or restored). The store takes it only if it
@@ -71,14 +76,14 @@ impl Persistence {
         match &self.durability {
             Durability::Memory => Ok(()),
             Durability::Dir(dir) => {
-                let bytes = self.snapshot(session, record);
+                let bytes = self.snapshot(session, record)?;
                 dir.save(&key, &bytes).map_err(|err| {
                     tracing::error!(session_id = %public_id(&key), "{err:#}");
                     ApiError::state_not_saved(&err)
                 })
             }
             Durability::Store { store, runtime } => {
-                let bytes = self.snapshot(session, record);
+                let bytes = self.snapshot(session, record)?;
                 match runtime.block_on(store.write(&key, expected, version, &bytes)) {
                     Ok(Written::Done) => Ok(()),
                     Ok(Written::Conflict) if expected.is_none() => {

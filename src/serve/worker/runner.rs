@@ -210,7 +210,7 @@ impl Worker {
         let not_found = || ApiError::session_not_found(public_id(key));
         let session = self.models.get(key).ok_or_else(not_found)?;
         let record = self.registry.record(key).ok_or_else(not_found)?;
-        Ok(self.persistence.snapshot(session, record))
+        self.persistence.snapshot(session, record)
     }
 
     /// Answers every job of the batch: those that can run share one model forward.
