@@ -119,12 +119,7 @@ fn a_body_shorter_than_its_content_length_is_answered_408_and_closed() {
 #[test]
 fn connections_beyond_the_cap_wait_until_one_closes() {
     let fixture = Fixture::new();
-    // Event streams must leave connections for the rest: below `max_connections`.
-    let server = fixture.serve(&[
-        ("max_connections", "2"),
-        ("max_event_streams", "1"),
-        ("keep_alive_timeout_s", "60"),
-    ]);
+    let server = fixture.serve(&[("max_connections", "2"), ("keep_alive_timeout_s", "60")]);
     let url = server.url.as_str();
     // Two kept-alive connections, each answered once, hold both slots.
     let mut held: Vec<TcpStream> = (0..2)

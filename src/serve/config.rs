@@ -100,7 +100,7 @@ pub struct ServeConfig {
     pub snapshot_key: Option<SnapshotKey>,
     /// Event streams (`GET /v1/sessions/{id}/events`) open at once on one session ...
     pub max_event_streams_per_session: usize,
-    /// ... and on the whole server: below `max_connections`, since each holds a connection.
+    /// ... and on the whole server (at most `max_connections` − 1: each holds a connection).
     pub max_event_streams: usize,
 }
 
@@ -305,14 +305,6 @@ impl ServeConfig {
             );
         }
 
-        if self.max_event_streams >= self.max_connections {
-            bail!(
-                "serve config field `max_event_streams`: must be below `max_connections` ({}), \
-                 got {}: each stream holds a connection",
-                self.max_connections,
-                self.max_event_streams
-            );
-        }
         if let Some(key) = &self.snapshot_key {
             key.validate()
                 .with_context(|| format!("serve config field `{SNAPSHOT_KEY_KEY}`"))?;
@@ -321,6 +313,13 @@ impl ServeConfig {
     }
 
     /// The tracker thresholds: this config's over `base` (the checkpoint's).
+    /// The event streams open at once: `max_event_streams`, and always fewer than
+    /// `max_connections`, since each stream holds a connection.
+    pub fn event_stream_cap(&self) -> usize {
+        self.max_event_streams
+            .min(self.max_connections.saturating_sub(1))
+    }
+
     pub fn tracker(&self, base: TrackerConfig) -> Result<TrackerConfig> {
         base.with_overrides(self.det_thresh, self.track_thresh, self.reid_thresh)
             .context("serve config")
@@ -423,7 +422,6 @@ mod tests {
                 "max_event_streams_per_session",
             ),
             ("MCMOT_SERVE_MAX_EVENT_STREAMS", "0", "max_event_streams"),
-            ("MCMOT_SERVE_MAX_EVENT_STREAMS", "128", "max_event_streams"),
         ] {
             let err = ServeConfig::load(None, vars(&[(key, value)])).unwrap_err();
             assert!(format!("{err:#}").contains(field), "{key}={value}: {err:#}");
@@ -438,6 +436,9 @@ mod tests {
         )
         .unwrap();
         assert_eq!(config.device, DeviceSpec::Cuda(1));
+        // A small `max_connections` lowers the streams' cap rather than stopping the server.
+        let few = ServeConfig::load(None, vars(&[("MCMOT_SERVE_MAX_CONNECTIONS", "4")])).unwrap();
+        assert_eq!((few.event_stream_cap(), config.event_stream_cap()), (3, 32));
         let tokens = ServeConfig::load(None, vars(&[("MCMOT_SERVE_AUTH_TOKENS", "a1, b2")]))
             .unwrap()
             .auth_tokens;

@@ -93,7 +93,7 @@ pub fn run(config: ServeConfig, torch_threads: i32) -> Result<()> {
         )),
         event_streams: Arc::new(EventStreams::new(
             config.max_event_streams_per_session,
-            config.max_event_streams,
+            config.event_stream_cap(),
         )),
     };
     let served = runtime.block_on(serve(config, state, Arc::clone(&queue)));
