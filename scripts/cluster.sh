@@ -177,10 +177,16 @@ up() {
     : >"$DIR/ports"
     echo "$bin" >"$DIR/mcmot.bin"
     # The replicas' environment, replayed by every start (restart from another shell too).
+    # Their sessions live in the cluster's Redis: a state_dir of the caller's is not theirs
+    # (and a server takes one or the other).
+    if [ -n "${MCMOT_SERVE_STATE_DIR:-}" ]; then
+        echo "cluster.sh: ignoring MCMOT_SERVE_STATE_DIR; the replicas keep sessions in Redis" >&2
+    fi
     {
         while IFS= read -r name; do
             printf 'export %s=%q\n' "$name" "${!name}"
-        done < <(compgen -e | grep -E '^(MCMOT_SERVE_|MCMOT_THREADS$|RUST_LOG$)' || true)
+        done < <(compgen -e | grep -E '^(MCMOT_SERVE_|MCMOT_THREADS$|RUST_LOG$)' |
+            grep -v '^MCMOT_SERVE_STATE_DIR$' || true)
     } >"$DIR/replica.env"
     # From here on a failure leaves pids behind: `down` stops them.
     trap 'echo "cluster.sh: up failed; stopping what it started" >&2; down >/dev/null' EXIT
