@@ -327,14 +327,16 @@ mod tests {
 
     #[test]
     fn a_keyed_server_takes_only_snapshots_its_key_signed() {
-        let signed = encode(&state(), &keyed()).unwrap();
+        // One state for both: each `state()` stamps its own creation time.
+        let state = state();
+        let signed = encode(&state, &keyed()).unwrap();
         assert_eq!(
             signed.len(),
-            encode(&state(), &plain()).unwrap().len(),
+            encode(&state, &plain()).unwrap().len(),
             "one layout"
         );
         assert!(decode(&signed, &keyed()).is_ok());
-        let error = decode(&encode(&state(), &plain()).unwrap(), &keyed()).unwrap_err();
+        let error = decode(&encode(&state, &plain()).unwrap(), &keyed()).unwrap_err();
         assert_eq!(error, SnapshotError::Unsigned);
         assert_eq!(ApiError::from(error).code, "snapshot_forged");
         // A forger without the key: one payload byte changed, the checksum recomputed.
