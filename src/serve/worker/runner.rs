@@ -1,7 +1,7 @@
 //! The worker's loop: each job in queue order, timesteps batched, a panicking job contained.
 use super::batching::Batching;
 use super::jobs::{Job, Reply, StepJob};
-use super::model_sessions::ModelSessions;
+use super::model_sessions::{ModelSession, ModelSessions};
 use super::persistence::Persistence;
 use crate::serve::error::ApiError;
 use crate::serve::metrics::Metrics;
@@ -148,16 +148,11 @@ impl Worker {
 
     /// A session from a snapshot, under its own id, which must not be open.
     fn restore(&mut self, state: SessionState, reservation: Reservation) -> Result<(), ApiError> {
-        let SessionState {
-            record,
-            tracker,
-            motion,
-        } = state;
-        let key = record.key();
+        let key = state.record.key();
         if self.models.contains(&key) || self.registry.record(&key).is_some() {
-            return Err(ApiError::session_exists(&record.id));
+            return Err(ApiError::session_exists(&state.record.id));
         }
-        let session = self.models.resume(&record, tracker, motion)?;
+        let (record, session) = self.resume(state)?;
         // A session restored over HTTP must survive a restart from here on too.
         self.persistence.create(&session, record.clone())?;
         self.models.insert(key, session);
@@ -173,20 +168,25 @@ impl Worker {
         state: SessionState,
         reservation: Option<Reservation>,
     ) -> Result<(), ApiError> {
-        let SessionState {
-            record,
-            tracker,
-            motion,
-        } = state;
-        let key = record.key();
-        let session = self.models.resume(&record, tracker, motion)?;
-        self.models.insert(key, session);
+        let (record, session) = self.resume(state)?;
+        self.models.insert(record.key(), session);
         tracing::info!(session_id = %record.id, last_timestep = ?record.last_timestep, "session loaded from the store");
         match reservation {
             Some(reservation) => reservation.commit(record),
             None => self.registry.replace(record),
         }
         Ok(())
+    }
+
+    /// A snapshot's session made again for the served model: its record and model state.
+    fn resume(&self, state: SessionState) -> Result<(SessionRecord, ModelSession), ApiError> {
+        let SessionState {
+            record,
+            tracker,
+            motion,
+        } = state;
+        let session = self.models.resume(&record, tracker, motion)?;
+        Ok((record, session))
     }
 
     /// Lets the session go here (`Persistence::release`).
