@@ -155,11 +155,31 @@ echo "== 4e. reporting coasting tracks at their prediction, on the same sequence
     --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
     --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.4,0.5,0.6 \
     --report-coasting-candidates 0,1,2,3 | tee "$OUT/tune-4e.txt"
+# A client that falls behind posts every second timestep, with timestamps: one interval is
+# then 1 s. Two people closer than about 1 m share one heatmap peak, and after 1 s unseen the
+# second is no longer reported, or the filter's wide gate hands a neighbour's weak detection
+# to their track. The heat at a missed track's prediction (coast_support) and a cap on the
+# weak detections' distance (weak_match_dist), on the same sequences at both rates.
+for SEQ in val-101 val-102 val-103 val-104-people35 val-102-combined val-103-cast30; do
+    [ -d "$OUT/$SEQ-half" ] || "$BIN" perturb --data "$OUT/$SEQ" --out "$OUT/$SEQ-half" \
+        --seed 1 --frame-stride 2
+done
+echo "== 4f. coasting on heat and the weak detections' reach, every timestep and every second"
+"$BIN" tune --model "$MODEL_OUT" --data "$OUT/train" --split test \
+    --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+    --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
+    --extra-data "$OUT/val-103-cast30" --extra-data "$OUT/val-101-half" \
+    --extra-data "$OUT/val-102-half" --extra-data "$OUT/val-103-half" \
+    --extra-data "$OUT/val-104-people35-half" --extra-data "$OUT/val-102-combined-half" \
+    --extra-data "$OUT/val-103-cast30-half" --frame-seconds 0.1 --tracker "$SERVE_TRACKER" \
+    --candidates "$(sed -n 's/^det_thresh \([0-9.]*\), .* stored in .*/\1/p' "$OUT/tune-4e.txt")" \
+    --coast-support-candidates 0,0.3 --weak-match-dist-candidates 0,0.75,1,1.5,2 \
+    | tee "$OUT/tune-4f.txt"
 
 # The association heads (docs/training.md, "Training on cached features"): the tuned detector
 # stays frozen; its backbone-and-lift features of the training frames are cached for two
 # renders (as rendered, and augmented), and the motion and re-identification heads train on
-# the cache. The served config stays the colour looks' of step 4e (the heads' cues off): on the
+# the cache. The served config stays the colour looks' of step 4f (the heads' cues off): on the
 # same sequences the learned cues alone reached IDF1 87.7 % against the looks' 93.1 %
 # (docs/experiments.md, eleventh session). 6d tunes the learned cues with the looks off into
 # $OUT/heads/learned.safetensors, the checkpoint to compare and to build on.
@@ -173,12 +193,14 @@ if [ -n "$HEADS" ]; then
     echo "== 6b. association heads on the cache, $HEADS -> $OUT/heads"
     "$BIN" train-heads --config "$HEADS" --init "$MODEL_OUT" --data "$OUT/train" \
         --cache "$OUT/cache/train" --out "$OUT/heads"
-    echo "== 6c. the heads' checkpoint with step 4e's tracker config -> $MODEL_OUT"
-    TUNED=$(sed -n 's/^det_thresh \(.*\) (IDF1 .* stored in .*/\1/p' "$OUT/tune-4e.txt")
+    echo "== 6c. the heads' checkpoint with step 4f's tracker config -> $MODEL_OUT"
+    TUNED=$(sed -n 's/^det_thresh \(.*\) (IDF1 .* stored in .*/\1/p' "$OUT/tune-4f.txt")
     knob() { echo "$TUNED" | tr ',' '\n' | sed -n "s/^ *$1 //p"; }
     "$BIN" tune --model "$OUT/heads/heads.safetensors" --data "$OUT/val-101" --split test \
         --tracker "$SERVE_TRACKER" --candidates "$(echo "$TUNED" | cut -d, -f1)" \
         --report-coasting-candidates "$(knob report_coasting)" \
+        --coast-support-candidates "$(knob coast_support)" \
+        --weak-match-dist-candidates "$(knob weak_match_dist)" \
         --look-weight-candidates "$(knob look_weight)" --look-gate-candidates "$(knob look_gate)" \
         --reid-patience-candidates "$(knob reid_patience)" --reid-gate-candidates "$(knob reid_gate)" \
         --motion-weight-candidates 0 --embedding-weight-candidates 0 --out "$MODEL_OUT"

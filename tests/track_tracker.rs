@@ -316,6 +316,42 @@ fn sort_weak_detections_continue_followed_tracks_but_never_start_one() {
 }
 
 #[test]
+fn sort_weak_detections_are_taken_only_within_weak_match_dist() {
+    // A walker at 1.3 m/s seen for three steps, then only a weak detection 1.5 m off its
+    // path, one interval of 1 s (two steps) later: the filter's gate reaches it.
+    let run = |weak_match_dist: f64| -> Option<TrackStatus> {
+        let config = SortConfig {
+            det_thresh: 0.5,
+            track_thresh: 0.2,
+            min_hits: 1,
+            match_dist: 3.0,
+            measure_std: 0.4,
+            accel_std: 0.5,
+            weak_match_dist,
+            ..sort_config()
+        };
+        let mut sort = SortTracker::new(config, None, None);
+        for step in 0..3 {
+            sort.update(&[det(0.9, step as f64 * 0.65, 0.0)]).unwrap();
+        }
+        let area = mcmot::geometry::Area::new(-10.0, 10.0, -10.0, 10.0);
+        let two_steps = Elapsed::between(Some(0.0), Some(1.0), 0.5).unwrap();
+        sort.update_in_area(&[det(0.3, 2.6, 1.5)], area, two_steps, None)
+            .unwrap();
+        let status = sort.tracks().next().map(|t| t.status);
+        status
+    };
+    // Off (0: match_dist caps it): the weak detection moves the track 1.5 m sideways.
+    assert_eq!(run(0.0), Some(TrackStatus::Active));
+    // At 1 m the track misses instead.
+    assert_eq!(run(1.0), Some(TrackStatus::Inactive));
+    let mut bad = TrackerConfig::Sort(sort_config());
+    bad.set_knob("weak_match_dist", -1.0).unwrap();
+    let message = format!("{:#}", bad.validate().unwrap_err());
+    assert!(message.contains("weak_match_dist"), "{message}");
+}
+
+#[test]
 fn sort_reports_the_detection_it_took_not_the_filters_smoothed_position() {
     // A walker turns: a filter that trusts its detections little would still be heading on.
     let mut sort = SortTracker::new(
@@ -353,7 +389,8 @@ fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
                 let score = if step < 2 { 0.9 } else { 0.3 };
                 let x = 8.8 + 0.3 * step as f64;
                 let dets = [det(score, x, 5.0), det(score, 5.0, 2.0 + 0.3 * step as f64)];
-                sort.update_in_area(&dets, area, Elapsed::ONE_STEP).unwrap();
+                sort.update_in_area(&dets, area, Elapsed::ONE_STEP, None)
+                    .unwrap();
                 let mut active: Vec<u64> = sort
                     .tracks()
                     .filter(|t| t.status == TrackStatus::Active)
@@ -397,7 +434,8 @@ fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
                 } else {
                     Vec::new()
                 };
-                sort.update_in_area(&dets, area, Elapsed::ONE_STEP).unwrap();
+                sort.update_in_area(&dets, area, Elapsed::ONE_STEP, None)
+                    .unwrap();
                 sort.tracks()
                     .map(|t| (t.id, t.status, t.cylinder.x))
                     .collect()

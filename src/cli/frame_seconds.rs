@@ -1,4 +1,4 @@
-//! `--frame-seconds`, shared by `track` and `replay`: the capture time of a dataset frame is
+//! `--frame-seconds`, shared by `track`, `replay` and `tune`: the capture time of a dataset frame is
 //! its number times this, so a split with frames left out steps the tracker by the true
 //! interval (design §9), as a client that posts at a lower rate with timestamps does.
 use clap::Args;

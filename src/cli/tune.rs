@@ -4,6 +4,7 @@
 //! measured. docs/design.md §7: an undertrained class head fires on every query at 0.5.
 use crate::cli::compute_args::ComputeArgs;
 use crate::cli::dataset_args::DatasetArgs;
+use crate::cli::frame_seconds::FrameSecondsArgs;
 use crate::cli::track::num_threads;
 use crate::dataset::{Dataset, Split};
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
@@ -35,6 +36,10 @@ pub struct TuneArgs {
     pub cameras: Option<Vec<String>>,
     #[command(flatten)]
     pub grid: GridArgs,
+    /// Every sequence, the extra ones too, steps by its frames' capture times: tune for a
+    /// client that posts timestamps, at whatever rate each sequence's frames are.
+    #[command(flatten)]
+    pub time: FrameSecondsArgs,
     /// More held-out sequences (WILDTRACK layout, every frame) to score each candidate on as
     /// well; the choice then goes by the mean IDF1 (then MOTA) over all of them. Never a test
     /// sequence.
@@ -122,7 +127,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
                 split,
                 cameras: camera_indices(dataset, args.cameras.as_deref())?,
                 config: stored,
-                frame_seconds: None,
+                frame_seconds: args.time.frame_seconds,
                 progress: false,
             };
             Ok((run, BevTruth::new(dataset, split)))

@@ -142,6 +142,10 @@ pub struct SortConfig {
     /// Largest detection-to-prediction distance that may be associated, metres: the cap on
     /// the Mahalanobis gate, which alone would reach far for a track seen once.
     pub match_dist: f64,
+    /// The same cap for the weak detections of the second pass, when lower (0: `match_dist`).
+    /// A weak detection is as likely a neighbour's shadow as the track's person, and after a
+    /// long interval the filter's gate alone reaches metres.
+    pub weak_match_dist: f64,
     /// Steps a track coasts on its prediction without a detection before it is dropped.
     pub inactive_patience: u32,
     /// Largest squared Mahalanobis distance from the predicted position that may be
@@ -163,6 +167,10 @@ pub struct SortConfig {
     /// `edge_margin`: a person the model misses for a step or two is still there (0: only
     /// detected tracks are reported).
     pub report_coasting: u32,
+    /// A confirmed track that missed its detection is reported at its prediction for as long
+    /// as it coasts (`inactive_patience`), not `report_coasting` steps only, while the BEV
+    /// heatmap there is at least this: a person merged into a neighbour's peak (0: off).
+    pub coast_support: f64,
 }
 
 impl Default for SortConfig {
@@ -173,6 +181,7 @@ impl Default for SortConfig {
             nms_dist: 0.3,
             min_hits: 2,
             match_dist: 2.0,
+            weak_match_dist: 0.0,
             inactive_patience: 5,
             gate_chi2: 9.21,
             dt: 0.5,
@@ -180,19 +189,31 @@ impl Default for SortConfig {
             measure_std: 0.15,
             edge_margin: 0.0,
             report_coasting: 0,
+            coast_support: 0.0,
         }
     }
 }
 
 impl SortConfig {
+    /// How far from its prediction a track may take a weak detection, metres.
+    pub fn weak_reach(&self) -> f64 {
+        if self.weak_match_dist > 0.0 {
+            self.weak_match_dist.min(self.match_dist)
+        } else {
+            self.match_dist
+        }
+    }
+
     pub fn validate(&self) -> Result<()> {
         check_probability("det_thresh", self.det_thresh)?;
         check_probability("track_thresh", self.track_thresh)?;
+        check_probability("coast_support", self.coast_support)?;
         check_distance("nms_dist", self.nms_dist)?;
         if self.min_hits == 0 {
             bail!("tracker field `min_hits`: must be at least 1");
         }
         check_distance("edge_margin", self.edge_margin)?;
+        check_distance("weak_match_dist", self.weak_match_dist)?;
         for (field, value) in [
             ("match_dist", self.match_dist),
             ("gate_chi2", self.gate_chi2),
@@ -224,6 +245,8 @@ impl SortConfig {
             ("measure_std", Knob::Number(&mut self.measure_std)),
             ("edge_margin", Knob::Number(&mut self.edge_margin)),
             ("report_coasting", Knob::Count(&mut self.report_coasting)),
+            ("coast_support", Knob::Number(&mut self.coast_support)),
+            ("weak_match_dist", Knob::Number(&mut self.weak_match_dist)),
         ]
     }
 }

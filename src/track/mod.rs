@@ -4,6 +4,7 @@ pub mod config;
 pub mod detection;
 pub mod elapsed;
 pub mod embedding;
+pub mod heat_map;
 pub mod kalman;
 pub mod learned_config;
 pub mod motion_state;
@@ -22,6 +23,7 @@ pub use config::{
 pub use detection::Detection;
 pub use elapsed::Elapsed;
 pub use embedding::Embedding;
+pub use heat_map::HeatMap;
 pub use learned_config::LearnedConfig;
 pub use online::OnlineTracker;
 pub use sort::SortTracker;

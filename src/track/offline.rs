@@ -33,9 +33,7 @@ impl OfflineRun<'_> {
         let mut rows = Vec::new();
         let mut last_timestamp = None;
         self.for_each_frame(|frame, input, cache| {
-            let timestamp = self.frame_seconds.map(|s| f64::from(frame) * s);
-            let elapsed = Elapsed::between(last_timestamp, timestamp, self.config.dt())?;
-            last_timestamp = timestamp;
+            let elapsed = self.elapsed(&mut last_timestamp, frame)?;
             online.step_after(self.model, input, cache, elapsed)?;
             rows.extend(bev_rows(frame, online.tracks()));
             Ok(())
@@ -57,8 +55,10 @@ impl OfflineRun<'_> {
             );
         }
         let mut frames = Vec::new();
+        let mut last_timestamp = None;
         self.for_each_frame(|frame, input, cache| {
-            let observation = online.observe(self.model, input, cache)?;
+            let elapsed = self.elapsed(&mut last_timestamp, frame)?;
+            let observation = online.observe(self.model, input, cache, elapsed)?;
             online.apply(&observation)?;
             frames.push((frame, observation));
             Ok(())
@@ -68,6 +68,15 @@ impl OfflineRun<'_> {
             kind: self.config.kind(),
             codec,
         })
+    }
+
+    /// The interval from the frame before (whose capture time `last_timestamp` holds) to
+    /// `frame`, by `frame_seconds`; one step without it.
+    fn elapsed(&self, last_timestamp: &mut Option<f64>, frame: u32) -> Result<Elapsed> {
+        let timestamp = self.frame_seconds.map(|s| f64::from(frame) * s);
+        let elapsed = Elapsed::between(*last_timestamp, timestamp, self.config.dt())?;
+        *last_timestamp = timestamp;
+        Ok(elapsed)
     }
 
     fn codec(&self) -> Result<CylinderCodec> {

@@ -3,8 +3,8 @@
 //! service both step through this, so they cannot drift apart.
 use super::motion_state::MotionState;
 use super::{
-    Detection, Elapsed, Embedding, QueryOutput, SortTracker, Track, Tracker, TrackerConfig,
-    TrackerKind,
+    Detection, Elapsed, Embedding, HeatMap, QueryOutput, SortTracker, Track, Tracker,
+    TrackerConfig, TrackerKind,
 };
 use crate::appearance::{looks, Frames};
 use crate::model::cylinder_codec::CylinderCodec;
@@ -171,19 +171,21 @@ impl OnlineTracker {
         self.apply(&observation)
     }
 
-    /// What this tracker sees of one timestep (the model's output for its current track
-    /// queries, and the looks of the heatmap's peaks), without applying it.
+    /// What this tracker sees of one timestep `elapsed` after the one before (the model's
+    /// output for its current track queries, and the looks of the heatmap's peaks), without
+    /// applying it.
     pub fn observe(
         &self,
         model: &Mcmot,
         images: &Tensor,
         cache: &SceneCache,
+        elapsed: Elapsed,
     ) -> Result<Observation> {
         let step = SessionStep {
             tracker: self,
             images,
             cache,
-            elapsed: Elapsed::ONE_STEP,
+            elapsed,
         };
         let mut observations = observe_batch(model, &[step])?;
         Ok(observations.pop().expect("one observation per session"))
@@ -235,10 +237,12 @@ impl OnlineTracker {
                     .iter()
                     .map(|query| query.detection())
                     .collect();
-                t.update_in_area(&detections, area, elapsed)
+                t.update_in_area(&detections, area, elapsed, observation.heat.as_ref())
             }
             // The heatmap's peaks only: this observation has no decoder output.
-            Association::SortHeatmap(t) => t.update_in_area(&observation.peaks, area, elapsed),
+            Association::SortHeatmap(t) => {
+                t.update_in_area(&observation.peaks, area, elapsed, observation.heat.as_ref())
+            }
         }
     }
 }
@@ -297,9 +301,21 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
                 }
                 Association::Queries(_) | Association::Sort(_) => Vec::new(),
             };
+            let heat = match (
+                &session.tracker.association,
+                &output.dense,
+                &session.cache.bev,
+            ) {
+                (Association::Queries(_), _, _) => None,
+                (_, Some(dense), Some(grid)) => {
+                    Some(HeatMap::from_logits(&grid.bev, &dense.heatmap)?)
+                }
+                _ => None,
+            };
             Ok(Observation {
                 output,
                 peaks,
+                heat,
                 elapsed: session.elapsed,
             })
         })
@@ -353,6 +369,8 @@ pub struct Observation {
     pub output: ModelOutput,
     /// `sort-heatmap`: the heatmap's peaks as detections, with their looks; empty otherwise.
     pub peaks: Vec<Detection>,
+    /// The SORT kinds on a `bev` model: the heatmap, for `coast_support`.
+    pub heat: Option<HeatMap>,
     /// Since the session's last timestep: what the tracker predicts over.
     pub elapsed: Elapsed,
 }

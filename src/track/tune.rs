@@ -19,7 +19,7 @@ pub struct Axis {
 }
 
 /// Every axis `tune` searches, in the order the grid nests them and its table prints them.
-pub const AXES: [Axis; 21] = [
+pub const AXES: [Axis; 23] = [
     Axis {
         knob: "det_thresh",
         flag: "candidates",
@@ -131,6 +131,18 @@ pub const AXES: [Axis; 21] = [
         knob: "embedding_reid_gate",
         flag: "embedding-reid-gate-candidates",
         help: "`sort-heatmap`: re-identification embedding gates.",
+    },
+    Axis {
+        knob: "coast_support",
+        flag: "coast-support-candidates",
+        help: "SORT kinds: heatmap probability at a missed track's prediction that keeps it \
+               reported while it coasts (0: off).",
+    },
+    Axis {
+        knob: "weak_match_dist",
+        flag: "weak-match-dist-candidates",
+        help: "SORT kinds: the second pass's cap on the distance from a track's prediction to \
+               a weak detection, metres (0: `match_dist`).",
     },
 ];
 

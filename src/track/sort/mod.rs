@@ -12,13 +12,18 @@
 //! within `reid_patience` steps and as far as a person walks in that time. A confirmed track may
 //! also be reported for a step or two after a miss, at its prediction (`report_coasting`): the
 //! person is still there, the model missed them.
+mod assignment;
+mod reid_cue;
+
 use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
-use super::{Detection, Elapsed, Track, TrackStatus};
+use super::{Detection, Elapsed, HeatMap, Track, TrackStatus};
 use super::{Embedding, LearnedConfig};
 use crate::appearance::Look;
 use crate::geometry::Area;
 use anyhow::Result;
+use assignment::{assign, GATED_COST};
+use reid_cue::ReidCue;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -46,6 +51,14 @@ pub struct SortTracker {
     next_id: u64,
 }
 
+/// Where a step's missed tracks may be reported: inside `area`, and past `report_coasting`
+/// where `heat` (when the model gives one) supports them.
+#[derive(Clone, Copy)]
+struct Coasting<'a> {
+    area: Area,
+    heat: Option<&'a HeatMap>,
+}
+
 /// Which tracks and which confident detections this step's passes matched, by index.
 struct Matched {
     tracks: Vec<bool>,
@@ -59,54 +72,6 @@ impl Matched {
             strong: vec![false; strong],
         }
     }
-}
-
-/// The appearance that re-identifies lost tracks, with its knobs.
-#[derive(Debug, Clone, Copy)]
-enum ReidCue {
-    Looks(LookConfig),
-    Embeddings(LearnedConfig),
-}
-
-impl ReidCue {
-    /// (patience in steps, gate, walking speed in m/s).
-    fn rule(self) -> (u32, f64, f64) {
-        match self {
-            Self::Looks(l) => (l.reid_patience, l.reid_gate, l.reid_speed),
-            Self::Embeddings(l) => (
-                l.embedding_reid_patience,
-                l.embedding_reid_gate,
-                l.embedding_reid_speed,
-            ),
-        }
-    }
-
-    /// The appearance distance of a track and a detection, when both have one.
-    fn distance(self, track: &SortTrack, d: &Detection) -> Option<f64> {
-        match self {
-            Self::Looks(_) => Some(track.look.as_ref()?.distance(d.look.as_ref()?)),
-            Self::Embeddings(_) => Some(track.embedding.as_ref()?.distance(d.embedding.as_ref()?)),
-        }
-    }
-}
-
-/// Cost of a pair beyond the gate: large enough that no gated pair is ever preferred.
-const GATED_COST: f64 = 1e6;
-
-/// Hungarian assignment on `cost` (rows `tracks`, `cols` columns, row-major): the pairs
-/// under the gate, as (track, column) indices.
-fn assign(tracks: &[usize], cols: usize, cost: Vec<f64>) -> Result<Vec<(usize, usize)>> {
-    if tracks.is_empty() || cols == 0 {
-        return Ok(Vec::new());
-    }
-    let (row_ids, col_ids) = lsap::solve(tracks.len(), cols, &cost, false)
-        .map_err(|e| anyhow::anyhow!("assignment failed: {e:?}"))?;
-    Ok(row_ids
-        .into_iter()
-        .zip(col_ids)
-        .filter(|&(i, j)| cost[i * cols + j] < GATED_COST)
-        .map(|(i, j)| (tracks[i], j))
-        .collect())
 }
 
 impl SortTracker {
@@ -162,12 +127,13 @@ impl SortTracker {
     }
 
     /// Hungarian assignment of `tracks` to `detections` on predicted ground distance plus
-    /// `look_weight` times the colour distance, gated by `gate_chi2`, `match_dist` and
+    /// `look_weight` times the colour distance, gated by `gate_chi2`, `reach` (metres) and
     /// `look_gate`: the matched (track, detection) index pairs.
     fn associate(
         &self,
         tracks: &[usize],
         detections: &[&Detection],
+        reach: f64,
     ) -> Result<Vec<(usize, usize)>> {
         let (rows, cols) = (tracks.len(), detections.len());
         if rows == 0 || cols == 0 {
@@ -198,7 +164,7 @@ impl SortTracker {
                         }
                         _ => (0.0, false),
                     };
-                if dist <= self.config.match_dist
+                if dist <= reach
                     && mahalanobis_squared(x, y) <= self.config.gate_chi2
                     && !colour_gated
                     && !identity_gated
@@ -276,17 +242,20 @@ impl SortTracker {
 
     /// One step's detections of a ground area, `elapsed` after the step before: the weak ones
     /// within `edge_margin` of its edge are dropped, then `update`; tracks coast reported
-    /// (`report_coasting`) only while predicted that far inside it. The filters predict over
-    /// the whole interval, and unseen tracks count its whole steps against their patience.
+    /// (`report_coasting`, or on `heat` for `coast_support`) only while predicted that far
+    /// inside it. The filters predict over the whole interval, and unseen tracks count its
+    /// whole steps against their patience.
     pub fn update_in_area(
         &mut self,
         detections: &[Detection],
         area: Area,
         elapsed: Elapsed,
+        heat: Option<&HeatMap>,
     ) -> Result<()> {
         let margin = self.config.edge_margin;
+        let coasting = Coasting { area, heat };
         if margin <= 0.0 {
-            return self.step(detections, Some(area), elapsed);
+            return self.step(detections, Some(coasting), elapsed);
         }
         let kept: Vec<Detection> = detections
             .iter()
@@ -296,7 +265,7 @@ impl SortTracker {
             })
             .cloned()
             .collect();
-        self.step(&kept, Some(area), elapsed)
+        self.step(&kept, Some(coasting), elapsed)
     }
 
     /// One step's detections: continues, re-identifies, starts and ends tracks.
@@ -304,12 +273,12 @@ impl SortTracker {
         self.step(detections, None, Elapsed::ONE_STEP)
     }
 
-    /// `update`, `elapsed` after the step before, with coasting tracks reported only inside
-    /// `area` (when given) by `edge_margin`.
+    /// `update`, `elapsed` after the step before, with coasting tracks reported as
+    /// `coasting` (when given) allows.
     fn step(
         &mut self,
         detections: &[Detection],
-        area: Option<Area>,
+        coasting: Option<Coasting<'_>>,
         elapsed: Elapsed,
     ) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
@@ -321,7 +290,7 @@ impl SortTracker {
         }
         let mut matched = self.follow(&strong, &weak)?;
         self.reidentify_unseen(&strong, &mut matched, elapsed)?;
-        self.miss(&matched.tracks, area, elapsed);
+        self.miss(&matched.tracks, coasting, elapsed);
         self.end_lost();
         for (d, _) in strong.iter().zip(&matched.strong).filter(|(_, m)| !**m) {
             self.start(d);
@@ -338,7 +307,7 @@ impl SortTracker {
         let coasting: Vec<usize> = (0..self.tracks.len())
             .filter(|&t| self.tracks[t].track.inactive_steps <= patience)
             .collect();
-        let first = self.associate(&coasting, strong)?;
+        let first = self.associate(&coasting, strong, self.config.match_dist)?;
         let mut matched = Matched::none(self.tracks.len(), strong.len());
         for &(t, d) in &first {
             matched.tracks[t] = true;
@@ -350,7 +319,7 @@ impl SortTracker {
             .into_iter()
             .filter(|&t| !matched.tracks[t] && self.tracks[t].track.status == TrackStatus::Active)
             .collect();
-        let second = self.associate(&followed, weak)?;
+        let second = self.associate(&followed, weak, self.config.weak_reach())?;
         for (t, d) in first
             .iter()
             .map(|&(t, d)| (t, strong[d]))
@@ -388,22 +357,33 @@ impl SortTracker {
 
     /// Every track no pass matched (`matched[t]` false) missed this step, `elapsed` long: it
     /// coasts, and a confirmed one is reported at its prediction for `report_coasting` steps
-    /// while that lies inside `area` (when given) by `edge_margin`.
-    fn miss(&mut self, matched: &[bool], area: Option<Area>, elapsed: Elapsed) {
+    /// (as long as it coasts while that stands on `coast_support` heat) while that lies
+    /// inside the area (when given) by `edge_margin`.
+    fn miss(&mut self, matched: &[bool], coasting: Option<Coasting<'_>>, elapsed: Elapsed) {
         let min_hits = self.config.min_hits;
         let patience = self.config.inactive_patience;
         let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
+        let support = self.config.coast_support;
         for (t, matched) in self.tracks.iter_mut().zip(matched) {
             if *matched {
                 continue;
             }
             t.track.inactive_steps = t.track.inactive_steps.saturating_add(elapsed.whole_steps());
             t.track.status = TrackStatus::Inactive;
-            if t.hits < min_hits || t.track.inactive_steps > report.min(patience) {
+            let (x, y) = t.filter.position();
+            let supported = support > 0.0
+                && coasting
+                    .and_then(|c| c.heat)
+                    .is_some_and(|heat| heat.at(x, y) >= support);
+            let reported_for = if supported {
+                patience
+            } else {
+                report.min(patience)
+            };
+            if t.hits < min_hits || t.track.inactive_steps > reported_for {
                 continue;
             }
-            let (x, y) = t.filter.position();
-            if area.is_none_or(|area| area.inside_by(x, y) >= margin) {
+            if coasting.is_none_or(|c| c.area.inside_by(x, y) >= margin) {
                 t.track.cylinder.x = x;
                 t.track.cylinder.y = y;
                 t.track.status = TrackStatus::Predicted;
