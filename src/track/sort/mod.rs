@@ -11,7 +11,10 @@
 //! who walked out of the area, or stood hidden) may still be re-identified by its look alone,
 //! within `reid_patience` steps and as far as a person walks in that time. A confirmed track may
 //! also be reported for a step or two after a miss, at its prediction (`report_coasting`): the
-//! person is still there, the model missed them.
+//! person is still there, the model missed them; for as long as it coasts where the BEV heatmap
+//! at its prediction says someone stands (`coast_support`: two people closer than its peaks'
+//! suppression share one peak). Weak detections may continue a track only within
+//! `weak_match_dist` of its prediction, which after a long interval the gate alone exceeds.
 mod assignment;
 mod reid_cue;
 
