@@ -175,12 +175,28 @@ echo "== 4f. coasting on heat and the weak detections' reach, every timestep and
     --candidates "$(sed -n 's/^det_thresh \([0-9.]*\), .* stored in .*/\1/p' "$OUT/tune-4e.txt")" \
     --coast-support-candidates 0,0.3 --weak-match-dist-candidates 0,0.75,1,1.5,2 \
     | tee "$OUT/tune-4f.txt"
+# A camera that sends no frame for a timestep leaves the cells it sees to fewer views, and fewer
+# views leave more ghosts: a detection there may need a higher score to start a track. Tuned on
+# copies of the six validation sequences with one camera absent from every third timestep.
+ABSENT=(val-101:C1 val-102:C3 val-103:C5 val-104-people35:C2 val-102-combined:C4 val-103-cast30:C6)
+for i in "${!ABSENT[@]}"; do
+    SEQ=${ABSENT[$i]%%:*}
+    [ -d "$OUT/$SEQ-absent" ] || "$BIN" perturb --data "$OUT/$SEQ" --out "$OUT/$SEQ-absent" \
+        --seed $((31001 + i)) --absent-camera "${ABSENT[$i]##*:}"
+done
+echo "== 4g. the score that starts a track where an absent camera would see"
+"$BIN" tune --model "$MODEL_OUT" --data "$OUT/val-101-absent" --split all \
+    --extra-data "$OUT/val-102-absent" --extra-data "$OUT/val-103-absent" \
+    --extra-data "$OUT/val-104-people35-absent" --extra-data "$OUT/val-102-combined-absent" \
+    --extra-data "$OUT/val-103-cast30-absent" --tracker "$SERVE_TRACKER" \
+    --candidates "$(sed -n 's/^det_thresh \([0-9.]*\), .* stored in .*/\1/p' "$OUT/tune-4f.txt")" \
+    --absent-view-thresh-candidates 0,0.6,0.7,0.8,0.9,1 | tee "$OUT/tune-4g.txt"
 
 # The association heads (docs/training.md, "Training on cached features"): the tuned detector
 # stays frozen; its backbone-and-lift features of the training frames are cached for two
 # renders (as rendered, and augmented), and the motion and re-identification heads train on
-# the cache. The served config stays the colour looks' of step 4f (the heads' cues off): on the
-# same sequences the learned cues alone reached IDF1 87.7 % against the looks' 93.1 %
+# the cache. The served config stays the colour looks' of steps 4f and 4g (the heads' cues
+# off): on the same sequences the learned cues alone reached IDF1 87.7 % against the looks' 93.1 %
 # (docs/experiments.md, eleventh session). 6d tunes the learned cues with the looks off into
 # $OUT/heads/learned.safetensors, the checkpoint to compare and to build on.
 HEADS=${HEADS-configs/train/association.toml}
@@ -193,14 +209,15 @@ if [ -n "$HEADS" ]; then
     echo "== 6b. association heads on the cache, $HEADS -> $OUT/heads"
     "$BIN" train-heads --config "$HEADS" --init "$MODEL_OUT" --data "$OUT/train" \
         --cache "$OUT/cache/train" --out "$OUT/heads"
-    echo "== 6c. the heads' checkpoint with step 4f's tracker config -> $MODEL_OUT"
-    TUNED=$(sed -n 's/^det_thresh \(.*\) (IDF1 .* stored in .*/\1/p' "$OUT/tune-4f.txt")
+    echo "== 6c. the heads' checkpoint with steps 4f and 4g's tracker config -> $MODEL_OUT"
+    TUNED=$(sed -n 's/^det_thresh \(.*\) (IDF1 .* stored in .*/\1/p' "$OUT/tune-4g.txt")
     knob() { echo "$TUNED" | tr ',' '\n' | sed -n "s/^ *$1 //p"; }
     "$BIN" tune --model "$OUT/heads/heads.safetensors" --data "$OUT/val-101" --split test \
         --tracker "$SERVE_TRACKER" --candidates "$(echo "$TUNED" | cut -d, -f1)" \
         --report-coasting-candidates "$(knob report_coasting)" \
         --coast-support-candidates "$(knob coast_support)" \
         --weak-match-dist-candidates "$(knob weak_match_dist)" \
+        --absent-view-thresh-candidates "$(knob absent_view_thresh)" \
         --look-weight-candidates "$(knob look_weight)" --look-gate-candidates "$(knob look_gate)" \
         --reid-patience-candidates "$(knob reid_patience)" --reid-gate-candidates "$(knob reid_gate)" \
         --motion-weight-candidates 0 --embedding-weight-candidates 0 --out "$MODEL_OUT"

@@ -224,3 +224,78 @@ fn a_timestep_without_some_cameras_lifts_only_the_ones_it_has() {
         assert!(message.contains("cameras"), "{message}");
     }
 }
+
+/// Where a left-out camera would see (`absent_views`, real cameras): a cell is covered when
+/// one of its heights projects into that camera's image, as `Camera::project` says; only a
+/// timestep that lacks a camera has the map.
+#[test]
+fn the_cells_a_left_out_camera_sees_are_those_it_projects_into_its_image() {
+    let (width, height) = (160u32, 90u32);
+    let cameras = corner_cameras(width, height);
+    // Wider than the cameras' views, so that some cells are out of each.
+    let area = mcmot::geometry::Area::new(-12.0, 12.0, -12.0, 12.0);
+    let grid = BevGrid::new(area, 0.5);
+    let [fh, fw] = [height as i64 / STRIDE, width as i64 / STRIDE];
+    let sampling = BevSamplingGrid::new(&cameras, grid, &HEIGHTS, [fh, fw], STRIDE, Device::Cpu);
+    let left_out = [1usize, 3];
+    let index = Tensor::from_slice(&[1i64, 3]);
+    let covered = sampling.coverage(&index);
+    assert_eq!(covered.size(), [grid.rows, grid.columns]);
+    let margin = STRIDE as f64;
+    let (mut seen, mut unseen) = (0, 0);
+    for row in 0..grid.rows {
+        for column in 0..grid.columns {
+            let (x, y) = grid.cell_center(row, column);
+            // Inside, outside, or within a feature cell of the border (not judged).
+            let mut verdict = Some(false);
+            for &v in &left_out {
+                for z in HEIGHTS {
+                    let Some(p) = cameras[v].project(&Point3::new(x, y, z)) else {
+                        continue;
+                    };
+                    let (w, h) = (f64::from(width), f64::from(height));
+                    let inside = p.x >= margin && p.x <= w - margin && p.y >= margin;
+                    if inside && p.y <= h - margin {
+                        verdict = Some(true);
+                    } else if verdict == Some(false)
+                        && p.x > -margin
+                        && p.x < w + margin
+                        && p.y > -margin
+                        && p.y < h + margin
+                    {
+                        verdict = None;
+                    }
+                }
+            }
+            let got = covered.double_value(&[row, column]);
+            match verdict {
+                Some(true) => {
+                    seen += 1;
+                    assert_eq!(got, 1.0, "cell ({row}, {column}) is in a left-out view");
+                }
+                Some(false) => {
+                    unseen += 1;
+                    assert_eq!(got, 0.0, "cell ({row}, {column}) is in no left-out view");
+                }
+                None => {}
+            }
+        }
+    }
+    assert!(seen > 50 && unseen > 50, "{seen} cells seen, {unseen} not");
+
+    let model = Mcmot::new(config("tiny-bev"), Device::Cpu).expect("model builds");
+    let scene = SceneGeometry::new(cameras, AREA).expect("valid scene");
+    let cache = model.prepare(&scene).expect("cache builds");
+    assert!(
+        cache.absent_views.is_none(),
+        "the whole rig lacks no camera"
+    );
+    let every = cache.select_cameras(&[0, 1, 2, 3]).expect("all four");
+    assert!(every.absent_views.is_none(), "every camera is present");
+    let partial = cache.select_cameras(&[0, 2]).expect("two of four");
+    let bev = cache.bev.as_ref().expect("a bev model").bev;
+    let absent = partial.absent_views.expect("cameras 1 and 3 are absent");
+    assert_eq!(absent.size(), [bev.rows, bev.columns]);
+    let expected = cache.bev.as_ref().unwrap().coverage(&index);
+    assert!(absent.equal(&expected));
+}

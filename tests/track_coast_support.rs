@@ -1,27 +1,19 @@
 //! `coast_support`: SORT keeps reporting a missed track while the BEV heatmap says someone
 //! stands at its prediction (two people merged into one peak), and only then.
-use mcmot::geometry::{Area, Cylinder};
+mod track_support;
+
+use mcmot::geometry::Area;
 use mcmot::model::bev::BevGrid;
 use mcmot::track::*;
+use track_support::detection;
 
 fn det(x: f64, y: f64) -> Detection {
-    Detection {
-        score: 0.9,
-        cylinder: Cylinder {
-            x,
-            y,
-            height: 1.7,
-            radius: 0.3,
-        },
-        look: None,
-        previous: None,
-        embedding: None,
-    }
+    detection(0.9, x, y)
 }
 
 /// A heatmap over `area` at 0.5 m cells: each (x, y, p) gives p to the cells within 0.5 m
 /// of (x, y); 0.01 elsewhere.
-fn heat(area: Area, people: &[(f64, f64, f32)]) -> HeatMap {
+fn heat(area: Area, people: &[(f64, f64, f32)]) -> GroundMap {
     let grid = BevGrid::new(area, 0.5);
     let mut values = Vec::new();
     for row in 0..grid.rows {
@@ -35,7 +27,7 @@ fn heat(area: Area, people: &[(f64, f64, f32)]) -> HeatMap {
             values.push(p);
         }
     }
-    HeatMap::new(&grid, values).unwrap()
+    GroundMap::new(&grid, values).unwrap()
 }
 
 /// Two walkers 0.6 m apart at 1 m/s along x. From step 3 on the model gives one peak, at the
@@ -65,8 +57,16 @@ fn second_walker(coast_support: f64, b_heat: f32) -> Vec<Option<TrackStatus>> {
             } else {
                 heat(area, &[(a.0, a.1, 0.9), (b.0, b.1, b_heat)])
             };
-            sort.update_in_area(&dets, area, Elapsed::ONE_STEP, Some(&map))
-                .unwrap();
+            sort.update_in_area(
+                &dets,
+                area,
+                Elapsed::ONE_STEP,
+                GroundMaps {
+                    heat: Some(&map),
+                    ..GroundMaps::default()
+                },
+            )
+            .unwrap();
             let ids: Vec<u64> = sort.tracks().map(|t| t.id).collect();
             assert!(
                 ids.contains(&1),
@@ -105,14 +105,14 @@ fn the_heat_is_read_from_the_cell_that_holds_the_point() {
     let grid = BevGrid::new(area, 0.5);
     assert_eq!((grid.rows, grid.columns), (2, 8));
     let values: Vec<f32> = (0..16).map(|i| i as f32 / 16.0).collect();
-    let map = HeatMap::new(&grid, values).unwrap();
+    let map = GroundMap::new(&grid, values).unwrap();
     // Row 1 (y in [10.5, 11)), column 5 (x in [0.5, 1.0)).
     assert_eq!(map.at(0.7, 10.9), 13.0 / 16.0);
     assert_eq!(map.at(-2.0, 10.0), 0.0);
     for (x, y) in [(-2.1, 10.2), (0.0, 11.0), (f64::NAN, 10.2), (3.0, 9.0)] {
         assert_eq!(map.at(x, y), 0.0, "({x}, {y}) is off the grid");
     }
-    assert!(HeatMap::new(&grid, vec![0.5; 15]).is_err());
+    assert!(GroundMap::new(&grid, vec![0.5; 15]).is_err());
 }
 
 #[test]

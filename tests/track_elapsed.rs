@@ -72,11 +72,12 @@ fn a_longer_interval_is_a_longer_prediction_not_a_new_track() {
         let mut sort = SortTracker::new(config, None, None);
         for step in 0..6 {
             let x = f64::from(step) * 0.5;
-            sort.update_in_area(&[det(x)], area(), after(0.5), None)
+            sort.update_in_area(&[det(x)], area(), after(0.5), GroundMaps::default())
                 .unwrap();
         }
         let gap = if timed { after(1.5) } else { Elapsed::ONE_STEP };
-        sort.update_in_area(&[det(4.0)], area(), gap, None).unwrap();
+        sort.update_in_area(&[det(4.0)], area(), gap, GroundMaps::default())
+            .unwrap();
         ids(&sort)
     };
     assert_eq!(walk(true), [1]);
@@ -93,9 +94,15 @@ fn an_interval_counts_its_whole_steps_against_the_patience() {
     };
     let unseen_for = |elapsed: Elapsed| {
         let mut sort = SortTracker::new(config, None, None);
-        sort.update_in_area(&[det(0.0)], area(), Elapsed::ONE_STEP, None)
+        sort.update_in_area(
+            &[det(0.0)],
+            area(),
+            Elapsed::ONE_STEP,
+            GroundMaps::default(),
+        )
+        .unwrap();
+        sort.update_in_area(&[], area(), elapsed, GroundMaps::default())
             .unwrap();
-        sort.update_in_area(&[], area(), elapsed, None).unwrap();
         sort.tracks().map(|t| t.inactive_steps).collect::<Vec<_>>()
     };
     assert_eq!(unseen_for(Elapsed::ONE_STEP), [1]);

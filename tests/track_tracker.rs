@@ -336,8 +336,13 @@ fn sort_weak_detections_are_taken_only_within_weak_match_dist() {
         }
         let area = mcmot::geometry::Area::new(-10.0, 10.0, -10.0, 10.0);
         let two_steps = Elapsed::between(Some(0.0), Some(1.0), 0.5).unwrap();
-        sort.update_in_area(&[det(0.3, 2.6, 1.5)], area, two_steps, None)
-            .unwrap();
+        sort.update_in_area(
+            &[det(0.3, 2.6, 1.5)],
+            area,
+            two_steps,
+            GroundMaps::default(),
+        )
+        .unwrap();
         let status = sort.tracks().next().map(|t| t.status);
         status
     };
@@ -389,7 +394,7 @@ fn sort_weak_detections_at_the_areas_edge_continue_no_track() {
                 let score = if step < 2 { 0.9 } else { 0.3 };
                 let x = 8.8 + 0.3 * step as f64;
                 let dets = [det(score, x, 5.0), det(score, 5.0, 2.0 + 0.3 * step as f64)];
-                sort.update_in_area(&dets, area, Elapsed::ONE_STEP, None)
+                sort.update_in_area(&dets, area, Elapsed::ONE_STEP, GroundMaps::default())
                     .unwrap();
                 let mut active: Vec<u64> = sort
                     .tracks()
@@ -434,7 +439,7 @@ fn sort_reports_a_missed_track_at_its_prediction_for_report_coasting_steps() {
                 } else {
                     Vec::new()
                 };
-                sort.update_in_area(&dets, area, Elapsed::ONE_STEP, None)
+                sort.update_in_area(&dets, area, Elapsed::ONE_STEP, GroundMaps::default())
                     .unwrap();
                 sort.tracks()
                     .map(|t| (t.id, t.status, t.cylinder.x))

@@ -44,11 +44,11 @@ fn table_rows(stdout: &str) -> Vec<Row> {
                 .split_whitespace()
                 .map(|f| f.trim_end_matches('%').parse().ok())
                 .collect::<Option<_>>()?;
-            // 22 knobs (the first 15 are those these tests vary), IDF1 and MOTA.
-            (v.len() == 24).then(|| Row {
+            // 23 knobs (the first 15 are those these tests vary), IDF1 and MOTA.
+            (v.len() == 25).then(|| Row {
                 config: v[..15].try_into().unwrap(),
-                idf1: v[22],
-                mota: v[23],
+                idf1: v[23],
+                mota: v[24],
             })
         })
         .collect()

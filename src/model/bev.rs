@@ -121,6 +121,16 @@ impl BevSamplingGrid {
         }
     }
 
+    /// [rows, columns]: 1 where a camera at `index` ([V'] int64) sees the cell at one of the
+    /// heights at least, else 0.
+    pub fn coverage(&self, index: &Tensor) -> Tensor {
+        let (rows, columns) = (self.bev.rows, self.bev.columns);
+        self.mask
+            .index_select(0, index)
+            .view([-1, self.heights, rows, columns])
+            .amax([0, 1], false)
+    }
+
     /// features [V, C, h, w] → [1, Z·P, rows, columns], P = `pooling.channels(C)`: per height,
     /// the cameras with a valid sample pooled (zero where none has one), heights concatenated
     /// along channels. `mean-max` stacks the mean, the max and the camera count per height.

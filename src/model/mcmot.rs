@@ -197,6 +197,7 @@ impl Mcmot {
             bev: None,
             colours: None,
             cameras: Vec::new(),
+            absent_views: None,
         };
         match &self.modules {
             Modules::Global(global) => {

@@ -96,6 +96,9 @@ pub struct SceneCache {
     pub colours: Option<BevSamplingGrid>,
     /// The cameras calibrated at the images' size, in order (for reading the images).
     pub cameras: Vec<Camera>,
+    /// `bev` models, a timestep that lacks some of the session's cameras (`select_cameras`):
+    /// [rows, columns], 1 where one of those it lacks would see the cell. `None` with all.
+    pub absent_views: Option<Tensor>,
 }
 
 impl SceneCache {
@@ -115,6 +118,14 @@ impl SceneCache {
         }
         let rows: Vec<i64> = present.iter().map(|&i| i as i64).collect();
         let index = Tensor::from_slice(&rows).to_device(self.camera_slots.device());
+        let absent: Vec<i64> = (0..count as i64).filter(|i| !rows.contains(i)).collect();
+        let absent_views = match &self.bev {
+            Some(grid) if !absent.is_empty() => {
+                let absent = Tensor::from_slice(&absent).to_device(self.camera_slots.device());
+                Some(grid.coverage(&absent))
+            }
+            _ => None,
+        };
         Ok(SceneCache {
             architecture: self.architecture,
             image_hw: self.image_hw,
@@ -127,6 +138,7 @@ impl SceneCache {
             bev: self.bev.as_ref().map(|g| g.select_cameras(&index)),
             colours: self.colours.as_ref().map(|g| g.select_cameras(&index)),
             cameras: present.iter().map(|&i| self.cameras[i].clone()).collect(),
+            absent_views,
         })
     }
 }

@@ -46,7 +46,7 @@ impl OfflineRun<'_> {
     pub fn record(&self) -> Result<RecordedRun> {
         let codec = self.codec()?;
         // Each step's motion features feed the next step, so the tracker steps as it records.
-        let mut online = OnlineTracker::new(self.config, codec.clone()).recording_looks();
+        let mut online = OnlineTracker::new(self.config, codec.clone()).recording();
         if online.feeds_back() {
             bail!(
                 "the {} association feeds its tracks back into the model, so its model outputs \

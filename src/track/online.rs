@@ -3,7 +3,7 @@
 //! service both step through this, so they cannot drift apart.
 use super::motion_state::MotionState;
 use super::{
-    Detection, Elapsed, Embedding, HeatMap, QueryOutput, SortTracker, Track, Tracker,
+    Detection, Elapsed, Embedding, GroundMap, GroundMaps, QueryOutput, SortTracker, Track, Tracker,
     TrackerConfig, TrackerKind,
 };
 use crate::appearance::{looks, Frames};
@@ -39,9 +39,9 @@ pub struct OnlineTracker {
     codec: CylinderCodec,
     /// The motion features of the last step, for a model with association heads.
     motion: Option<MotionState>,
-    /// Compute the detections' looks even when the config reads none (`OfflineRun::record`,
-    /// whose outputs serve configs that may).
-    record_looks: bool,
+    /// Compute the detections' looks and the ground maps even when the config reads none
+    /// (`OfflineRun::record`, whose outputs serve configs that may).
+    recording: bool,
 }
 
 impl OnlineTracker {
@@ -60,7 +60,7 @@ impl OnlineTracker {
             association,
             codec,
             motion: None,
-            record_looks: false,
+            recording: false,
         }
     }
 
@@ -76,13 +76,14 @@ impl OnlineTracker {
             association,
             codec,
             motion,
-            record_looks: false,
+            recording: false,
         }
     }
 
-    /// This tracker, computing every detection's look whatever its config reads.
-    pub fn recording_looks(mut self) -> Self {
-        self.record_looks = true;
+    /// This tracker, computing every detection's look and the ground maps whatever its
+    /// config reads.
+    pub fn recording(mut self) -> Self {
+        self.recording = true;
         self
     }
 
@@ -98,8 +99,20 @@ impl OnlineTracker {
     /// Whether the detections need their looks computed.
     fn needs_looks(&self) -> bool {
         match &self.association {
-            Association::SortHeatmap(t) => self.record_looks || t.reads_looks(),
+            Association::SortHeatmap(t) => self.recording || t.reads_looks(),
             Association::Queries(_) | Association::Sort(_) => false,
+        }
+    }
+
+    /// Whether the observations need the BEV heatmap; the cells of the cameras a timestep
+    /// lacks.
+    fn needs_maps(&self) -> (bool, bool) {
+        match &self.association {
+            Association::Sort(t) | Association::SortHeatmap(t) => {
+                let (heat, absent) = t.reads_maps();
+                (self.recording || heat, self.recording || absent)
+            }
+            Association::Queries(_) => (false, false),
         }
     }
 
@@ -192,11 +205,11 @@ impl OnlineTracker {
     }
 
     /// Whether the association heads must run: a config that reads their motion or
-    /// embeddings, or a recording (`recording_looks`), whose outputs serve configs that may.
+    /// embeddings, or a recording (`recording`), whose outputs serve configs that may.
     /// The session's motion state then advances every step.
     fn reads_association(&self) -> bool {
         match &self.association {
-            Association::SortHeatmap(t) => self.record_looks || t.reads_learned(),
+            Association::SortHeatmap(t) => self.recording || t.reads_learned(),
             Association::Queries(_) | Association::Sort(_) => false,
         }
     }
@@ -237,11 +250,11 @@ impl OnlineTracker {
                     .iter()
                     .map(|query| query.detection())
                     .collect();
-                t.update_in_area(&detections, area, elapsed, observation.heat.as_ref())
+                t.update_in_area(&detections, area, elapsed, observation.maps())
             }
             // The heatmap's peaks only: this observation has no decoder output.
             Association::SortHeatmap(t) => {
-                t.update_in_area(&observation.peaks, area, elapsed, observation.heat.as_ref())
+                t.update_in_area(&observation.peaks, area, elapsed, observation.maps())
             }
         }
     }
@@ -301,14 +314,17 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
                 }
                 Association::Queries(_) | Association::Sort(_) => Vec::new(),
             };
-            let heat = match (
-                &session.tracker.association,
-                &output.dense,
-                &session.cache.bev,
-            ) {
-                (Association::Queries(_), _, _) => None,
-                (_, Some(dense), Some(grid)) => {
-                    Some(HeatMap::from_logits(&grid.bev, &dense.heatmap)?)
+            let (needs_heat, needs_absent) = session.tracker.needs_maps();
+            let grid = session.cache.bev.as_ref().map(|grid| &grid.bev);
+            let heat = match (grid, &output.dense) {
+                (Some(grid), Some(dense)) if needs_heat => {
+                    Some(GroundMap::from_logits(grid, &dense.heatmap)?)
+                }
+                _ => None,
+            };
+            let absent_views = match (grid, &session.cache.absent_views) {
+                (Some(grid), Some(cells)) if needs_absent => {
+                    Some(GroundMap::from_tensor(grid, cells)?)
                 }
                 _ => None,
             };
@@ -316,6 +332,7 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
                 output,
                 peaks,
                 heat,
+                absent_views,
                 elapsed: session.elapsed,
             })
         })
@@ -370,9 +387,21 @@ pub struct Observation {
     /// `sort-heatmap`: the heatmap's peaks as detections, with their looks; empty otherwise.
     pub peaks: Vec<Detection>,
     /// The SORT kinds on a `bev` model: the heatmap, for `coast_support`.
-    pub heat: Option<HeatMap>,
+    pub heat: Option<GroundMap>,
+    /// Likewise, a timestep that lacks some cameras: the cells those would see, for
+    /// `absent_view_thresh`.
+    pub absent_views: Option<GroundMap>,
     /// Since the session's last timestep: what the tracker predicts over.
     pub elapsed: Elapsed,
+}
+
+impl Observation {
+    pub fn maps(&self) -> GroundMaps<'_> {
+        GroundMaps {
+            heat: self.heat.as_ref(),
+            absent_views: self.absent_views.as_ref(),
+        }
+    }
 }
 
 /// The heatmap peaks as detections: the peak's probability as score, the dense head's

@@ -19,7 +19,7 @@ pub struct Axis {
 }
 
 /// Every axis `tune` searches, in the order the grid nests them and its table prints them.
-pub const AXES: [Axis; 23] = [
+pub const AXES: [Axis; 24] = [
     Axis {
         knob: "det_thresh",
         flag: "candidates",
@@ -143,6 +143,12 @@ pub const AXES: [Axis; 23] = [
         flag: "weak-match-dist-candidates",
         help: "SORT kinds: the second pass's cap on the distance from a track's prediction to \
                a weak detection, metres (0: `match_dist`).",
+    },
+    Axis {
+        knob: "absent_view_thresh",
+        flag: "absent-view-thresh-candidates",
+        help: "SORT kinds: the score a detection needs to start a track where a camera the \
+               timestep lacks would see (0: `det_thresh`).",
     },
 ];
 

@@ -15,12 +15,14 @@
 //! at its prediction says someone stands (`coast_support`: two people closer than its peaks'
 //! suppression share one peak). Weak detections may continue a track only within
 //! `weak_match_dist` of its prediction, which after a long interval the gate alone exceeds.
+//! Where a camera the timestep lacks would see, the BEV mean is over fewer views, which leave
+//! more ghosts: a detection there starts a track only above `absent_view_thresh`.
 mod assignment;
 mod reid_cue;
 
 use super::config::{LookConfig, SortConfig};
 use super::kalman::GroundKalman;
-use super::{Detection, Elapsed, HeatMap, Track, TrackStatus};
+use super::{Detection, Elapsed, GroundMaps, Track, TrackStatus};
 use super::{Embedding, LearnedConfig};
 use crate::appearance::Look;
 use crate::geometry::Area;
@@ -52,14 +54,6 @@ pub struct SortTracker {
     learned: Option<LearnedConfig>,
     tracks: Vec<SortTrack>,
     next_id: u64,
-}
-
-/// Where a step's missed tracks may be reported: inside `area`, and past `report_coasting`
-/// where `heat` (when the model gives one) supports them.
-#[derive(Clone, Copy)]
-struct Coasting<'a> {
-    area: Area,
-    heat: Option<&'a HeatMap>,
 }
 
 /// Which tracks and which confident detections this step's passes matched, by index.
@@ -98,6 +92,12 @@ impl SortTracker {
     }
     pub fn reads_learned(&self) -> bool {
         self.learned.is_some_and(|learned| learned.is_active())
+    }
+
+    /// Whether its config reads the BEV heatmap; the cells of the cameras a timestep lacks.
+    pub fn reads_maps(&self) -> (bool, bool) {
+        let config = &self.config;
+        (config.coast_support > 0.0, config.absent_view_thresh > 0.0)
     }
 
     /// Live confirmed tracks; `Active` ones were matched to a detection this step.
@@ -245,20 +245,20 @@ impl SortTracker {
 
     /// One step's detections of a ground area, `elapsed` after the step before: the weak ones
     /// within `edge_margin` of its edge are dropped, then `update`; tracks coast reported
-    /// (`report_coasting`, or on `heat` for `coast_support`) only while predicted that far
-    /// inside it. The filters predict over the whole interval, and unseen tracks count its
-    /// whole steps against their patience.
+    /// (`report_coasting`, or on `maps.heat` for `coast_support`) only while predicted that far
+    /// inside it, and detections start tracks past `absent_view_thresh` where
+    /// `maps.absent_views` says so. The filters predict over the whole interval, and unseen
+    /// tracks count its whole steps against their patience.
     pub fn update_in_area(
         &mut self,
         detections: &[Detection],
         area: Area,
         elapsed: Elapsed,
-        heat: Option<&HeatMap>,
+        maps: GroundMaps<'_>,
     ) -> Result<()> {
         let margin = self.config.edge_margin;
-        let coasting = Coasting { area, heat };
         if margin <= 0.0 {
-            return self.step(detections, Some(coasting), elapsed);
+            return self.step(detections, Some(area), maps, elapsed);
         }
         let kept: Vec<Detection> = detections
             .iter()
@@ -268,20 +268,21 @@ impl SortTracker {
             })
             .cloned()
             .collect();
-        self.step(&kept, Some(coasting), elapsed)
+        self.step(&kept, Some(area), maps, elapsed)
     }
 
     /// One step's detections: continues, re-identifies, starts and ends tracks.
     pub fn update(&mut self, detections: &[Detection]) -> Result<()> {
-        self.step(detections, None, Elapsed::ONE_STEP)
+        self.step(detections, None, GroundMaps::default(), Elapsed::ONE_STEP)
     }
 
-    /// `update`, `elapsed` after the step before, with coasting tracks reported as
-    /// `coasting` (when given) allows.
+    /// `update`, `elapsed` after the step before, with coasting tracks reported only inside
+    /// `area` (when given).
     fn step(
         &mut self,
         detections: &[Detection],
-        coasting: Option<Coasting<'_>>,
+        area: Option<Area>,
+        maps: GroundMaps<'_>,
         elapsed: Elapsed,
     ) -> Result<()> {
         let (strong, weak): (Vec<&Detection>, Vec<&Detection>) = self
@@ -293,10 +294,13 @@ impl SortTracker {
         }
         let mut matched = self.follow(&strong, &weak)?;
         self.reidentify_unseen(&strong, &mut matched, elapsed)?;
-        self.miss(&matched.tracks, coasting, elapsed);
+        self.miss(&matched.tracks, area, maps, elapsed);
         self.end_lost();
         for (d, _) in strong.iter().zip(&matched.strong).filter(|(_, m)| !**m) {
-            self.start(d);
+            let absent_view = maps.absent_view(d.cylinder.x, d.cylinder.y);
+            if d.score > self.config.birth_thresh(absent_view) {
+                self.start(d);
+            }
         }
         Ok(())
     }
@@ -361,8 +365,8 @@ impl SortTracker {
     /// Every track no pass matched (`matched[t]` false) missed this step, `elapsed` long: it
     /// coasts, and a confirmed one is reported at its prediction for `report_coasting` steps
     /// (as long as it coasts while that stands on `coast_support` heat) while that lies
-    /// inside the area (when given) by `edge_margin`.
-    fn miss(&mut self, matched: &[bool], coasting: Option<Coasting<'_>>, elapsed: Elapsed) {
+    /// inside `area` (when given) by `edge_margin`.
+    fn miss(&mut self, matched: &[bool], area: Option<Area>, maps: GroundMaps, elapsed: Elapsed) {
         let min_hits = self.config.min_hits;
         let patience = self.config.inactive_patience;
         let (report, margin) = (self.config.report_coasting, self.config.edge_margin);
@@ -374,10 +378,7 @@ impl SortTracker {
             t.track.inactive_steps = t.track.inactive_steps.saturating_add(elapsed.whole_steps());
             t.track.status = TrackStatus::Inactive;
             let (x, y) = t.filter.position();
-            let supported = support > 0.0
-                && coasting
-                    .and_then(|c| c.heat)
-                    .is_some_and(|heat| heat.at(x, y) >= support);
+            let supported = support > 0.0 && maps.heat.is_some_and(|heat| heat.at(x, y) >= support);
             let reported_for = if supported {
                 patience
             } else {
@@ -386,7 +387,7 @@ impl SortTracker {
             if t.hits < min_hits || t.track.inactive_steps > reported_for {
                 continue;
             }
-            if coasting.is_none_or(|c| c.area.inside_by(x, y) >= margin) {
+            if area.is_none_or(|a| a.inside_by(x, y) >= margin) {
                 t.track.cylinder.x = x;
                 t.track.cylinder.y = y;
                 t.track.status = TrackStatus::Predicted;
