@@ -6,7 +6,7 @@ use super::error::ApiError;
 use super::viewer::preview::camera_frame;
 use super::wire::CameraFrame;
 use crate::geometry::Camera;
-use crate::preprocess::{resize_for_model, to_model_input};
+use crate::preprocess::{decode_at_least, fit, to_model_input};
 use axum::body::Bytes;
 use axum::http::StatusCode;
 use image::{ImageFormat, ImageReader, RgbImage};
@@ -158,7 +158,7 @@ fn ends_with_jpeg_eoi(bytes: &[u8]) -> bool {
     bytes[..end].ends_with(&[0xFF, 0xD9])
 }
 
-fn undecodable(field: &str, format: ImageFormat, e: image::ImageError) -> ApiError {
+fn undecodable(field: &str, format: ImageFormat, e: impl std::fmt::Display) -> ApiError {
     ApiError::invalid(
         "invalid_image",
         field,
@@ -175,9 +175,10 @@ fn decode_image(
     with_frame: bool,
 ) -> Result<(RgbImage, Option<CameraFrame>), ApiError> {
     let field = camera.name.as_str();
-    let image = image::load_from_memory_with_format(bytes, format)
-        .map_err(|e| undecodable(field, format, e))?
-        .into_rgb8();
+    let [model_width, model_height] = model_size;
+    // A JPEG decodes at the DCT scale that still covers the model's input.
+    let image = decode_at_least(bytes, format, model_width, model_height)
+        .map_err(|e| undecodable(field, format, format!("{e:#}")))?;
     // A frame is for looking at: one that cannot be made costs the viewer a picture, never
     // the client its answer.
     let frame = with_frame
@@ -188,11 +189,7 @@ fn decode_image(
             )
             .ok()
         });
-    let [model_width, model_height] = model_size;
-    if image.dimensions() == (model_width, model_height) {
-        return Ok((image, frame));
-    }
-    let resized = resize_for_model(&image, model_width, model_height)
+    let resized = fit(image, model_width, model_height)
         .map_err(|e| ApiError::internal(format!("camera `{field}`: {e:#}")))?;
     Ok((resized, frame))
 }

@@ -2,13 +2,12 @@
 use super::online::{Observation, OnlineTracker};
 use super::records::bev_rows;
 use super::{Elapsed, TrackerConfig, TrackerKind};
-use crate::dataset::wildtrack::read_rgb_image;
 use crate::dataset::{Dataset, Split};
 use crate::eval::bev_tracks::BevTrackRow;
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::Mcmot;
 use crate::model::scene::SceneCache;
-use crate::preprocess::{scene_geometry, to_model_input};
+use crate::preprocess::{read_image_for_model, scene_geometry, to_model_input};
 use anyhow::{bail, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use tch::Tensor;
@@ -120,7 +119,7 @@ impl OfflineRun<'_> {
             let present: Vec<usize> = files.iter().map(|(i, _)| *i).collect();
             let images = files
                 .iter()
-                .map(|(_, path)| read_rgb_image(path))
+                .map(|(_, path)| read_image_for_model(path, width, height))
                 .collect::<Result<Vec<_>>>()?;
             let input = to_model_input(&images, width, height)?;
             if present.len() == self.cameras.len() {
