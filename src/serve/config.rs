@@ -132,7 +132,7 @@ impl Default for ServeConfig {
             reid_thresh: None,
             device: DeviceSpec::Auto,
             precision: Precision::Auto,
-            max_batch: 8,
+            max_batch: 1,
             max_batch_delay_ms: 2,
             max_area_m: 200.0,
             max_bev_cells: 40_000,
