@@ -280,6 +280,9 @@ class BevMcmot(nn.Module):
 
 
 # ---------------------------------------------------------------- loading and inputs
+ASSOCIATION_HEADS = ("bev.motion.", "bev.embedding.")
+
+
 def load_model(path):
     with safe_open(path, "pt") as f:
         metadata = f.metadata() or {}
@@ -287,6 +290,9 @@ def load_model(path):
     if CONFIG_KEY not in metadata:
         fail(f"{path} has no `{CONFIG_KEY}` metadata: not an mcmot checkpoint")
     config = json.loads(metadata[CONFIG_KEY])
+    # The association heads (motion, re-identification) are not part of the timed step: the
+    # served config reads neither, and Mcmot::forward runs them only when asked.
+    tensors = {k: v for k, v in tensors.items() if not k.startswith(ASSOCIATION_HEADS)}
     model = BevMcmot(config).eval()
     # num_batches_tracked is PyTorch's training counter; the Rust batch norm has none.
     expected = {k: v for k, v in model.state_dict().items() if not k.endswith("num_batches_tracked")}

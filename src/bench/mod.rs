@@ -4,6 +4,7 @@
 pub mod decode_cost;
 pub mod http_load;
 pub mod interleaved;
+pub mod jpeg_frames;
 pub mod matmul_peak;
 pub mod model_step;
 pub mod precision_quality;
@@ -190,8 +191,9 @@ fn load_model(plan: &BenchPlan, kind: Option<Kind>) -> Result<Mcmot> {
 
 /// A fresh synthetic dataset of the scene at `size` (rendered again on every run, so the
 /// numbers never depend on stale files).
+/// The served sequence's frames, as JPEGs.
 fn synth(plan: &BenchPlan, name: &str, size: [u32; 2], frames: usize) -> Result<Dataset> {
-    synth_seeded(plan, name, size, frames, SERVED_SEED)
+    jpeg_frames::as_jpegs(synth_seeded(plan, name, size, frames, SERVED_SEED)?)
 }
 
 fn synth_seeded(
@@ -220,7 +222,8 @@ fn synth_seeded(
     Dataset::open(&out, None)
 }
 
-/// The real frames of `jpeg_dir`, or one rendered full-HD timestep where none is given.
+/// The real frames of `jpeg_dir`, or one rendered full-HD timestep (as JPEGs) where none is
+/// given.
 fn full_hd_jpegs(plan: &BenchPlan) -> Result<Vec<PathBuf>> {
     if let Some(dir) = &plan.jpeg_dir {
         if !dir.is_dir() {

@@ -39,8 +39,9 @@ pub struct BenchArgs {
     /// Timed model steps per variant, in interleaved blocks.
     #[arg(long, default_value_t = 20)]
     pub runs: usize,
-    /// Timesteps each HTTP session posts (after one warm-up).
-    #[arg(long, default_value_t = 10)]
+    /// Timesteps each HTTP session posts (after one warm-up); enough that 8 sessions' start
+    /// and finish, when fewer of them overlap, do not dominate their throughput.
+    #[arg(long, default_value_t = 30)]
     pub http_steps: usize,
     /// Working directory for the rendered inputs and exported weights.
     #[arg(long, default_value = "out/bench")]
