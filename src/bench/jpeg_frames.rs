@@ -1,5 +1,6 @@
 //! The bench's rendered frames as a camera sends them: JPEG, not the renderer's PNG, so that
 //! the decode and HTTP timings pay what a real client's frames cost.
+use crate::dataset::wildtrack::read_rgb_image;
 use crate::dataset::Dataset;
 use anyhow::{Context, Result};
 use image::codecs::jpeg::JpegEncoder;
@@ -12,7 +13,7 @@ pub fn as_jpegs(dataset: Dataset) -> Result<Dataset> {
     for frame in &dataset.frames {
         for camera in 0..dataset.cameras.len() {
             let png = dataset.image_path(frame.frame, camera)?;
-            let image = dataset.load_image(frame.frame, camera)?;
+            let image = read_rgb_image(&png)?;
             let jpeg = png.with_extension("jpg");
             let file = std::fs::File::create(&jpeg)
                 .with_context(|| format!("cannot create {}", jpeg.display()))?;

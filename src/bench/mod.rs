@@ -190,8 +190,7 @@ fn load_model(plan: &BenchPlan, kind: Option<Kind>) -> Result<Mcmot> {
 }
 
 /// A fresh synthetic dataset of the scene at `size` (rendered again on every run, so the
-/// numbers never depend on stale files).
-/// The served sequence's frames, as JPEGs.
+/// numbers never depend on stale files), its frames as JPEGs.
 fn synth(plan: &BenchPlan, name: &str, size: [u32; 2], frames: usize) -> Result<Dataset> {
     jpeg_frames::as_jpegs(synth_seeded(plan, name, size, frames, SERVED_SEED)?)
 }
