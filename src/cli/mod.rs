@@ -19,6 +19,7 @@ pub mod serve;
 pub mod synth;
 pub mod track;
 pub mod train;
+pub mod train_appearance;
 pub mod train_heads;
 pub mod tune;
 
@@ -54,6 +55,9 @@ pub enum Command {
     /// Train the association heads (motion, re-identification) of a frozen checkpoint on
     /// feature caches.
     TrainHeads(train_heads::TrainHeadsArgs),
+    /// Train the learned appearance head of a frozen checkpoint on its training renders'
+    /// crops of each annotated person.
+    TrainAppearance(train_appearance::TrainAppearanceArgs),
     /// Track a dataset split offline with a checkpoint; writes files `mcmot eval` scores.
     Track(track::TrackArgs),
     /// Choose a checkpoint's detection threshold for one tracker on validation frames.
@@ -96,6 +100,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::CacheFeatures(args) => cache_features::run(args),
         Command::TrainHeads(args) => train_heads::run(args),
+        Command::TrainAppearance(args) => train_appearance::run(args),
         Command::Tune(args) => tune::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),

@@ -1,5 +1,6 @@
 //! The model configuration (docs/design.md §7): one TOML file in `configs/model/`, also stored as JSON
 //! in every checkpoint's metadata so a checkpoint rebuilds its own model.
+use super::appearance_head::AppearanceConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -217,6 +218,9 @@ pub struct ModelConfig {
     pub bev: Option<BevConfig>,
     #[serde(default)]
     pub cylinder_bounds: CylinderBounds,
+    /// The learned appearance head (`appearance_head.rs`); none in older checkpoints.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub appearance: Option<AppearanceConfig>,
 }
 
 impl ModelConfig {

@@ -3,6 +3,7 @@
 mod bev_path;
 mod global_path;
 
+use super::appearance_head::AppearanceHead;
 use super::association_maps::AssociationMaps;
 use super::backbone::{feature_size, Backbone};
 use super::bev::{BevGrid, BevSamplingGrid};
@@ -79,6 +80,7 @@ pub struct Mcmot {
     backbone: Backbone,
     modules: Modules,
     heads: Heads,
+    appearance: Option<AppearanceHead>,
 }
 
 impl Mcmot {
@@ -102,6 +104,10 @@ impl Mcmot {
             ))),
         };
         let heads = Heads::new(&root, d, config.architecture == Architecture::Bev);
+        let appearance = config
+            .appearance
+            .as_ref()
+            .map(|a| AppearanceHead::new(&(&root / "appearance"), a));
         Ok(Self {
             config,
             vs,
@@ -110,6 +116,7 @@ impl Mcmot {
             backbone,
             modules,
             heads,
+            appearance,
         })
     }
 
@@ -140,6 +147,11 @@ impl Mcmot {
     /// The kind `prepare_for_inference` chose (fp32 for a training model).
     pub fn compute_kind(&self) -> Kind {
         self.compute_kind
+    }
+
+    /// The learned appearance head, in a checkpoint that has one.
+    pub fn appearance(&self) -> Option<&AppearanceHead> {
+        self.appearance.as_ref()
     }
 
     pub fn config(&self) -> &ModelConfig {

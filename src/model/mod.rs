@@ -1,5 +1,6 @@
 //! The MCMOT transformer (docs/design.md §7): a shared backbone over all cameras, then either the
 //! thesis's `global` DETR or the `bev` lifting decoder, with per-query cylinder heads.
+pub mod appearance_head;
 pub mod association_maps;
 pub mod attention;
 pub mod backbone;

@@ -6,7 +6,7 @@ use super::{
     Detection, Elapsed, Embedding, GroundMap, GroundMaps, QueryOutput, SortTracker, Track, Tracker,
     TrackerConfig, TrackerKind,
 };
-use crate::appearance::{looks, Frames};
+use crate::appearance::{looks, view_crops, Frames};
 use crate::model::cylinder_codec::CylinderCodec;
 use crate::model::mcmot::{Mcmot, ModelOutput, StepInput};
 use crate::model::queries::TrackQueries;
@@ -309,9 +309,7 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
         .zip(outputs)
         .map(|(session, output)| {
             let peaks = match session.tracker.association {
-                Association::SortHeatmap(_) => {
-                    heatmap_peaks(&output, session.tracker, session.images, session.cache)?
-                }
+                Association::SortHeatmap(_) => heatmap_peaks(&output, model, session)?,
                 Association::Queries(_) | Association::Sort(_) => Vec::new(),
             };
             let (needs_heat, needs_absent) = session.tracker.needs_maps();
@@ -343,13 +341,14 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
 }
 
 /// The heatmap's peaks as detections, each with its look in this timestep's images (when
-/// the tracker reads looks) and its motion and embedding (when the model has the heads).
+/// the tracker reads looks) and its motion and embedding (when the model has the heads; the
+/// appearance head's embedding, from the images, in a model that has one).
 fn heatmap_peaks(
     output: &ModelOutput,
-    tracker: &OnlineTracker,
-    images: &Tensor,
-    cache: &SceneCache,
+    model: &Mcmot,
+    session: &SessionStep<'_>,
 ) -> Result<Vec<Detection>> {
+    let (tracker, images, cache) = (session.tracker, session.images, session.cache);
     let codec = &tracker.codec;
     let mut peaks = proposal_outputs(output, codec)?;
     if let (Some(maps), Some(proposals), Some(grid)) =
@@ -365,12 +364,23 @@ fn heatmap_peaks(
             peak.embedding = Some(Embedding(at.embedding));
         }
     }
-    if !tracker.needs_looks() {
+    let appearance = model.appearance().filter(|_| tracker.reads_association());
+    if appearance.is_none() && !tracker.needs_looks() {
         return Ok(peaks);
     }
     let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
     let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
     let frames = Frames::from_tensor(images)?;
+    if let Some(head) = appearance {
+        let crops = view_crops(&cylinders, &scores, &frames, &cache.cameras)?;
+        let embeddings = head.embed(&crops, peaks.len(), model.device());
+        for (peak, embedding) in peaks.iter_mut().zip(embeddings) {
+            peak.embedding = embedding.map(Embedding);
+        }
+    }
+    if !tracker.needs_looks() {
+        return Ok(peaks);
+    }
     for (peak, look) in peaks
         .iter_mut()
         .zip(looks(&cylinders, &scores, &frames, &cache.cameras)?)

@@ -106,3 +106,32 @@ pub fn identity_loss(embeddings: &Tensor, classes: &[i64], weights: &Tensor, sca
         .to_kind(Kind::Float)
         .cross_entropy_for_logits(&classes)
 }
+
+/// Supervised contrastive loss (Khosla et al., 2020) over unit embeddings [N, E] of `labels`
+/// [N] (i64): each embedding is pulled to every other of its label and pushed from the rest,
+/// at `temperature`. The mean over the embeddings that have another of their label; `None`
+/// when none has.
+pub fn supervised_contrastive(
+    embeddings: &Tensor,
+    labels: &Tensor,
+    temperature: f64,
+) -> Option<Tensor> {
+    let n = embeddings.size()[0];
+    let device = embeddings.device();
+    let itself = Tensor::eye(n, (Kind::Bool, device));
+    let similarity = (embeddings.mm(&embeddings.tr()) / temperature).masked_fill(&itself, -1e9);
+    let log_prob = &similarity - similarity.logsumexp([1], true);
+    let positive = labels
+        .unsqueeze(1)
+        .eq_tensor(&labels.unsqueeze(0))
+        .logical_and(&itself.logical_not())
+        .to_kind(Kind::Float);
+    let count = positive.sum_dim_intlist([1].as_slice(), false, Kind::Float);
+    let anchors = count.gt(0.0);
+    if anchors.sum(Kind::Int64).int64_value(&[]) == 0 {
+        return None;
+    }
+    let per_anchor = -(log_prob * positive).sum_dim_intlist([1].as_slice(), false, Kind::Float)
+        / count.clamp_min(1.0);
+    Some(per_anchor.masked_select(&anchors).mean(Kind::Float))
+}

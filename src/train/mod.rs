@@ -1,5 +1,8 @@
 //! Training (docs/design.md §8): matcher, set criterion with the dense BEV losses, Trackformer's
 //! track-query sampling, AdamW with parameter groups, and the loop.
+pub mod appearance_config;
+pub mod appearance_set;
+pub mod appearance_trainer;
 pub mod association_loss;
 pub mod augment;
 pub mod config;
