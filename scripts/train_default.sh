@@ -232,6 +232,25 @@ if [ -n "$HEADS" ]; then
         | tee "$OUT/tune-heads.txt"
 fi
 
+# The learned appearance (docs/training.md, "The learned appearance"): a small CNN over each
+# camera's crop of a person, trained on the annotated people of every training render (the
+# detector stays as it is), takes the colour looks' place. 7b tunes its embedding's knobs with
+# the looks off, on the held-back frames and the six validation sequences, into $MODEL_OUT.
+APPEARANCE=${APPEARANCE-configs/train/appearance.toml}
+if [ -n "$APPEARANCE" ]; then
+    echo "== 7. the appearance head on the training renders' crops, $APPEARANCE -> $OUT/appearance"
+    "$BIN" train-appearance --config "$APPEARANCE" --init "$MODEL_OUT" --data "$OUT/train" \
+        "${LAYOUT_DATA[@]/#--extra-data/--data}" --out "$OUT/appearance"
+    echo "== 7b. the embedding's knobs, looks off -> $MODEL_OUT"
+    "$BIN" tune --model "$OUT/appearance/appearance.safetensors" --data "$OUT/train" --split test \
+        --extra-data "$OUT/val-101" --extra-data "$OUT/val-102" --extra-data "$OUT/val-103" \
+        --extra-data "$OUT/val-104-people35" --extra-data "$OUT/val-102-combined" \
+        --extra-data "$OUT/val-103-cast30" --tracker "$SERVE_TRACKER" --candidates 0.5 \
+        --embedding-weight-candidates 4,8,16 --embedding-gate-candidates 0.2,0.3,0.5 \
+        --embedding-reid-patience-candidates 0,15,25 --embedding-reid-gate-candidates 0.05,0.1,0.2 \
+        --out "$MODEL_OUT" | tee "$OUT/tune-appearance.txt"
+fi
+
 echo "== 5. $SERVE_TRACKER tracker on the held-out sequence"
 "$BIN" track --model "$MODEL_OUT" --data "$OUT/test" --split all --tracker "$SERVE_TRACKER" \
     --out "$OUT/test-$SERVE_TRACKER"

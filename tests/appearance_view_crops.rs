@@ -52,7 +52,7 @@ fn every_sample_lies_where_the_camera_projects_its_point_of_the_body() {
     let frames = ramps(cameras.len());
     let (x, y) = centre();
     let body = person(x, y);
-    let crops = view_crops(&[body], &[1.0], &frames, &cameras).unwrap();
+    let crops = view_crops(&[body], &[1.0], 0.0, &frames, &cameras).unwrap();
     assert!(crops.len() >= 3, "{} cameras show the centre", crops.len());
     let values = crops.to_tensor();
     let mut checked = 0;
@@ -109,7 +109,7 @@ fn a_confident_detection_in_front_blanks_what_it_hides() {
     let frames = ramps(cameras.len());
     let (x, y) = centre();
     let behind = person(x, y);
-    let camera = view_crops(&[behind], &[1.0], &frames, &cameras)
+    let camera = view_crops(&[behind], &[1.0], 0.0, &frames, &cameras)
         .unwrap()
         .camera[0];
     // One metre towards that camera: in front of the person, further than the same-person
@@ -118,7 +118,7 @@ fn a_confident_detection_in_front_blanks_what_it_hides() {
     let range = (x - c.x).hypot(y - c.y);
     let front = person(x + (c.x - x) / range, y + (c.y - y) / range);
     let shown = |scores: [f64; 2]| {
-        let crops = view_crops(&[behind, front], &scores, &frames, &cameras).unwrap();
+        let crops = view_crops(&[behind, front], &scores, 0.0, &frames, &cameras).unwrap();
         let k = crops
             .detection
             .iter()
@@ -126,7 +126,7 @@ fn a_confident_detection_in_front_blanks_what_it_hides() {
             .position(|(&d, &cam)| d == 0 && cam == camera);
         k.map(|k| crops.shown[k])
     };
-    let alone = view_crops(&[behind], &[1.0], &frames, &cameras)
+    let alone = view_crops(&[behind], &[1.0], 0.0, &frames, &cameras)
         .unwrap()
         .shown[0];
     // A weak peak hides nothing.
@@ -142,11 +142,39 @@ fn a_person_outside_every_image_has_no_crop_and_bad_input_is_named() {
     let cameras = cameras();
     let frames = ramps(cameras.len());
     let far = person(500.0, -500.0);
-    assert!(view_crops(&[far], &[1.0], &frames, &cameras)
+    assert!(view_crops(&[far], &[1.0], 0.0, &frames, &cameras)
         .unwrap()
         .is_empty());
-    let error = view_crops(&[far], &[], &frames, &cameras).unwrap_err();
+    let error = view_crops(&[far], &[], 0.0, &frames, &cameras).unwrap_err();
     assert!(error.to_string().contains("scores"), "{error}");
-    let error = view_crops(&[far], &[1.0], &frames, &cameras[..2]).unwrap_err();
+    let error = view_crops(&[far], &[1.0], 0.0, &frames, &cameras[..2]).unwrap_err();
     assert!(error.to_string().contains("cameras"), "{error}");
+}
+
+#[test]
+fn only_detections_above_the_floor_get_crops_and_the_others_still_hide() {
+    let cameras = cameras();
+    let frames = ramps(cameras.len());
+    let (x, y) = centre();
+    let behind = person(x, y);
+    let front = person(x + 3.0, y);
+    let all = view_crops(&[behind, front], &[1.0, 0.9], 0.0, &frames, &cameras).unwrap();
+    let floored = view_crops(&[behind, front], &[1.0, 0.9], 0.95, &frames, &cameras).unwrap();
+    assert!(all.detection.contains(&1));
+    assert!(!floored.detection.contains(&1), "0.9 is under the floor");
+    let of_first = |crops: &mcmot::appearance::ViewCrops| -> Vec<(usize, f32)> {
+        crops
+            .detection
+            .iter()
+            .zip(&crops.camera)
+            .zip(&crops.shown)
+            .filter(|((&d, _), _)| d == 0)
+            .map(|((_, &c), &s)| (c, s))
+            .collect()
+    };
+    assert_eq!(
+        of_first(&all),
+        of_first(&floored),
+        "the floored one hides as before"
+    );
 }

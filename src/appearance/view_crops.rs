@@ -55,12 +55,14 @@ impl ViewCrops {
     }
 }
 
-/// The crops of every detection (`cylinders[i]`, with score `scores[i]`) in every camera of
-/// `frames` (`cameras` calibrated at the frames' size, in their order) that shows enough of
-/// it. Only confident detections hide others (as for the looks).
+/// The crops of every detection (`cylinders[i]`, with score `scores[i]`) scored above
+/// `min_score` in every camera of `frames` (`cameras` calibrated at the frames' size, in
+/// their order) that shows enough of it. Only confident detections hide others (as for the
+/// looks), whatever `min_score` is.
 pub fn view_crops(
     cylinders: &[Cylinder],
     scores: &[f64],
+    min_score: f64,
     frames: &Frames,
     cameras: &[Camera],
 ) -> Result<ViewCrops> {
@@ -83,7 +85,7 @@ pub fn view_crops(
     let mut crops = ViewCrops::default();
     let mut crop = vec![0f32; CROP_CHANNELS * plane];
     for (detection, cylinder) in cylinders.iter().enumerate() {
-        if !cylinder.is_finite() {
+        if !cylinder.is_finite() || scores[detection] <= min_score {
             continue;
         }
         for (camera, view) in views.iter().enumerate() {

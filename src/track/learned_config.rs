@@ -44,7 +44,17 @@ impl Default for LearnedConfig {
 impl LearnedConfig {
     /// Whether any knob reads the heads' outputs.
     pub fn is_active(&self) -> bool {
-        self.motion_weight > 0.0 || self.embedding_weight > 0.0 || self.embedding_reid_patience > 0
+        self.reads_motion() || self.reads_embeddings()
+    }
+
+    /// Whether a knob reads the motion head's predicted previous positions.
+    pub fn reads_motion(&self) -> bool {
+        self.motion_weight > 0.0
+    }
+
+    /// Whether a knob reads the detections' embeddings.
+    pub fn reads_embeddings(&self) -> bool {
+        self.embedding_weight > 0.0 || self.embedding_reid_patience > 0
     }
 
     pub fn validate(&self) -> Result<()> {

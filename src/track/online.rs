@@ -204,13 +204,26 @@ impl OnlineTracker {
         Ok(observations.pop().expect("one observation per session"))
     }
 
-    /// Whether the association heads must run: a config that reads their motion or
-    /// embeddings, or a recording (`recording`), whose outputs serve configs that may.
-    /// The session's motion state then advances every step.
-    fn reads_association(&self) -> bool {
+    /// Whether the association heads must run: a config that reads their motion, or their
+    /// embeddings on a model without an appearance head (whose embeddings replace theirs), or
+    /// a recording (`recording`), whose outputs serve configs that may. The session's motion
+    /// state then advances every step.
+    fn reads_association(&self, has_appearance: bool) -> bool {
         match &self.association {
-            Association::SortHeatmap(t) => self.recording || t.reads_learned(),
+            Association::SortHeatmap(t) => {
+                self.recording || t.reads_motion() || (t.reads_embeddings() && !has_appearance)
+            }
             Association::Queries(_) | Association::Sort(_) => false,
+        }
+    }
+
+    /// The score above which detections need embeddings: those the config associates, when
+    /// it reads them; every detection in a recording; `None` when none does.
+    fn embedding_floor(&self) -> Option<f64> {
+        match &self.association {
+            Association::SortHeatmap(_) if self.recording => Some(f64::NEG_INFINITY),
+            Association::SortHeatmap(t) => t.reads_embeddings().then(|| t.score_floor()),
+            Association::Queries(_) | Association::Sort(_) => None,
         }
     }
 
@@ -298,7 +311,9 @@ pub fn observe_batch(model: &Mcmot, sessions: &[SessionStep<'_>]) -> Result<Vec<
             decode: session.tracker.reads_decoder(),
             previous: previous.as_ref(),
             gap: session.elapsed.steps(),
-            associate: session.tracker.reads_association(),
+            associate: session
+                .tracker
+                .reads_association(model.appearance().is_some()),
         })
         .collect();
     let start = std::time::Instant::now();
@@ -364,15 +379,15 @@ fn heatmap_peaks(
             peak.embedding = Some(Embedding(at.embedding));
         }
     }
-    let appearance = model.appearance().filter(|_| tracker.reads_association());
+    let appearance = model.appearance().zip(tracker.embedding_floor());
     if appearance.is_none() && !tracker.needs_looks() {
         return Ok(peaks);
     }
     let cylinders: Vec<_> = peaks.iter().map(|p| p.cylinder).collect();
     let scores: Vec<_> = peaks.iter().map(|p| p.score).collect();
     let frames = Frames::from_tensor(images)?;
-    if let Some(head) = appearance {
-        let crops = view_crops(&cylinders, &scores, &frames, &cache.cameras)?;
+    if let Some((head, floor)) = appearance {
+        let crops = view_crops(&cylinders, &scores, floor, &frames, &cache.cameras)?;
         let embeddings = head.embed(&crops, peaks.len(), model.device());
         for (peak, embedding) in peaks.iter_mut().zip(embeddings) {
             peak.embedding = embedding.map(Embedding);

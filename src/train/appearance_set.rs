@@ -56,7 +56,7 @@ impl CropSequence {
                 .map(|(id, cylinder)| (id, jittered(cylinder, recipe, rng)))
                 .unzip();
             let scores = vec![1.0; cylinders.len()];
-            let taken = view_crops(&cylinders, &scores, &images, &set.cache.cameras)?;
+            let taken = view_crops(&cylinders, &scores, 0.0, &images, &set.cache.cameras)?;
             person.extend(taken.detection.iter().map(|&d| ids[d]));
             camera.extend(taken.camera.iter().map(|&c| c as i64));
             frame_start.push(person.len());

@@ -90,8 +90,12 @@ impl SortTracker {
     pub fn reads_looks(&self) -> bool {
         self.looks.is_some_and(|looks| looks.is_active())
     }
-    pub fn reads_learned(&self) -> bool {
-        self.learned.is_some_and(|learned| learned.is_active())
+    pub fn reads_motion(&self) -> bool {
+        self.learned.is_some_and(|learned| learned.reads_motion())
+    }
+    pub fn reads_embeddings(&self) -> bool {
+        self.learned
+            .is_some_and(|learned| learned.reads_embeddings())
     }
 
     /// Whether its config reads the BEV heatmap; the cells of the cameras a timestep lacks.
@@ -108,10 +112,15 @@ impl SortTracker {
             .map(|t| &t.track)
     }
 
+    /// The score a detection must exceed to be associated at all.
+    pub fn score_floor(&self) -> f64 {
+        self.config.track_thresh.min(self.config.det_thresh)
+    }
+
     /// The detections of one step: above `track_thresh` (or `det_thresh`, if lower),
     /// strongest first, none within `nms_dist` of a stronger one.
     fn detections<'a>(&self, detections: &'a [Detection]) -> Vec<&'a Detection> {
-        let floor = self.config.track_thresh.min(self.config.det_thresh);
+        let floor = self.score_floor();
         let mut candidates: Vec<&Detection> = detections
             .iter()
             .filter(|o| o.score > floor && o.cylinder.is_finite())
