@@ -171,8 +171,9 @@ fn a_server_killed_mid_sequence_goes_on_from_its_state_dir_with_the_same_tracks(
 
 #[test]
 fn a_restart_keeps_each_sessions_motion_features_and_tracks_on_as_if_uninterrupted() {
-    // A model with association heads and a tracker that reads the motion head: every step's
-    // detections depend on the motion features the session kept from the step before.
+    // A model with association and appearance heads and a tracker that reads the motion head
+    // and the embeddings: every step's detections depend on the motion features the session
+    // kept from the step before, and its matches on the tracks' embeddings.
     let fixture = Fixture::with_association_heads();
     let expected = uninterrupted(&fixture);
     assert!(
@@ -199,6 +200,11 @@ fn a_restart_keeps_each_sessions_motion_features_and_tracks_on_as_if_uninterrupt
         motion.values.len() as i64,
         motion.shape.iter().product::<i64>()
     );
+    let tracks = serde_json::to_value(&state.tracker).unwrap();
+    assert!(
+        embeddings_of(&tracks).iter().any(|e| e.len() == 8),
+        "the tracks carry the appearance head's 8-d embeddings: {tracks}"
+    );
     drop(first); // SIGKILL: no shutdown, no last write.
 
     let second = fixture.serve(&settings);
@@ -210,6 +216,21 @@ fn a_restart_keeps_each_sessions_motion_features_and_tracks_on_as_if_uninterrupt
         SPLIT..STEPS,
     ));
     assert_eq!(answers, expected);
+}
+
+/// Every `embedding` array anywhere in `value`.
+fn embeddings_of(value: &Value) -> Vec<Vec<Value>> {
+    match value {
+        Value::Object(map) => map
+            .iter()
+            .flat_map(|(key, v)| match (key.as_str(), v) {
+                ("embedding", Value::Array(e)) => vec![e.clone()],
+                _ => embeddings_of(v),
+            })
+            .collect(),
+        Value::Array(items) => items.iter().flat_map(embeddings_of).collect(),
+        _ => Vec::new(),
+    }
 }
 
 #[test]

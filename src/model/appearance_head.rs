@@ -79,7 +79,13 @@ impl AppearanceHead {
         if crops.is_empty() {
             return embeddings;
         }
+        // One thread: the convs are tiny, and their many short parallel regions stall for
+        // whole time slices when another process or the decode pool holds a core (a median
+        // 136 ms against 5 ms for 50 crops, measured beside a busy process on 2 cores).
+        let threads = tch::get_num_threads();
+        tch::set_num_threads(1);
         let per_crop = self.forward(&crops.to_tensor().to_device(device));
+        tch::set_num_threads(threads);
         let weights = Tensor::from_slice(&crops.shown)
             .to_device(device)
             .unsqueeze(1);
