@@ -7,8 +7,10 @@
 # minutes), then fine-tuned again with per-camera image augmentation (800 steps, about 25
 # minutes), then fine-tuned on the training data together with domain-randomized renders from
 # eight random camera rigs and from WILDTRACK's rig with crowds of up to 40 people (1200 steps,
-# about 42 minutes; stage 4): about 3 h 10 in all by the bundled run's rates, 2 h 35 – 2 h 50
-# by today's (docs/experiments.md, ninth session), not yet timed end to end.
+# about 42 minutes; stage 4), then the association heads on cached features and the
+# appearance head on crops (steps 6 and 7, about 45 minutes with their tuning): about 3 h 55 in
+# all by the bundled run's rates, 3 h 20 – 3 h 35 by today's (docs/experiments.md, ninth and
+# sixteenth sessions), not yet timed end to end.
 set -euo pipefail
 BIN=${1:-target/release/mcmot}
 OUT=${2:-out/train-default}
