@@ -44,32 +44,7 @@ fn embedded(model: &Mcmot, dataset: &Dataset) -> Vec<(i64, Embedding)> {
 }
 
 fn render(dir: &std::path::Path) -> (Dataset, Dataset) {
-    let (clean, cast) = (dir.join("clean"), dir.join("cast"));
-    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    let rendered = common::mcmot(&[
-        "synth",
-        "--out",
-        &s(&clean),
-        "--frames",
-        "1",
-        "--seed",
-        "20910",
-        "--people",
-        "14",
-    ]);
-    assert!(rendered.status.success(), "synth: {rendered:?}");
-    let perturbed = common::mcmot(&[
-        "perturb",
-        "--data",
-        &s(&clean),
-        "--out",
-        &s(&cast),
-        "--seed",
-        "20911",
-        "--channel-gain",
-        "0.7,1.3",
-    ]);
-    assert!(perturbed.status.success(), "perturb: {perturbed:?}");
+    let (clean, cast) = common::render_clean_and_cast(dir, 1, 20910, 14);
     (
         Dataset::open(&clean, None).unwrap(),
         Dataset::open(&cast, None).unwrap(),
@@ -92,24 +67,10 @@ fn each_person_embeds_closest_to_themselves_under_another_colour_cast() {
         "most of the 14 people are in view: {}",
         a.len()
     );
-    let mut closest_is_self = 0;
-    let (mut same, mut others, mut pairs) = (0.0, 0.0, 0);
-    for (id, mine) in &a {
-        let nearest = b
-            .iter()
-            .min_by(|x, y| mine.distance(&x.1).total_cmp(&mine.distance(&y.1)))
-            .unwrap();
-        closest_is_self += usize::from(nearest.0 == *id);
-        for (other, theirs) in &b {
-            if other == id {
-                same += mine.distance(theirs);
-            } else {
-                others += mine.distance(theirs);
-                pairs += 1;
-            }
-        }
-    }
-    let (same, others) = (same / a.len() as f64, others / f64::from(pairs));
+    let (closest_is_self, same, others) = common::separation(
+        &a.iter().map(|(id, e)| (*id, e)).collect::<Vec<_>>(),
+        &b.iter().map(|(id, e)| (*id, e)).collect::<Vec<_>>(),
+    );
     assert!(
         same * 3.0 < others,
         "one person across casts {same:.3}, two people {others:.3}"

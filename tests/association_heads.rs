@@ -65,32 +65,7 @@ fn at_people(
 }
 
 fn render(dir: &std::path::Path) -> (Dataset, Dataset) {
-    let (clean, cast) = (dir.join("clean"), dir.join("cast"));
-    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    let rendered = common::mcmot(&[
-        "synth",
-        "--out",
-        &s(&clean),
-        "--frames",
-        "2",
-        "--seed",
-        "20810",
-        "--people",
-        "12",
-    ]);
-    assert!(rendered.status.success(), "synth: {rendered:?}");
-    let perturbed = common::mcmot(&[
-        "perturb",
-        "--data",
-        &s(&clean),
-        "--out",
-        &s(&cast),
-        "--seed",
-        "20811",
-        "--channel-gain",
-        "0.7,1.3",
-    ]);
-    assert!(perturbed.status.success(), "perturb: {perturbed:?}");
+    let (clean, cast) = common::render_clean_and_cast(dir, 2, 20810, 12);
     (
         Dataset::open(&clean, None).unwrap(),
         Dataset::open(&cast, None).unwrap(),
@@ -113,24 +88,10 @@ fn each_person_embeds_closest_to_themselves_under_another_colour_cast() {
         "most of the 12 people are in the area: {}",
         a.len()
     );
-    let mut closest_is_self = 0;
-    let (mut same, mut others, mut pairs) = (0.0, 0.0, 0);
-    for (id, _, _, mine) in &a {
-        let nearest = b
-            .iter()
-            .min_by(|x, y| mine.distance(&x.3).total_cmp(&mine.distance(&y.3)))
-            .unwrap();
-        closest_is_self += usize::from(nearest.0 == *id);
-        for (other, _, _, theirs) in &b {
-            if other == id {
-                same += mine.distance(theirs);
-            } else {
-                others += mine.distance(theirs);
-                pairs += 1;
-            }
-        }
-    }
-    let (same, others) = (same / a.len() as f64, others / f64::from(pairs));
+    let (closest_is_self, same, others) = common::separation(
+        &a.iter().map(|(id, _, _, e)| (*id, e)).collect::<Vec<_>>(),
+        &b.iter().map(|(id, _, _, e)| (*id, e)).collect::<Vec<_>>(),
+    );
     assert!(
         same < others,
         "one person across casts {same:.3}, two people {others:.3}"

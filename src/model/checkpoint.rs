@@ -218,3 +218,21 @@ pub fn load_partial(model: &Mcmot, path: &Path) -> anyhow::Result<LoadReport> {
     let (tensors, _) = read_tensors(path)?;
     Ok(load_into(model.var_store(), &tensors))
 }
+
+/// Loads a checkpoint into a model that adds new parts to it (`is_new` says which tensor
+/// names they have): every other tensor must be in the file with its shape, and the file
+/// may hold nothing the model lacks.
+pub fn load_adding(
+    model: &Mcmot,
+    path: &Path,
+    is_new: impl Fn(&str) -> bool,
+) -> anyhow::Result<()> {
+    let report = load_partial(model, path)?;
+    if !report.unexpected.is_empty() || !report.mismatched.is_empty() {
+        anyhow::bail!("{}: {report}", path.display());
+    }
+    if let Some(stray) = report.missing.iter().find(|name| !is_new(name)) {
+        anyhow::bail!("{}: tensor `{stray}` is missing", path.display());
+    }
+    Ok(())
+}

@@ -8,7 +8,7 @@ use super::appearance_set::{draw_frames, CropSequence};
 use super::association_loss::supervised_contrastive;
 use super::optimizer::AdamW;
 use super::training_set::TrainingSet;
-use crate::model::checkpoint::{load_partial, read_config};
+use crate::model::checkpoint::{load_adding, read_config};
 use crate::model::mcmot::Mcmot;
 use crate::track::config::{TrackerConfig, TrackerKind};
 use crate::track::stored_config::{read_tracker_config, save_with_tracker};
@@ -55,20 +55,7 @@ impl AppearanceTrainer {
         model_config.validate()?;
         tch::manual_seed(recipe.seed as i64);
         let model = Mcmot::new(model_config, options.device)?;
-        let report = load_partial(&model, &options.init).context("--init")?;
-        if !report.unexpected.is_empty() || !report.mismatched.is_empty() {
-            bail!("--init {}: {report}", options.init.display());
-        }
-        if let Some(stray) = report
-            .missing
-            .iter()
-            .find(|name| !is_appearance_parameter(name))
-        {
-            bail!(
-                "--init {}: tensor `{stray}` is missing",
-                options.init.display()
-            );
-        }
+        load_adding(&model, &options.init, is_appearance_parameter).context("--init")?;
         let tracker = appearance_tracker(&options.init)?;
         let mut rng = ChaCha8Rng::seed_from_u64(recipe.seed);
         let mut sequences = Vec::new();

@@ -13,7 +13,7 @@ use super::heads_config::HeadsConfig;
 use super::optimizer::AdamW;
 use super::training_set::TrainingSet;
 use crate::dataset::{FrameAnnotation, Split};
-use crate::model::checkpoint::{load_partial, read_config};
+use crate::model::checkpoint::{load_adding, read_config};
 use crate::model::mcmot::Mcmot;
 use crate::track::stored_config::{read_tracker_config, save_with_tracker};
 use crate::track::{TrackerConfig, TrackerKind};
@@ -91,20 +91,7 @@ impl HeadsTrainer {
         model_config.validate()?;
         tch::manual_seed(config.seed as i64);
         let mut model = Mcmot::new(model_config, options.device)?;
-        let report = load_partial(&model, &options.init).context("--init")?;
-        if !report.unexpected.is_empty() || !report.mismatched.is_empty() {
-            bail!("--init {}: {report}", options.init.display());
-        }
-        if let Some(stray) = report
-            .missing
-            .iter()
-            .find(|name| !is_association_parameter(name))
-        {
-            bail!(
-                "--init {}: tensor `{stray}` is missing",
-                options.init.display()
-            );
-        }
+        load_adding(&model, &options.init, is_association_parameter).context("--init")?;
         model.use_channels_last();
         let tracker = heads_tracker(&options.init)?;
         let mut sets = Vec::new();

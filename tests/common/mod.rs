@@ -102,3 +102,74 @@ pub fn render_tiny_scene(out: &Path, frames: u32, seed: u64) {
     ]);
     assert!(rendered.status.success(), "synth: {rendered:?}");
 }
+
+/// Renders `people` in the WILDTRACK rig for `frames` frames with `seed` into `dir/clean`, and
+/// a copy with per-camera colour casts (channel gains in [0.7, 1.3], perturb seed `seed + 1`)
+/// into `dir/cast`; returns both roots.
+pub fn render_clean_and_cast(
+    dir: &Path,
+    frames: u32,
+    seed: u64,
+    people: u32,
+) -> (PathBuf, PathBuf) {
+    let (clean, cast) = (dir.join("clean"), dir.join("cast"));
+    let s = |p: &Path| p.to_str().expect("a UTF-8 path").to_string();
+    let (frames, people) = (frames.to_string(), people.to_string());
+    let (seed, cast_seed) = (seed.to_string(), (seed + 1).to_string());
+    let rendered = mcmot(&[
+        "synth",
+        "--out",
+        &s(&clean),
+        "--frames",
+        &frames,
+        "--seed",
+        &seed,
+        "--people",
+        &people,
+    ]);
+    assert!(rendered.status.success(), "synth: {rendered:?}");
+    let perturbed = mcmot(&[
+        "perturb",
+        "--data",
+        &s(&clean),
+        "--out",
+        &s(&cast),
+        "--seed",
+        &cast_seed,
+        "--channel-gain",
+        "0.7,1.3",
+    ]);
+    assert!(perturbed.status.success(), "perturb: {perturbed:?}");
+    (clean, cast)
+}
+
+/// How well embeddings tell people apart across two renders `a` and `b` of the same people:
+/// how many of `a` have their own id nearest in `b`, the mean distance to their own embedding
+/// in `b`, and the mean distance to everyone else's.
+pub fn separation(
+    a: &[(i64, &mcmot::track::Embedding)],
+    b: &[(i64, &mcmot::track::Embedding)],
+) -> (usize, f64, f64) {
+    let mut closest_is_self = 0;
+    let (mut same, mut others, mut pairs) = (0.0, 0.0, 0);
+    for (id, mine) in a {
+        let nearest = b
+            .iter()
+            .min_by(|x, y| mine.distance(x.1).total_cmp(&mine.distance(y.1)))
+            .expect("b is not empty");
+        closest_is_self += usize::from(nearest.0 == *id);
+        for (other, theirs) in b {
+            if other == id {
+                same += mine.distance(theirs);
+            } else {
+                others += mine.distance(theirs);
+                pairs += 1;
+            }
+        }
+    }
+    (
+        closest_is_self,
+        same / a.len() as f64,
+        others / f64::from(pairs),
+    )
+}
