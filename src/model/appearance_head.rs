@@ -3,6 +3,7 @@
 //! crops agree across time, cameras and colour casts and two people's differ. A detection's
 //! embedding is the mean of its crops', weighted by how much of each its camera shows.
 //! Compared by cosine, it takes the place of the BEV embedding head's in `sort-heatmap`.
+use super::association_maps::normalize;
 use crate::appearance::view_crops::{ViewCrops, CROP_CHANNELS, CROP_COLUMNS, CROP_ROWS};
 use serde::{Deserialize, Serialize};
 use tch::{nn, nn::Module, Device, Kind, Tensor};
@@ -64,7 +65,7 @@ impl AppearanceHead {
             .relu()
             .max_pool2d([2, 2], [2, 2], [0, 0], [1, 1], false);
         let x = x.apply(c3).relu().flatten(1, -1);
-        unit_rows(&self.out.forward(&x))
+        normalize(&self.out.forward(&x))
     }
 
     /// The embedding of each of `detections` detections from its crops: `None` for one that
@@ -102,7 +103,7 @@ impl AppearanceHead {
             (Kind::Float, device),
         )
         .index_add(0, &owners, &(per_crop * weights));
-        let sums = unit_rows(&sums).to_device(Device::Cpu).contiguous();
+        let sums = normalize(&sums).to_device(Device::Cpu).contiguous();
         let dim = sums.size()[1] as usize;
         let flat = Vec::<f32>::try_from(sums.flatten(0, -1)).expect("embeddings are flat floats");
         for &d in &crops.detection {
@@ -110,9 +111,4 @@ impl AppearanceHead {
         }
         embeddings
     }
-}
-
-/// Each row scaled to unit length (a zero row stays zero).
-fn unit_rows(x: &Tensor) -> Tensor {
-    x / x.norm_scalaropt_dim(2, [1], true).clamp_min(1e-6)
 }
