@@ -280,7 +280,7 @@ class BevMcmot(nn.Module):
 
 
 # ---------------------------------------------------------------- loading and inputs
-ASSOCIATION_HEADS = ("bev.motion.", "bev.embedding.")
+ASSOCIATION_HEADS = ("bev.motion.", "bev.embedding.", "appearance.")
 
 
 def load_model(path):
@@ -291,7 +291,8 @@ def load_model(path):
         fail(f"{path} has no `{CONFIG_KEY}` metadata: not an mcmot checkpoint")
     config = json.loads(metadata[CONFIG_KEY])
     # The association heads (motion, re-identification) are not part of the timed step: the
-    # served config reads neither, and Mcmot::forward runs them only when asked.
+    # served config reads neither, and Mcmot::forward runs them only when asked. The appearance
+    # head runs after the step, on the tracker's crops (the service's `track` time).
     tensors = {k: v for k, v in tensors.items() if not k.startswith(ASSOCIATION_HEADS)}
     model = BevMcmot(config).eval()
     # num_batches_tracked is PyTorch's training counter; the Rust batch norm has none.

@@ -1,5 +1,6 @@
-//! `mcmot bench --json` end to end on a tiny model: every published key is there and finite,
-//! and the PyTorch eager reference computes our outputs (timings themselves are not asserted).
+//! `mcmot bench --json` end to end on a tiny model and its separable student: every published
+//! key is there and finite, and the PyTorch eager reference computes our outputs (timings
+//! themselves are not asserted).
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -19,6 +20,22 @@ const KEYS: [&str; 9] = [
 fn bench_json_has_every_number_and_the_reference_agrees() {
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let out = tempfile::tempdir().unwrap();
+    let tiny = std::fs::read_to_string(repo.join("configs/model/tiny-bev.toml")).unwrap();
+    let student_config = out.path().join("tiny-bev-separable.toml");
+    std::fs::write(
+        &student_config,
+        tiny.replace("kind = \"light\"", "kind = \"separable\""),
+    )
+    .unwrap();
+    let student = out.path().join("student.safetensors");
+    let made = Command::new(env!("CARGO_BIN_EXE_mcmot"))
+        .args(["init", "--config"])
+        .arg(&student_config)
+        .arg("--out")
+        .arg(&student)
+        .output()
+        .unwrap();
+    assert!(made.status.success(), "init: {made:?}");
     let output = Command::new(env!("CARGO_BIN_EXE_mcmot"))
         .current_dir(&repo)
         .args([
@@ -37,6 +54,8 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
             "--threads",
             "1",
         ])
+        .arg("--student")
+        .arg(&student)
         .arg("--out")
         .arg(out.path())
         .arg("--json")
@@ -70,6 +89,21 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
     assert_eq!(reference["parity_failures"], serde_json::json!([]));
     for (output, diff) in reference["max_abs_diff"].as_object().unwrap() {
         assert!(diff.as_f64().unwrap() < 1e-3, "{output} differs by {diff}");
+    }
+    let gmac = |report: &serde_json::Value| report["backbone_gmac_per_camera"].as_f64().unwrap();
+    assert!(gmac(&report["student"]) < gmac(&report));
+    for key in [
+        "model_step_ms",
+        "http_step_ms",
+        "timesteps_per_s",
+        "timesteps_per_s_8",
+        "end_to_end_vs_pytorch",
+    ] {
+        let value = report["student"][key].as_f64();
+        assert!(
+            value.is_some_and(|v| v.is_finite() && v > 0.0),
+            "student {key} = {value:?}"
+        );
     }
     let http = &report["measurements"]["http_concurrent"];
     assert_eq!(http["sessions"], 8);

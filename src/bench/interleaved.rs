@@ -4,9 +4,10 @@ use super::model_step::{ModelStep, StepInputs};
 use super::pytorch_reference::{self, PytorchStep, ReferenceProcess};
 use super::timing::Timings;
 use super::{load_model, BenchPlan};
+use crate::model::checkpoint::load_for_inference;
 use crate::model::mcmot::Mcmot;
 use crate::model::scene::{SceneCache, SceneGeometry};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::path::Path;
 use tch::{Kind, Tensor};
 
@@ -23,6 +24,9 @@ pub struct Variants {
     contiguous: Mcmot,
     /// As served in bf16, where the hardware has native bf16.
     bf16: Option<Mcmot>,
+    /// A distilled student (`--student`), as served: timed in the same rounds, so its ratio
+    /// to the teacher and to PyTorch holds however the machine's speed drifts.
+    pub student: Option<Mcmot>,
 }
 
 impl Variants {
@@ -34,11 +38,20 @@ impl Variants {
         let bf16 = bf16_native
             .then(|| load_model(plan, Some(Kind::BFloat16)))
             .transpose()?;
+        let student = plan
+            .student
+            .as_ref()
+            .map(|path| {
+                load_for_inference(path, plan.device, Kind::Float)
+                    .with_context(|| format!("field `--student`: {}", path.display()))
+            })
+            .transpose()?;
         Ok(Self {
             served,
             unfolded,
             contiguous,
             bf16,
+            student,
         })
     }
 }
@@ -53,6 +66,7 @@ pub struct Steps {
     pub ours_one_thread: ModelStep,
     pub pytorch: PytorchStep,
     pub pytorch_bf16: Option<PytorchStep>,
+    pub student: Option<ModelStep>,
 }
 
 /// Each variant's step times over all rounds, ms.
@@ -65,6 +79,7 @@ struct Samples {
     with_grad: Vec<f64>,
     bf16: Vec<f64>,
     pytorch_bf16: Vec<f64>,
+    student: Vec<f64>,
 }
 
 /// Our variants and PyTorch's (fp32, and bf16 autocast where native) on the same inputs.
@@ -73,6 +88,7 @@ struct Contenders<'a> {
     unfolded: StepInputs<'a>,
     contiguous: StepInputs<'a>,
     bf16: Option<StepInputs<'a>>,
+    student: Option<StepInputs<'a>>,
     reference: ReferenceProcess,
     reference_bf16: Option<ReferenceProcess>,
 }
@@ -115,6 +131,10 @@ impl<'a> Contenders<'a> {
                 .bf16
                 .as_ref()
                 .map(|model| StepInputs { model, ..ours }),
+            student: variants
+                .student
+                .as_ref()
+                .map(|model| StepInputs { model, ..ours }),
             ours,
         })
     }
@@ -124,6 +144,7 @@ impl<'a> Contenders<'a> {
         for variant in [&self.ours, &self.unfolded, &self.contiguous]
             .into_iter()
             .chain(self.bf16.as_ref())
+            .chain(self.student.as_ref())
         {
             variant.forward_times(cache, warmup, false)?;
         }
@@ -145,6 +166,11 @@ impl<'a> Contenders<'a> {
         samples
             .with_grad
             .extend(self.ours.forward_times(cache, steps, true)?);
+        if let Some(student) = &self.student {
+            samples
+                .student
+                .extend(student.forward_times(cache, steps, false)?);
+        }
         if let (Some(bf16), Some(reference_bf16)) = (&self.bf16, &mut self.reference_bf16) {
             samples
                 .bf16
@@ -183,6 +209,7 @@ impl<'a> Contenders<'a> {
         let ours_unfolded = step(&self.unfolded, samples.unfolded);
         let ours_contiguous = step(&self.contiguous, samples.contiguous);
         let ours_bf16 = self.bf16.as_ref().map(|b| step(b, samples.bf16));
+        let student = self.student.as_ref().map(|s| step(s, samples.student));
         tch::set_num_threads(1);
         let ours_one_thread = self.ours.measure(1, per_round)?;
         tch::set_num_threads(plan.threads);
@@ -195,6 +222,7 @@ impl<'a> Contenders<'a> {
             ours_one_thread,
             pytorch,
             pytorch_bf16,
+            student,
         })
     }
 }

@@ -27,7 +27,7 @@ use http_load::HttpLoad;
 use interleaved::Variants;
 use model_step::{ModelStep, StepInputs};
 use precision_quality::PrecisionQuality;
-use report::{BenchReport, Measurements};
+use report::{BenchReport, Measurements, StudentMeasurements};
 use std::path::{Path, PathBuf};
 use tch::Kind;
 
@@ -46,6 +46,8 @@ pub struct BenchPlan {
     /// The served model: a checkpoint, or a seeded random init of `config` (speed does not
     /// depend on the weights).
     pub model: Option<PathBuf>,
+    /// A distilled student of `model` (`mcmot distill`), timed beside it.
+    pub student: Option<PathBuf>,
     pub config: PathBuf,
     /// The big model, measured for latency only.
     pub large_config: Option<PathBuf>,
@@ -105,6 +107,19 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         None => reference_dir.join("model.safetensors"),
     };
     let (http_one_session, http_concurrent) = http_loads(plan, &served_model, &served)?;
+    let student = match (&plan.student, steps.student, &variants.student) {
+        (Some(path), Some(step), Some(model)) => {
+            tracing::info!("timing the student's HTTP service end to end");
+            let (http_one_session, http_concurrent) = http_loads(plan, path, &served)?;
+            Some(StudentMeasurements {
+                backbone_gmac_per_camera: gmac(model),
+                step,
+                http_one_session,
+                http_concurrent,
+            })
+        }
+        _ => None,
+    };
 
     Ok(BenchReport::new(Measurements {
         ours: steps.ours,
@@ -123,7 +138,14 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         decode,
         http_one_session,
         http_concurrent,
+        backbone_gmac_per_camera: gmac(&variants.served),
+        student,
     }))
+}
+
+/// The backbone's multiply-adds per camera, in billions (`None` for a ResNet).
+fn gmac(model: &Mcmot) -> Option<f64> {
+    model.backbone_multiply_adds().map(|macs| macs as f64 / 1e9)
 }
 
 /// The large model's step (a seeded random init: speed does not depend on the weights).

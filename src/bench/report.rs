@@ -36,6 +36,32 @@ pub struct Measurements {
     pub decode: DecodeCost,
     pub http_one_session: HttpLoad,
     pub http_concurrent: HttpLoad,
+    /// The backbone's multiply-adds per camera at the model's image size, billions.
+    pub backbone_gmac_per_camera: Option<f64>,
+    /// A distilled student (`--student`), timed in the same run.
+    pub student: Option<StudentMeasurements>,
+}
+
+/// The student's step, interleaved with the teacher's, and its service end to end.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudentMeasurements {
+    pub backbone_gmac_per_camera: Option<f64>,
+    pub step: ModelStep,
+    pub http_one_session: HttpLoad,
+    pub http_concurrent: HttpLoad,
+}
+
+/// The student's flat keys, beside the teacher's.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudentReport {
+    pub backbone_gmac_per_camera: Option<f64>,
+    pub model_step_ms: f64,
+    pub http_step_ms: f64,
+    pub timesteps_per_s: f64,
+    pub timesteps_per_s_8: f64,
+    pub batching_gain: f64,
+    /// One session's end-to-end timestep over the teacher's bare PyTorch fp32 forward.
+    pub end_to_end_vs_pytorch: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -72,6 +98,10 @@ pub struct BenchReport {
     pub timesteps_per_s_8: f64,
     /// timesteps_per_s_8 / timesteps_per_s: what batching across sessions buys.
     pub batching_gain: f64,
+    /// One session's end-to-end timestep over PyTorch's bare fp32 forward of the same model.
+    pub end_to_end_vs_pytorch: f64,
+    pub backbone_gmac_per_camera: Option<f64>,
+    pub student: Option<StudentReport>,
     pub measurements: Measurements,
 }
 
@@ -85,6 +115,19 @@ impl BenchReport {
         let pytorch_best_ms = pytorch_bf16_ms.map_or(pytorch_fp32_ms, |b| b.min(pytorch_fp32_ms));
         let http_step_ms = m.http_one_session.step.median_ms;
         let lost = m.precision_quality.map(|q| q.points_lost());
+        let student = m.student.as_ref().map(|s| {
+            let http_step_ms = s.http_one_session.step.median_ms;
+            StudentReport {
+                backbone_gmac_per_camera: s.backbone_gmac_per_camera,
+                model_step_ms: s.step.no_grad.median_ms,
+                http_step_ms,
+                timesteps_per_s: s.http_one_session.timesteps_per_s,
+                timesteps_per_s_8: s.http_concurrent.timesteps_per_s,
+                batching_gain: s.http_concurrent.timesteps_per_s
+                    / s.http_one_session.timesteps_per_s,
+                end_to_end_vs_pytorch: http_step_ms / pytorch_fp32_ms,
+            }
+        });
         Self {
             model_step_ms,
             model_step_ms_fp32: fp32_ms,
@@ -105,6 +148,9 @@ impl BenchReport {
             timesteps_per_s: m.http_one_session.timesteps_per_s,
             timesteps_per_s_8: m.http_concurrent.timesteps_per_s,
             batching_gain: m.http_concurrent.timesteps_per_s / m.http_one_session.timesteps_per_s,
+            end_to_end_vs_pytorch: http_step_ms / pytorch_fp32_ms,
+            backbone_gmac_per_camera: m.backbone_gmac_per_camera,
+            student,
             measurements: m,
         }
     }
@@ -115,6 +161,7 @@ impl BenchReport {
         self.model_rows(&mut rows);
         self.peak_rows(&mut rows);
         self.service_rows(&mut rows);
+        self.student_rows(&mut rows);
         rows.table()
     }
 
@@ -268,6 +315,46 @@ impl BenchReport {
         rows.push(
             "HTTP overhead (end to end − model step) / model step",
             format!("{:.1}%", 100.0 * self.http_overhead_fraction),
+        );
+    }
+}
+
+impl BenchReport {
+    /// The student beside the teacher, where one was given.
+    fn student_rows(&self, rows: &mut Rows) {
+        let gmac = |g: Option<f64>| g.map_or("-".to_string(), |g| format!("{g:.3}"));
+        rows.push(
+            "backbone GMAC per camera",
+            gmac(self.backbone_gmac_per_camera),
+        );
+        rows.push(
+            "end to end, 1 session / PyTorch fp32 forward",
+            format!("{:.2}x", self.end_to_end_vs_pytorch),
+        );
+        let (Some(student), Some(m)) = (&self.student, &self.measurements.student) else {
+            return;
+        };
+        rows.push(
+            format!("student ({}): backbone GMAC per camera", m.step.config),
+            gmac(student.backbone_gmac_per_camera),
+        );
+        rows.push(
+            "student: model step (same rounds as ours)",
+            median(&m.step.no_grad),
+        );
+        rows.push(
+            "student: HTTP timestep, 1 session",
+            format!(
+                "median {:.1} ms; {:.2} timesteps/s; {:.2}x PyTorch's fp32 forward",
+                student.http_step_ms, student.timesteps_per_s, student.end_to_end_vs_pytorch
+            ),
+        );
+        rows.push(
+            format!("student: {CONCURRENT_SESSIONS} sessions"),
+            format!(
+                "{:.2} timesteps/s (batching gain {:.2}x)",
+                student.timesteps_per_s_8, student.batching_gain
+            ),
         );
     }
 }

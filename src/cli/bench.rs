@@ -10,6 +10,10 @@ pub struct BenchArgs {
     /// model does not depend on its weights).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// A distilled student of `--model` (`mcmot distill`): its step is timed in the same
+    /// rounds, and its service end to end after the teacher's.
+    #[arg(long)]
+    pub student: Option<PathBuf>,
     /// The `bev` model config timed against PyTorch and served over HTTP.
     #[arg(long, default_value = "configs/model/small.toml")]
     pub config: PathBuf,
@@ -58,6 +62,7 @@ pub struct BenchArgs {
 pub fn run(args: BenchArgs) -> Result<()> {
     let plan = BenchPlan {
         model: args.model,
+        student: args.student,
         config: args.config,
         large_config: (!args.no_large).then_some(args.large_config),
         scene: args.scene,

@@ -4,6 +4,7 @@ pub mod cache_features;
 pub mod calib_check;
 pub mod compute_args;
 pub mod dataset_args;
+pub mod distill;
 pub mod draw;
 pub mod draw_bev;
 pub mod eval;
@@ -58,6 +59,9 @@ pub enum Command {
     /// Train the learned appearance head of a frozen checkpoint on its training renders'
     /// crops of each annotated person.
     TrainAppearance(train_appearance::TrainAppearanceArgs),
+    /// Train a cheaper backbone (the student) to reproduce a checkpoint's own (the teacher);
+    /// the rest of the checkpoint carries over.
+    Distill(distill::DistillArgs),
     /// Track a dataset split offline with a checkpoint; writes files `mcmot eval` scores.
     Track(track::TrackArgs),
     /// Choose a checkpoint's detection threshold for one tracker on validation frames.
@@ -101,6 +105,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::CacheFeatures(args) => cache_features::run(args),
         Command::TrainHeads(args) => train_heads::run(args),
         Command::TrainAppearance(args) => train_appearance::run(args),
+        Command::Distill(args) => distill::run(args),
         Command::Tune(args) => tune::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Draw(args) => draw::run(args),

@@ -6,6 +6,7 @@ use crate::train::appearance_config::AppearanceRecipe;
 use crate::train::appearance_trainer::{
     AppearanceOptions, AppearanceTrainer, APPEARANCE_CHECKPOINT, APPEARANCE_LOG,
 };
+use crate::train::run_log::Tail;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
@@ -39,16 +40,13 @@ pub fn run(args: TrainAppearanceArgs) -> Result<()> {
     };
     let mut trainer = AppearanceTrainer::new(recipe, &options)?;
     let steps = trainer.train(&options)?;
-    let tail = &steps[steps.len().saturating_sub(100)..];
-    let mean = |f: fn(&crate::train::appearance_trainer::AppearanceStep) -> f64| {
-        tail.iter().map(f).sum::<f64>() / tail.len().max(1) as f64
-    };
+    let tail = Tail::of(&steps, 100);
     println!(
         "last {} steps: loss {:.4}, {:.0} crops, {:.3} s a step",
         tail.len(),
-        mean(|s| s.loss),
-        mean(|s| s.crops as f64),
-        mean(|s| s.seconds),
+        tail.mean(|s| s.loss),
+        tail.mean(|s| s.crops as f64),
+        tail.mean(|s| s.seconds),
     );
     println!(
         "wrote {} and {}",

@@ -4,6 +4,7 @@ use crate::cli::track::num_threads;
 use crate::model::DeviceSpec;
 use crate::train::heads_config::HeadsConfig;
 use crate::train::heads_trainer::{HeadsOptions, HeadsTrainer, HEADS_CHECKPOINT, HEADS_LOG};
+use crate::train::run_log::Tail;
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 
@@ -47,10 +48,8 @@ pub fn run(args: TrainHeadsArgs) -> Result<()> {
     };
     let mut trainer = HeadsTrainer::new(config, &options)?;
     let steps = trainer.train(&options)?;
-    let tail = &steps[steps.len().saturating_sub(50)..];
-    let mean = |f: fn(&crate::train::heads_trainer::HeadsStep) -> f64| {
-        tail.iter().map(f).sum::<f64>() / tail.len().max(1) as f64
-    };
+    let tail = Tail::of(&steps, 50);
+    let mean = |f: fn(&crate::train::heads_trainer::HeadsStep) -> f64| tail.mean(f);
     println!(
         "last {} steps: loss {:.4} (motion {:.4}, contrastive {:.4}, identity {:.4}), {:.3} s a step",
         tail.len(),

@@ -1,93 +1,22 @@
 //! The shared CNN, applied to all V camera images as one batch (docs/design.md §7). ResNets use
 //! torchvision's names under DETR's `backbone.0.body`, so DETR/torchvision weights load.
 use super::config::{BackboneConfig, BackboneKind, FeatureLevel};
-use super::folded_conv::FoldedConv;
+use super::conv_bn_relu::{conv, ConvBnRelu, ConvShape, CONV_INIT};
 use super::norm::BatchNorm2d;
+use super::separable_cnn::{SeparableCnn, SEPARABLE_CHANNELS};
 use tch::{nn, Kind, Tensor};
 
 /// torchvision's ImageNet normalization; images enter the model as RGB in [0, 1].
 const IMAGENET_MEAN: [f64; 3] = [0.485, 0.456, 0.406];
 const IMAGENET_STD: [f64; 3] = [0.229, 0.224, 0.225];
 
-/// torchvision's conv init: Kaiming normal, fan-out, ReLU gain.
-const CONV_INIT: nn::Init = nn::Init::Kaiming {
-    dist: nn::init::NormalOrUniform::Normal,
-    fan: nn::init::FanInOut::FanOut,
-    non_linearity: nn::init::NonLinearity::ReLU,
-};
-
-fn conv(
-    vs: nn::Path,
-    c_in: i64,
-    c_out: i64,
-    kernel: i64,
-    stride: i64,
-    dilation: i64,
-) -> nn::Conv2D {
-    nn::conv2d(
-        vs,
-        c_in,
-        c_out,
+/// A ResNet conv: `kernel`×`kernel`, not dilated, not grouped.
+fn plain(kernel: i64, stride: i64) -> ConvShape {
+    ConvShape {
         kernel,
-        nn::ConvConfig {
-            stride,
-            padding: dilation * (kernel / 2),
-            dilation,
-            bias: false,
-            ws_init: CONV_INIT,
-            ..Default::default()
-        },
-    )
-}
-
-/// A 3×3 conv, batch-norm and ReLU, as `conv` / `bn` sub-modules.
-#[derive(Debug)]
-pub struct ConvBnRelu {
-    conv: nn::Conv2D,
-    bn: BatchNorm2d,
-    stride: i64,
-    dilation: i64,
-    /// Inference only (`fold_batch_norm`): the conv and BN as one conv, in the compute kind.
-    folded: Option<FoldedConv>,
-}
-
-impl ConvBnRelu {
-    pub fn new(
-        vs: nn::Path,
-        c_in: i64,
-        c_out: i64,
-        stride: i64,
-        dilation: i64,
-        frozen: bool,
-    ) -> Self {
-        Self {
-            conv: conv(&vs / "conv", c_in, c_out, 3, stride, dilation),
-            bn: BatchNorm2d::new(&vs / "bn", c_out, frozen),
-            stride,
-            dilation,
-            folded: None,
-        }
-    }
-
-    /// Folds the batch norm into the conv for inference in `kind`; training still uses the
-    /// var store's own conv and BN.
-    pub fn fold_batch_norm(&mut self, kind: Kind) {
-        let padding = self.dilation;
-        self.folded = Some(FoldedConv::new(
-            &self.conv,
-            &self.bn,
-            self.stride,
-            padding,
-            self.dilation,
-            kind,
-        ));
-    }
-
-    pub fn forward_t(&self, xs: &Tensor, train: bool) -> Tensor {
-        match (&self.folded, train) {
-            (Some(folded), false) => folded.forward_relu(xs),
-            _ => self.bn.forward_t(&xs.apply(&self.conv), train).relu(),
-        }
+        stride,
+        dilation: 1,
+        groups: 1,
     }
 }
 
@@ -130,13 +59,13 @@ impl ResidualBlock {
             .enumerate()
             .map(|(i, (a, b, k, s))| {
                 (
-                    conv(vs / format!("conv{}", i + 1), a, b, k, s, 1),
+                    conv(vs / format!("conv{}", i + 1), a, b, plain(k, s)),
                     BatchNorm2d::new(vs / format!("bn{}", i + 1), b, frozen),
                 )
             })
             .collect();
         let downsample = (stride != 1 || c_in != c_out).then(|| Downsample {
-            conv: conv(vs / "downsample" / 0, c_in, c_out, 1, stride, 1),
+            conv: conv(vs / "downsample" / 0, c_in, c_out, plain(1, stride)),
             bn: BatchNorm2d::new(vs / "downsample" / 1, c_out, frozen),
         });
         Self { convs, downsample }
@@ -173,7 +102,9 @@ impl ResNet {
             BackboneKind::Resnet18 => ([2, 2, 2, 2], false),
             BackboneKind::Resnet34 => ([3, 4, 6, 3], false),
             BackboneKind::Resnet50 => ([3, 4, 6, 3], true),
-            BackboneKind::Light => unreachable!("the light CNN is built by LightCnn"),
+            BackboneKind::Light | BackboneKind::Separable => {
+                unreachable!("the light CNNs are built by LightCnn and SeparableCnn")
+            }
         };
         let expansion = if bottleneck { 4 } else { 1 };
         let mut c_in = base;
@@ -267,6 +198,21 @@ impl LightCnn {
         }
     }
 
+    /// Multiply-adds for one image of `[h, w]`, and the sizes of the stride-8 and stride-16
+    /// maps.
+    fn multiply_adds(&self, hw: [i64; 2]) -> (i64, [i64; 2], [i64; 2]) {
+        let (mut total, mut hw) = (0, hw);
+        let mut stride8 = hw;
+        for (i, layer) in self.layers.iter().enumerate() {
+            let (macs, out) = layer.multiply_adds(hw);
+            (total, hw) = (total + macs, out);
+            if i == LIGHT_STRIDE8_LAYER {
+                stride8 = hw;
+            }
+        }
+        (total, stride8, hw)
+    }
+
     /// The stride-8 and stride-16 maps.
     fn forward_t(&self, xs: &Tensor, train: bool) -> (Tensor, Tensor) {
         let mut x = xs.shallow_clone();
@@ -285,6 +231,7 @@ impl LightCnn {
 enum Body {
     ResNet(ResNet),
     Light(LightCnn),
+    Separable(SeparableCnn),
 }
 
 /// `c3`: stride-8 map plus the stride-16 map upsampled, each 1×1-projected (docs/design.md §8).
@@ -310,6 +257,10 @@ impl Backbone {
         let frozen = config.frozen_batch_norm;
         let (body, c8, c16, c32) = match config.kind {
             BackboneKind::Light => (Body::Light(LightCnn::new(&body_path, frozen)), 128, 128, 0),
+            BackboneKind::Separable => {
+                let body = Body::Separable(SeparableCnn::new(&body_path, frozen));
+                (body, SEPARABLE_CHANNELS, SEPARABLE_CHANNELS, 0)
+            }
             kind => {
                 let stages = match config.output {
                     FeatureLevel::C5 => 4,
@@ -361,12 +312,29 @@ impl Backbone {
         stride_of(self.output)
     }
 
-    /// Folds the light CNN's batch norms into its convs for inference in `kind` (ResNets keep
-    /// theirs: only the light CNN is served).
+    /// Folds the light CNNs' batch norms into their convs for inference in `kind` (ResNets
+    /// keep theirs: only the light CNNs are served).
     pub fn fold_batch_norm(&mut self, kind: Kind) {
-        if let Body::Light(cnn) = &mut self.body {
-            cnn.fold_batch_norm(kind);
+        match &mut self.body {
+            Body::Light(cnn) => cnn.fold_batch_norm(kind),
+            Body::Separable(cnn) => cnn.fold_batch_norm(kind),
+            Body::ResNet(_) => {}
         }
+    }
+
+    /// Multiply-adds of one camera's image of `[h, w]` through the light CNNs and their neck
+    /// (`None` for a ResNet, which only tests and the thesis's baseline run).
+    pub fn multiply_adds(&self, hw: [i64; 2]) -> Option<i64> {
+        let (body, stride8, stride16) = match &self.body {
+            Body::Light(cnn) => cnn.multiply_adds(hw),
+            Body::Separable(cnn) => cnn.multiply_adds(hw),
+            Body::ResNet(_) => return None,
+        };
+        let neck = self.neck.as_ref()?;
+        let projection = |conv: &nn::Conv2D, [h, w]: [i64; 2]| -> i64 {
+            h * w * conv.ws.size().iter().product::<i64>()
+        };
+        Some(body + projection(&neck.stride8, stride8) + projection(&neck.stride16, stride16))
     }
 
     /// images [V, 3, H, W], RGB in [0, 1] → features [V, C, h, w] in `kind`: the images are
@@ -383,6 +351,10 @@ impl Backbone {
         let xs = ((images - mean) / std).to_kind(kind);
         let (stride8, stride16, stride32) = match &self.body {
             Body::Light(cnn) => {
+                let (s8, s16) = cnn.forward_t(&xs, train);
+                (Some(s8), s16, None)
+            }
+            Body::Separable(cnn) => {
                 let (s8, s16) = cnn.forward_t(&xs, train);
                 (Some(s8), s16, None)
             }

@@ -1,6 +1,6 @@
 //! The BEV encoder (docs/design.md §7, `bev` step 2): the lifted heights mixed to d by a 1×1 conv,
 //! then dilated 3×3 conv-BN-ReLU layers that widen the ground context cheaply.
-use super::backbone::ConvBnRelu;
+use super::conv_bn_relu::ConvBnRelu;
 use tch::{nn, Tensor};
 
 #[derive(Debug)]

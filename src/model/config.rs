@@ -36,6 +36,8 @@ pub enum BackboneKind {
     Resnet50,
     /// The measured 7-layer conv-BN-ReLU CNN for CPU training (docs/design.md §8).
     Light,
+    /// The light CNN's depthwise-separable student, about a seventh of its cost (§8).
+    Separable,
 }
 
 /// Which backbone stage feeds the model.
@@ -351,10 +353,13 @@ impl ModelConfig {
                 "`global` uses `c5` or `c4`; `c3` is for `bev`",
             ));
         }
-        if self.backbone.kind == BackboneKind::Light {
+        if matches!(
+            self.backbone.kind,
+            BackboneKind::Light | BackboneKind::Separable
+        ) {
             return Err(invalid(
                 "backbone.kind",
-                "`light` has only stride-8/16 outputs, for `bev`",
+                "`light` and `separable` have only stride-8/16 outputs, for `bev`",
             ));
         }
         Ok(())

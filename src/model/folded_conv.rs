@@ -1,4 +1,4 @@
-//! A 3×3 convolution with its batch norm folded in, for inference: BN in eval mode is an
+//! A convolution with its batch norm folded in, for inference: BN in eval mode is an
 //! affine map per output channel, so w' = w·γ/√(σ²+ε) and b' = β − μ·γ/√(σ²+ε) compute the
 //! same values in one pass instead of three (conv, BN, then ReLU over the whole map again).
 use super::memory_format::to_channels_last;
@@ -12,6 +12,7 @@ pub struct FoldedConv {
     stride: i64,
     padding: i64,
     dilation: i64,
+    groups: i64,
 }
 
 impl FoldedConv {
@@ -22,6 +23,7 @@ impl FoldedConv {
         stride: i64,
         padding: i64,
         dilation: i64,
+        groups: i64,
         kind: Kind,
     ) -> Self {
         tch::no_grad(|| {
@@ -37,6 +39,7 @@ impl FoldedConv {
                 stride,
                 padding,
                 dilation,
+                groups,
             }
         })
     }
@@ -49,7 +52,7 @@ impl FoldedConv {
             [self.stride; 2],
             [self.padding; 2],
             [self.dilation; 2],
-            1,
+            self.groups,
         )
         .relu_()
     }

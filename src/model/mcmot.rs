@@ -328,8 +328,15 @@ impl Mcmot {
         Ok(outputs)
     }
 
+    /// The backbone's multiply-adds for one camera at the model's image size (`None` for a
+    /// ResNet).
+    pub fn backbone_multiply_adds(&self) -> Option<i64> {
+        let [width, height] = self.config.image_size;
+        self.backbone.multiply_adds([height as i64, width as i64])
+    }
+
     /// images [N, 3, H, W] → the backbone's features [N, C, h, w] in fp32.
-    fn backbone_features(&self, images: &Tensor, train: bool) -> Tensor {
+    pub fn backbone_features(&self, images: &Tensor, train: bool) -> Tensor {
         let images = if self.channels_last {
             memory_format::to_channels_last(images)
         } else {

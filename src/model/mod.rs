@@ -10,6 +10,7 @@ pub mod bev_encoder;
 pub mod checkpoint;
 pub mod colour_lift;
 pub mod config;
+pub mod conv_bn_relu;
 pub mod cylinder_codec;
 pub mod dense_head;
 pub mod device;
@@ -26,6 +27,7 @@ pub mod position;
 pub mod precision;
 pub mod queries;
 pub mod scene;
+pub mod separable_cnn;
 pub mod transformer;
 
 pub use checkpoint::{LoadReport, ShapeMismatch};

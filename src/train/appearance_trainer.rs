@@ -7,17 +7,17 @@ use super::appearance_config::{AppearanceRecipe, CropAugment};
 use super::appearance_set::{draw_frames, CropSequence};
 use super::association_loss::supervised_contrastive;
 use super::optimizer::AdamW;
+use super::run_log::{progress_bar, StepLog};
 use super::training_set::TrainingSet;
+use super::weighted_pick::pick_by_weight;
 use crate::model::checkpoint::{load_adding, read_config};
 use crate::model::mcmot::Mcmot;
 use crate::track::config::{TrackerConfig, TrackerKind};
 use crate::track::stored_config::{read_tracker_config, save_with_tracker};
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use tch::{Device, Kind, Tensor};
 
@@ -62,7 +62,12 @@ impl AppearanceTrainer {
         for data in &options.data {
             let mut set = TrainingSet::open(&model, data, None, None)
                 .with_context(|| format!("dataset {}", data.display()))?;
-            let bar = progress_bar(options.progress, set.train_frames().len() as u64, "crops");
+            let bar = progress_bar(
+                options.progress,
+                set.train_frames().len() as u64,
+                "training appearance",
+                "crops",
+            );
             bar.set_message(data.display().to_string());
             sequences.push(CropSequence::extract(
                 &model, &mut set, &recipe, &mut rng, &bar,
@@ -94,8 +99,13 @@ impl AppearanceTrainer {
             .collect();
         let mut optimizer = AdamW::new(self.recipe.optimizer, parameters);
         let mut rng = ChaCha8Rng::seed_from_u64(self.recipe.seed.wrapping_add(1));
-        let mut log = std::fs::File::create(options.out.join(APPEARANCE_LOG))?;
-        let bar = progress_bar(options.progress, self.recipe.steps, "steps");
+        let mut log = StepLog::create(&options.out.join(APPEARANCE_LOG))?;
+        let bar = progress_bar(
+            options.progress,
+            self.recipe.steps,
+            "training appearance",
+            "steps",
+        );
         let mut steps = Vec::new();
         let mut step = 0;
         while step < self.recipe.steps {
@@ -121,7 +131,7 @@ impl AppearanceTrainer {
                 crops: crops.size()[0] as usize,
                 seconds: start.elapsed().as_secs_f64(),
             };
-            writeln!(log, "{}", serde_json::to_string(&record)?)?;
+            log.write(&record)?;
             bar.set_message(format!("loss {value:.3}"));
             bar.inc(1);
             steps.push(record);
@@ -139,16 +149,7 @@ impl AppearanceTrainer {
     /// `frames` of its frames within `window`.
     fn draw_batch(&self, rng: &mut ChaCha8Rng, device: Device) -> (Tensor, Tensor) {
         let weights: Vec<usize> = self.sequences.iter().map(|s| s.frames()).collect();
-        let mut pick = rng.random_range(0..weights.iter().sum::<usize>());
-        let sequence = weights
-            .iter()
-            .position(|&w| {
-                let here = pick < w;
-                pick = pick.saturating_sub(w);
-                here
-            })
-            .expect("a sequence is picked");
-        let sequence = &self.sequences[sequence];
+        let sequence = &self.sequences[pick_by_weight(&weights, rng)];
         let frames = draw_frames(
             sequence.frames(),
             self.recipe.frames,
@@ -231,16 +232,4 @@ fn appearance_tracker(init: &Path) -> Result<TrackerConfig> {
     tracker.looks = Default::default();
     tracker.learned.embedding_weight = 2.0;
     Ok(TrackerConfig::SortHeatmap(tracker))
-}
-
-fn progress_bar(show: bool, length: u64, unit: &str) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    ProgressBar::new(length).with_style(
-        ProgressStyle::with_template(&format!(
-            "training appearance {{bar:40}} {{pos}}/{{len}} {unit} {{per_sec}} eta {{eta}} {{msg}}"
-        ))
-        .expect("a valid template"),
-    )
 }

@@ -12,6 +12,7 @@ use super::feature_cache::{read_render, render_path, CachedRender};
 use super::heads_config::HeadsConfig;
 use super::optimizer::AdamW;
 use super::training_set::TrainingSet;
+use super::weighted_pick::pick_by_weight;
 use crate::dataset::{FrameAnnotation, Split};
 use crate::model::checkpoint::{load_adding, read_config};
 use crate::model::mcmot::Mcmot;
@@ -169,16 +170,7 @@ impl HeadsTrainer {
     /// step, and the renders of the two.
     fn draw_clip(&self, rng: &mut ChaCha8Rng) -> Clip {
         let weights: Vec<usize> = self.sets.iter().map(|s| s.frames.len()).collect();
-        let total: usize = weights.iter().sum();
-        let mut pick = rng.random_range(0..total);
-        let set = weights
-            .iter()
-            .position(|&w| {
-                let here = pick < w;
-                pick = pick.saturating_sub(w);
-                here
-            })
-            .expect("a set is picked");
+        let set = pick_by_weight(&weights, rng);
         let max_gap = self.config.heads.max_gap as usize;
         let cached = &self.sets[set];
         let at = rng.random_range(max_gap..cached.frames.len());

@@ -5,21 +5,22 @@
 use super::config::{TrackQueryConfig, TrainConfig};
 use super::criterion::{dense_loss, dense_targets, layer_loss, LossTerms};
 use super::curves::{plot_curves, CURVES_FILE};
-use super::heads_trainer::is_association_parameter;
+use super::init_checkpoint::{keep_appearance, load_init};
 use super::optimizer::AdamW;
+use super::run_log::progress_bar;
 use super::track_queries::{assign_targets, sample_track_queries, SampledTracks};
 use super::training_set::TrainingSet;
 use crate::dataset::Split;
 use crate::eval::dataset_eval::{BevTruth, MAIN_BEV_THRESHOLD};
 use crate::model::bev::BevGrid;
-use crate::model::checkpoint::{load_exact, load_partial, read_tensors, write_tensors};
+use crate::model::checkpoint::{load_exact, read_tensors, write_tensors};
 use crate::model::mcmot::{Mcmot, ModelOutput};
 use crate::track::offline::OfflineRun;
 use crate::track::stored_config::save_with_tracker;
 use crate::track::threshold_search::best_config;
 use crate::track::TrackerConfig;
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -51,28 +52,6 @@ pub struct TrainOptions {
     pub device: Device,
 }
 
-/// Loads the checkpoint a run starts from, every tensor of the model; its association heads
-/// are left out when the recipe's model has none: they read the detector being retrained,
-/// so they are retrained on its own feature cache afterwards (`mcmot train-heads`).
-fn load_init(model: &Mcmot, init: &Path) -> Result<()> {
-    let report = load_partial(model, init)?;
-    let foreign = report
-        .unexpected
-        .iter()
-        .any(|name| !is_association_parameter(name));
-    if foreign || !report.missing.is_empty() || !report.mismatched.is_empty() {
-        bail!("{} does not fit this config: {report}", init.display());
-    }
-    if !report.unexpected.is_empty() {
-        tracing::info!(
-            init = %init.display(),
-            "the checkpoint's association heads are left out: train them again on the new \
-             detector's feature cache (mcmot train-heads)"
-        );
-    }
-    Ok(())
-}
-
 /// What survives a stop: where the run is and the best validation so far.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 struct RunState {
@@ -99,7 +78,10 @@ pub struct Trainer {
 
 impl Trainer {
     pub fn new(config: TrainConfig, options: &TrainOptions) -> Result<Self> {
-        let model_config = config.model_config()?;
+        let mut model_config = config.model_config()?;
+        if let Some(init) = config.init_checkpoint() {
+            keep_appearance(&mut model_config, &init).context("training config field `init`")?;
+        }
         config
             .validation_tracker
             .check_model(&model_config)
@@ -282,7 +264,7 @@ impl Trainer {
             .create(true)
             .append(true)
             .open(self.out.join(LOG))?;
-        let bar = progress_bar(options.progress, self.config.steps);
+        let bar = progress_bar(options.progress, self.config.steps, "training", "steps");
         bar.set_position(state.step);
         let mut validations = Vec::new();
         let started = std::time::Instant::now();
@@ -423,18 +405,6 @@ struct BatchStep {
 }
 
 /// The run's progress bar, hidden unless `progress`.
-fn progress_bar(progress: bool, steps: u64) -> ProgressBar {
-    if !progress {
-        return ProgressBar::hidden();
-    }
-    ProgressBar::new(steps).with_style(
-        ProgressStyle::with_template(
-            "training {bar:30} {pos}/{len} steps {per_sec} eta {eta} {msg}",
-        )
-        .expect("a valid template"),
-    )
-}
-
 /// A clip's frame indices in the training split, oldest first, ending at `index`: with
 /// probability `track_queries.probability` up to `clip_frames - 1` earlier frames, each
 /// 1..=`max_frame_gap` before the next.

@@ -1,0 +1,269 @@
+//! `mcmot distill`: trains a cheaper backbone (the student) to reproduce a checkpoint's own
+//! backbone (the teacher) at the neck's output, the 64-channel stride-8 map per camera that
+//! the lift and everything after it read (docs/training.md, "A cheaper backbone"). The
+//! student's checkpoint is the teacher's with the body swapped: its neck starts from the
+//! teacher's (same shapes), and every tensor after the backbone and the tracker config are
+//! copied unchanged.
+//!
+//! The teacher's targets are computed as the step needs them, not read from a cache: each
+//! step draws a new photometric augmentation of a random timestep, and the teacher's forward
+//! without gradients costs less than reading its 1.8 MB of f16 features per timestep back.
+use super::distill_config::DistillRecipe;
+use super::distill_loss::unexplained_variance;
+use super::optimizer::AdamW;
+use super::run_log::{progress_bar, StepLog};
+use super::weighted_pick::pick_by_weight;
+use crate::dataset::{Dataset, Split};
+use crate::model::checkpoint::{load_for_inference, load_partial, read_config};
+use crate::model::mcmot::Mcmot;
+use crate::preprocess::{camera_indices, to_model_input};
+use crate::track::config::TrackerConfig;
+use crate::track::stored_config::{read_tracker_config, save_with_tracker};
+use anyhow::{bail, Context, Result};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use tch::{Device, Kind, Tensor};
+
+pub const STUDENT_CHECKPOINT: &str = "student.safetensors";
+pub const DISTILL_LOG: &str = "distill-log.jsonl";
+
+/// The body of a backbone: the part a student replaces.
+const BODY: &str = "backbone.0.body.";
+
+pub struct DistillOptions {
+    pub teacher: PathBuf,
+    pub data: Vec<PathBuf>,
+    pub out: PathBuf,
+    pub progress: bool,
+    pub device: Device,
+}
+
+/// One optimizer step's loss, images and time.
+#[derive(Debug, Clone, Serialize)]
+pub struct DistillStep {
+    pub step: u64,
+    pub loss: f64,
+    pub images: i64,
+    pub seconds: f64,
+}
+
+/// The held-out loss before and after training, on the datasets' test frames as rendered.
+#[derive(Debug, Clone, Serialize)]
+pub struct DistillReport {
+    pub steps: Vec<DistillStep>,
+    pub validation_before: f64,
+    pub validation_after: f64,
+}
+
+struct Sequence {
+    dataset: Dataset,
+    cameras: Vec<usize>,
+}
+
+impl Sequence {
+    /// Frame `frame`'s images of every camera, [V, 3, H, W] in [0, 1].
+    fn images(&self, frame: u32, [width, height]: [u32; 2]) -> Result<Tensor> {
+        let images = self
+            .cameras
+            .iter()
+            .map(|&c| self.dataset.load_image(frame, c))
+            .collect::<Result<Vec<_>>>()?;
+        to_model_input(&images, width, height)
+    }
+}
+
+pub struct Distiller {
+    recipe: DistillRecipe,
+    teacher: Mcmot,
+    student: Mcmot,
+    tracker: TrackerConfig,
+    sequences: Vec<Sequence>,
+}
+
+impl Distiller {
+    pub fn new(recipe: DistillRecipe, options: &DistillOptions) -> Result<Self> {
+        let teacher_path = &options.teacher;
+        let teacher_config = read_config(teacher_path).context("--teacher")?;
+        if teacher_config.backbone.kind == recipe.student {
+            bail!(
+                "field `student`: the teacher's backbone is already {:?}",
+                recipe.student
+            );
+        }
+        let mut config = teacher_config.clone();
+        config.backbone.kind = recipe.student;
+        config.backbone.frozen_batch_norm = false;
+        config.name = format!("{}-{}", teacher_config.name, student_name(&recipe));
+        config.validate()?;
+        tch::manual_seed(recipe.seed as i64);
+        let mut student = Mcmot::new(config, options.device)?;
+        load_all_but_body(&student, teacher_path)?;
+        student.use_channels_last();
+        let teacher =
+            load_for_inference(teacher_path, options.device, Kind::Float).context("--teacher")?;
+        let tracker = read_tracker_config(teacher_path, None).context("--teacher")?;
+        let sequences = options
+            .data
+            .iter()
+            .map(|root| {
+                let dataset = Dataset::open(root, None)
+                    .with_context(|| format!("dataset {}", root.display()))?;
+                if dataset.split(Split::Train).is_empty() {
+                    bail!("dataset {}: no training frames", root.display());
+                }
+                let cameras = camera_indices(&dataset, None)?;
+                Ok(Sequence { dataset, cameras })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        std::fs::create_dir_all(&options.out)
+            .with_context(|| format!("cannot create {}", options.out.display()))?;
+        Ok(Self {
+            recipe,
+            teacher,
+            student,
+            tracker,
+            sequences,
+        })
+    }
+
+    pub fn student(&self) -> &Mcmot {
+        &self.student
+    }
+
+    /// Runs the recipe and saves the student's checkpoint with the teacher's tracker config.
+    pub fn train(&mut self, options: &DistillOptions) -> Result<DistillReport> {
+        let parameters: Vec<(String, Tensor)> = self
+            .student
+            .var_store()
+            .variables()
+            .into_iter()
+            .filter(|(name, _)| name.starts_with("backbone."))
+            .collect();
+        let validation_before = self.validation_loss()?;
+        let mut optimizer = AdamW::new(self.recipe.optimizer, parameters);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.recipe.seed);
+        let mut log = StepLog::create(&options.out.join(DISTILL_LOG))?;
+        let bar = progress_bar(options.progress, self.recipe.steps, "distilling", "steps");
+        let mut steps = Vec::new();
+        for step in 1..=self.recipe.steps {
+            let start = std::time::Instant::now();
+            let images = self.draw_batch(&mut rng)?;
+            let target = tch::no_grad(|| self.teacher.backbone_features(&images, false));
+            let features = self.student.backbone_features(&images, true);
+            let loss = unexplained_variance(&features, &target);
+            let value = loss.double_value(&[]);
+            if !value.is_finite() {
+                bail!("step {step}: the loss is {value}");
+            }
+            optimizer.zero_grad();
+            loss.backward();
+            optimizer.step();
+            let record = DistillStep {
+                step,
+                loss: value,
+                images: images.size()[0],
+                seconds: start.elapsed().as_secs_f64(),
+            };
+            log.write(&record)?;
+            bar.set_message(format!("loss {value:.3}"));
+            bar.inc(1);
+            steps.push(record);
+        }
+        bar.finish_and_clear();
+        let validation_after = self.validation_loss()?;
+        save_with_tracker(
+            &self.student,
+            &self.tracker,
+            &options.out.join(STUDENT_CHECKPOINT),
+        )?;
+        Ok(DistillReport {
+            steps,
+            validation_before,
+            validation_after,
+        })
+    }
+
+    /// `frames` timesteps, each of a sequence drawn by its training frames, every camera,
+    /// augmented per camera: [ΣV, 3, H, W].
+    fn draw_batch(&self, rng: &mut ChaCha8Rng) -> Result<Tensor> {
+        let size = self.student.config().image_size;
+        let weights: Vec<usize> = self
+            .sequences
+            .iter()
+            .map(|s| s.dataset.split(Split::Train).len())
+            .collect();
+        let batch = (0..self.recipe.frames)
+            .map(|_| {
+                let sequence = &self.sequences[pick_by_weight(&weights, rng)];
+                let frames = sequence.dataset.split(Split::Train);
+                let frame = frames[rng.random_range(0..frames.len())].frame;
+                self.recipe
+                    .augment
+                    .apply(&sequence.images(frame, size)?, rng)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Tensor::cat(&batch, 0).to_device(self.student.device()))
+    }
+
+    /// The mean loss over `validation_frames` timesteps of the sequences' test splits, spread
+    /// evenly, as rendered (no augmentation, the student's batch norms in eval mode).
+    fn validation_loss(&self) -> Result<f64> {
+        let size = self.student.config().image_size;
+        let per_sequence = self.recipe.validation_frames.div_ceil(self.sequences.len());
+        let mut losses = Vec::new();
+        for sequence in &self.sequences {
+            let frames = sequence.dataset.split(Split::Test);
+            let step = (frames.len() / per_sequence.max(1)).max(1);
+            for frame in frames.iter().step_by(step).take(per_sequence) {
+                let images = sequence
+                    .images(frame.frame, size)?
+                    .to_device(self.student.device());
+                let loss = tch::no_grad(|| {
+                    let target = self.teacher.backbone_features(&images, false);
+                    unexplained_variance(&self.student.backbone_features(&images, false), &target)
+                });
+                losses.push(loss.double_value(&[]));
+            }
+        }
+        if losses.is_empty() {
+            bail!("no test frames to validate the student on");
+        }
+        Ok(losses.iter().sum::<f64>() / losses.len() as f64)
+    }
+}
+
+fn student_name(recipe: &DistillRecipe) -> String {
+    serde_json::to_value(recipe.student)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| "student".to_string())
+}
+
+/// Loads every tensor of the teacher's checkpoint but its backbone's body into the student;
+/// anything else missing or misshapen is refused by name.
+fn load_all_but_body(student: &Mcmot, teacher: &Path) -> Result<()> {
+    let report = load_partial(student, teacher).context("--teacher")?;
+    if let Some(m) = report.mismatched.first() {
+        bail!(
+            "--teacher {}: tensor `{}` has shape {:?}, the student needs {:?}",
+            teacher.display(),
+            m.name,
+            m.found,
+            m.expected
+        );
+    }
+    if let Some(name) = report
+        .missing
+        .iter()
+        .chain(&report.unexpected)
+        .find(|name| !name.starts_with(BODY))
+    {
+        bail!(
+            "--teacher {}: tensor `{name}` is in only one of teacher and student",
+            teacher.display()
+        );
+    }
+    Ok(())
+}
