@@ -60,6 +60,9 @@ impl DistillRecipe {
         if self.frames == 0 {
             bail!("field `frames` must be positive");
         }
+        if self.validation_frames == 0 {
+            bail!("field `validation_frames` must be positive");
+        }
         if self.augment.is_geometric() {
             bail!(
                 "field `augment`: calibration noise and left-out cameras change what the lift \
