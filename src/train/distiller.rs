@@ -6,8 +6,8 @@
 //! copied unchanged.
 //!
 //! The teacher's targets are computed as the step needs them, not read from a cache: each
-//! step draws a new photometric augmentation of a random timestep, and the teacher's forward
-//! without gradients costs less than reading its 1.8 MB of f16 features per timestep back.
+//! step draws a new photometric augmentation of a random timestep, so a cached render would
+//! be read about once and save nothing (it would also take 1.8 MB of f16 a timestep).
 use super::distill_config::DistillRecipe;
 use super::distill_loss::unexplained_variance;
 use super::optimizer::AdamW;
