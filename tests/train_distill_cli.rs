@@ -1,7 +1,8 @@
 //! `mcmot distill` end to end on a tiny render: the student's checkpoint has the separable
 //! backbone and the teacher's neck shapes, keeps every tensor after the backbone bit for bit,
 //! stores the teacher's tracker config, and loads; a whole-model fine-tune of it keeps its
-//! appearance head; a recipe with a geometric knob is refused by name.
+//! appearance head; the held-out loss at the lift's samples is reported; a recipe with a
+//! geometric knob or a lift weight outside [0, 1] is refused by name.
 use mcmot::model::checkpoint::{load, read_config, read_tensors};
 use mcmot::model::config::BackboneKind;
 use mcmot::track::stored_config::read_tracker_config;
@@ -95,6 +96,18 @@ fn a_short_run_swaps_the_body_and_keeps_the_rest() {
     let log = std::fs::read_to_string(out.join("distill-log.jsonl")).unwrap();
     assert_eq!(log.lines().count(), 3);
     fine_tune_keeps_the_appearance_head(dir.path(), &data, &student);
+
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(stdout.contains("at the lift's samples"), "{stdout}");
+    std::fs::write(
+        &recipe,
+        short.replace("lift_weight = 0.0", "lift_weight = 1.5"),
+    )
+    .unwrap();
+    let refused = distill(&recipe, &teacher, &data, &dir.path().join("refused"));
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("lift_weight"), "{stderr}");
 
     std::fs::write(
         &recipe,

@@ -41,13 +41,19 @@ pub fn run(args: DistillArgs) -> Result<()> {
     let report = distiller.train(&options)?;
     let tail = Tail::of(&report.steps, 100);
     println!(
-        "last {} steps: loss {:.4}, {:.3} s a step; held-out loss {:.4} before, {:.4} after",
+        "last {} steps: loss {:.4}, {:.3} s a step",
         tail.len(),
         tail.mean(|s| s.loss),
         tail.mean(|s| s.seconds),
-        report.validation_before,
-        report.validation_after,
     );
+    let (before, after) = (report.validation_before, report.validation_after);
+    println!(
+        "held-out loss over the map {:.4} before, {:.4} after",
+        before.map, after.map
+    );
+    if let (Some(before), Some(after)) = (before.lift, after.lift) {
+        println!("held-out loss at the lift's samples {before:.4} before, {after:.4} after");
+    }
     println!(
         "wrote {} and {}",
         args.out.join(STUDENT_CHECKPOINT).display(),

@@ -34,6 +34,11 @@ pub struct TuneArgs {
     /// Only these cameras (comma-separated ids), for a model trained on them.
     #[arg(long, value_delimiter = ',')]
     pub cameras: Option<Vec<String>>,
+    /// Another checkpoint whose stored tracker config gives every knob that has no
+    /// candidates of its own (by default the model's own): a fine-tuned or distilled model
+    /// tuned at its teacher's knobs.
+    #[arg(long)]
+    pub knobs_from: Option<PathBuf>,
     #[command(flatten)]
     pub grid: GridArgs,
     /// Every sequence, the extra ones too, steps by its frames' capture times: tune for a
@@ -112,7 +117,11 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let (device, precision) = args.compute.resolve()?;
     let model = checkpoint::load_for_inference(&args.model, device, precision)
         .with_context(|| format!("cannot load model {}", args.model.display()))?;
-    let stored = read_tracker_config(&args.model, args.tracker)?;
+    let (field, knobs) = match &args.knobs_from {
+        Some(path) => ("--knobs-from", path),
+        None => ("--model", &args.model),
+    };
+    let stored = read_tracker_config(knobs, args.tracker).context(field)?;
     let kind = stored.kind();
     let configs = grid(stored, &args.grid.candidates)?;
     let sequences: Vec<(&Dataset, Split)> = std::iter::once((&dataset, args.dataset.split))

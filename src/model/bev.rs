@@ -131,13 +131,19 @@ impl BevSamplingGrid {
             .amax([0, 1], false)
     }
 
+    /// features [V, C, h, w] → [V, C, Z·rows, columns]: what the lift reads of each camera,
+    /// bilinear at every cell centre and height (valid where `mask` is 1).
+    pub fn sample(&self, features: &Tensor) -> Tensor {
+        features.grid_sampler_2d(&self.grid.to_kind(features.kind()), 0, 0, false)
+    }
+
     /// features [V, C, h, w] → [1, Z·P, rows, columns], P = `pooling.channels(C)`: per height,
     /// the cameras with a valid sample pooled (zero where none has one), heights concatenated
     /// along channels. `mean-max` stacks the mean, the max and the camera count per height.
     pub fn lift(&self, features: &Tensor, pooling: ViewPooling) -> Tensor {
         let kind = features.kind();
         let (rows, columns) = (self.bev.rows, self.bev.columns);
-        let sampled = features.grid_sampler_2d(&self.grid.to_kind(kind), 0, 0, false);
+        let sampled = self.sample(features);
         let mask = self.mask.to_kind(kind);
         let total = (&sampled * &mask).sum_dim_intlist(0, false, Kind::Float);
         let count = mask.sum_dim_intlist(0, false, Kind::Float);

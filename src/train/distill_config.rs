@@ -21,6 +21,10 @@ pub struct DistillRecipe {
     /// Held-out timesteps (each dataset's test split, evenly spaced) scored at the end.
     #[serde(default = "validation_frames")]
     pub validation_frames: usize,
+    /// The loss's share taken at what the lift reads (each camera's features sampled at every
+    /// BEV cell and height it sees) rather than over the whole map: 0 is the map alone.
+    #[serde(default)]
+    pub lift_weight: f64,
     #[serde(default)]
     pub optimizer: OptimizerConfig,
     /// Photometric only: the teacher sees the same augmented images, so the student learns
@@ -62,6 +66,12 @@ impl DistillRecipe {
         }
         if self.validation_frames == 0 {
             bail!("field `validation_frames` must be positive");
+        }
+        if !(0.0..=1.0).contains(&self.lift_weight) {
+            bail!(
+                "field `lift_weight` must be in [0, 1], got {}",
+                self.lift_weight
+            );
         }
         if self.augment.is_geometric() {
             bail!(

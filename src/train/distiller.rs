@@ -9,14 +9,15 @@
 //! step draws a new photometric augmentation of a random timestep, so a cached render would
 //! be read about once and save nothing (it would also take 1.8 MB of f16 a timestep).
 use super::distill_config::DistillRecipe;
-use super::distill_loss::unexplained_variance;
+use super::distill_loss::{masked_unexplained_variance, unexplained_variance};
 use super::optimizer::AdamW;
 use super::run_log::{progress_bar, StepLog};
 use super::weighted_pick::pick_by_weight;
 use crate::dataset::{Dataset, Split};
+use crate::model::bev::BevSamplingGrid;
 use crate::model::checkpoint::{load_for_inference, load_partial, read_config};
 use crate::model::mcmot::Mcmot;
-use crate::preprocess::{camera_indices, to_model_input};
+use crate::preprocess::{camera_indices, scene_geometry, to_model_input};
 use crate::track::config::TrackerConfig;
 use crate::track::stored_config::{read_tracker_config, save_with_tracker};
 use anyhow::{bail, Context, Result};
@@ -49,17 +50,34 @@ pub struct DistillStep {
     pub seconds: f64,
 }
 
-/// The held-out loss before and after training, on the datasets' test frames as rendered.
+/// The loss over the whole map and at what the lift reads (`None` for a `global` teacher,
+/// which has no lift).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct DistillLosses {
+    pub map: f64,
+    pub lift: Option<f64>,
+}
+
+/// The held-out losses before and after training, on the datasets' test frames as rendered.
 #[derive(Debug, Clone, Serialize)]
 pub struct DistillReport {
     pub steps: Vec<DistillStep>,
-    pub validation_before: f64,
-    pub validation_after: f64,
+    pub validation_before: DistillLosses,
+    pub validation_after: DistillLosses,
 }
 
 struct Sequence {
     dataset: Dataset,
     cameras: Vec<usize>,
+    /// Where the lift samples each camera's features (a BEV teacher only).
+    lift: Option<BevSamplingGrid>,
+}
+
+/// Timesteps' images of every camera, concatenated, and which sequence each timestep's
+/// cameras come from.
+struct Batch {
+    images: Tensor,
+    parts: Vec<(usize, i64)>,
 }
 
 impl Sequence {
@@ -114,9 +132,20 @@ impl Distiller {
                     bail!("dataset {}: no training frames", root.display());
                 }
                 let cameras = camera_indices(&dataset, None)?;
-                Ok(Sequence { dataset, cameras })
+                let lift = student
+                    .prepare(&scene_geometry(&dataset, &cameras)?)
+                    .with_context(|| format!("dataset {}", root.display()))?
+                    .bev;
+                Ok(Sequence {
+                    dataset,
+                    cameras,
+                    lift,
+                })
             })
             .collect::<Result<Vec<_>>>()?;
+        if recipe.lift_weight > 0.0 && sequences.iter().any(|s| s.lift.is_none()) {
+            bail!("field `lift_weight`: the teacher is a `global` model, which has no lift");
+        }
         std::fs::create_dir_all(&options.out)
             .with_context(|| format!("cannot create {}", options.out.display()))?;
         Ok(Self {
@@ -149,10 +178,10 @@ impl Distiller {
         let mut steps = Vec::new();
         for step in 1..=self.recipe.steps {
             let start = std::time::Instant::now();
-            let images = self.draw_batch(&mut rng)?;
-            let target = tch::no_grad(|| self.teacher.backbone_features(&images, false));
-            let features = self.student.backbone_features(&images, true);
-            let loss = unexplained_variance(&features, &target);
+            let batch = self.draw_batch(&mut rng)?;
+            let target = tch::no_grad(|| self.teacher.backbone_features(&batch.images, false));
+            let features = self.student.backbone_features(&batch.images, true);
+            let loss = self.loss(&batch, &features, &target);
             let value = loss.double_value(&[]);
             if !value.is_finite() {
                 bail!("step {step}: the loss is {value}");
@@ -163,7 +192,7 @@ impl Distiller {
             let record = DistillStep {
                 step,
                 loss: value,
-                images: images.size()[0],
+                images: batch.images.size()[0],
                 seconds: start.elapsed().as_secs_f64(),
             };
             log.write(&record)?;
@@ -185,52 +214,115 @@ impl Distiller {
         })
     }
 
+    /// The recipe's loss: the map's share and the lift's, by `lift_weight`.
+    fn loss(&self, batch: &Batch, student: &Tensor, teacher: &Tensor) -> Tensor {
+        let weight = self.recipe.lift_weight;
+        let map = unexplained_variance(student, teacher);
+        if weight == 0.0 {
+            return map;
+        }
+        map * (1.0 - weight) + self.lift_loss(batch, student, teacher) * weight
+    }
+
+    /// The loss over every camera's lift samples, all timesteps of the batch pooled.
+    fn lift_loss(&self, batch: &Batch, student: &Tensor, teacher: &Tensor) -> Tensor {
+        let mut samples = (Vec::new(), Vec::new(), Vec::new());
+        let mut first = 0;
+        for &(sequence, cameras) in &batch.parts {
+            let grid = self.sequences[sequence]
+                .lift
+                .as_ref()
+                .expect("a lift loss is refused without a lift");
+            // [V, C, Z·rows, columns] → [1, C, 1, V·Z·rows·columns]: grids differ by scene.
+            let flat = |t: &Tensor| {
+                let c = t.size()[1];
+                t.transpose(0, 1).reshape([1, c, 1, -1])
+            };
+            // The sampler's backward ran far slower here on channels-last features.
+            let sample = |t: &Tensor| flat(&grid.sample(&t.narrow(0, first, cameras).contiguous()));
+            samples.0.push(sample(student));
+            samples.1.push(sample(teacher));
+            samples.2.push(flat(&grid.mask));
+            first += cameras;
+        }
+        masked_unexplained_variance(
+            &Tensor::cat(&samples.0, 3),
+            &Tensor::cat(&samples.1, 3),
+            &Tensor::cat(&samples.2, 3),
+        )
+    }
+
     /// `frames` timesteps, each of a sequence drawn by its training frames, every camera,
-    /// augmented per camera: [ΣV, 3, H, W].
-    fn draw_batch(&self, rng: &mut ChaCha8Rng) -> Result<Tensor> {
+    /// augmented per camera.
+    fn draw_batch(&self, rng: &mut ChaCha8Rng) -> Result<Batch> {
         let size = self.student.config().image_size;
         let weights: Vec<usize> = self
             .sequences
             .iter()
             .map(|s| s.dataset.split(Split::Train).len())
             .collect();
-        let batch = (0..self.recipe.frames)
-            .map(|_| {
-                let sequence = &self.sequences[pick_by_weight(&weights, rng)];
-                let frames = sequence.dataset.split(Split::Train);
-                let frame = frames[rng.random_range(0..frames.len())].frame;
+        let mut images = Vec::with_capacity(self.recipe.frames);
+        let mut parts = Vec::with_capacity(self.recipe.frames);
+        for _ in 0..self.recipe.frames {
+            let index = pick_by_weight(&weights, rng);
+            let sequence = &self.sequences[index];
+            let frames = sequence.dataset.split(Split::Train);
+            let frame = frames[rng.random_range(0..frames.len())].frame;
+            images.push(
                 self.recipe
                     .augment
-                    .apply(&sequence.images(frame, size)?, rng)
-            })
-            .collect::<Result<Vec<_>>>()?;
-        Ok(Tensor::cat(&batch, 0).to_device(self.student.device()))
+                    .apply(&sequence.images(frame, size)?, rng)?,
+            );
+            parts.push((index, sequence.cameras.len() as i64));
+        }
+        Ok(Batch {
+            images: Tensor::cat(&images, 0).to_device(self.student.device()),
+            parts,
+        })
     }
 
-    /// The mean loss over `validation_frames` timesteps of the sequences' test splits, spread
-    /// evenly, as rendered (no augmentation, the student's batch norms in eval mode).
-    fn validation_loss(&self) -> Result<f64> {
+    /// The mean losses over `validation_frames` timesteps of the sequences' test splits,
+    /// spread evenly, as rendered (no augmentation, the student's batch norms in eval mode).
+    fn validation_loss(&self) -> Result<DistillLosses> {
         let size = self.student.config().image_size;
         let per_sequence = self.recipe.validation_frames.div_ceil(self.sequences.len());
         let mut losses = Vec::new();
-        for sequence in &self.sequences {
+        for (index, sequence) in self.sequences.iter().enumerate() {
             let frames = sequence.dataset.split(Split::Test);
             let step = (frames.len() / per_sequence.max(1)).max(1);
             for frame in frames.iter().step_by(step).take(per_sequence) {
                 let images = sequence
                     .images(frame.frame, size)?
                     .to_device(self.student.device());
-                let loss = tch::no_grad(|| {
-                    let target = self.teacher.backbone_features(&images, false);
-                    unexplained_variance(&self.student.backbone_features(&images, false), &target)
-                });
-                losses.push(loss.double_value(&[]));
+                let batch = Batch {
+                    parts: vec![(index, sequence.cameras.len() as i64)],
+                    images,
+                };
+                losses.push(tch::no_grad(|| {
+                    let target = self.teacher.backbone_features(&batch.images, false);
+                    let features = self.student.backbone_features(&batch.images, false);
+                    let map = unexplained_variance(&features, &target).double_value(&[]);
+                    let lift = sequence
+                        .lift
+                        .as_ref()
+                        .map(|_| self.lift_loss(&batch, &features, &target).double_value(&[]));
+                    (map, lift)
+                }));
             }
         }
         if losses.is_empty() {
             bail!("no test frames to validate the student on");
         }
-        Ok(losses.iter().sum::<f64>() / losses.len() as f64)
+        let n = losses.len() as f64;
+        let lift = losses
+            .iter()
+            .map(|(_, lift)| *lift)
+            .sum::<Option<f64>>()
+            .map(|sum| sum / n);
+        Ok(DistillLosses {
+            map: losses.iter().map(|(map, _)| map).sum::<f64>() / n,
+            lift,
+        })
     }
 }
 
