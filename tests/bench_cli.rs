@@ -28,6 +28,16 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
     )
     .unwrap();
     let student = out.path().join("student.safetensors");
+    // The suites' results are read, not run: one row each, the student 2 points down.
+    let suite = |name: &str, idf1: f64| {
+        let path = out.path().join(name);
+        let row = serde_json::json!({"key": "clean", "status": "ok", "synth_seed": 20010,
+            "frames": 100, "bev": {"1.0": {"idf1": idf1}}});
+        std::fs::write(&path, serde_json::json!({"scenarios": [row]}).to_string()).unwrap();
+        path
+    };
+    let teacher_suite = suite("teacher-suite.json", 0.95);
+    let student_suite = suite("student-suite.json", 0.93);
     let made = Command::new(env!("CARGO_BIN_EXE_mcmot"))
         .args(["init", "--config"])
         .arg(&student_config)
@@ -56,6 +66,10 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
         ])
         .arg("--student")
         .arg(&student)
+        .arg("--suite")
+        .arg(&teacher_suite)
+        .arg("--student-suite")
+        .arg(&student_suite)
         .arg("--out")
         .arg(out.path())
         .arg("--json")
@@ -105,6 +119,8 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
             "student {key} = {value:?}"
         );
     }
+    assert_eq!(report["suite_mean_idf1"], 0.95);
+    assert_eq!(report["student"]["suite_mean_idf1"], 0.93);
     let http = &report["measurements"]["http_concurrent"];
     assert_eq!(http["sessions"], 8);
     assert_eq!(http["step"]["runs"], 8, "8 sessions x 1 timed step each");

@@ -11,6 +11,7 @@ pub mod precision_quality;
 pub mod pytorch_reference;
 pub mod report;
 pub mod server_process;
+pub mod suite_quality;
 pub mod timing;
 
 use crate::dataset::{Dataset, SceneConfig};
@@ -48,6 +49,10 @@ pub struct BenchPlan {
     pub model: Option<PathBuf>,
     /// A distilled student of `model` (`mcmot distill`), timed beside it.
     pub student: Option<PathBuf>,
+    /// `scripts/eval_suite.sh`'s suite.json of `model`, one per seed set.
+    pub suites: Vec<PathBuf>,
+    /// The student's, on the same renders, in the same order.
+    pub student_suites: Vec<PathBuf>,
     pub config: PathBuf,
     /// The big model, measured for latency only.
     pub large_config: Option<PathBuf>,
@@ -65,6 +70,8 @@ pub struct BenchPlan {
 }
 
 pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
+    // Read first: a bad file is named before the minutes of timing.
+    let suite = suite_quality::compare(&plan.suites, &plan.student_suites)?;
     pytorch_reference::check_python(&plan.python)?;
     tch::set_num_threads(plan.threads);
     let bf16_native = bf16_is_native(plan.device);
@@ -140,6 +147,7 @@ pub fn run(plan: &BenchPlan) -> Result<BenchReport> {
         http_concurrent,
         backbone_gmac_per_camera: gmac(&variants.served),
         student,
+        suite,
     }))
 }
 

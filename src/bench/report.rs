@@ -5,6 +5,7 @@ use super::http_load::HttpLoad;
 use super::model_step::ModelStep;
 use super::precision_quality::PrecisionQuality;
 use super::pytorch_reference::PytorchStep;
+use super::suite_quality::{mean_over, SuiteSet};
 use super::timing::Timings;
 use super::CONCURRENT_SESSIONS;
 use serde::Serialize;
@@ -40,6 +41,8 @@ pub struct Measurements {
     pub backbone_gmac_per_camera: Option<f64>,
     /// A distilled student (`--student`), timed in the same run.
     pub student: Option<StudentMeasurements>,
+    /// The suites read (`--suite`, `--student-suite`), one per seed set.
+    pub suite: Vec<SuiteSet>,
 }
 
 /// The student's step, interleaved with the teacher's, and its service end to end.
@@ -62,6 +65,8 @@ pub struct StudentReport {
     pub batching_gain: f64,
     /// One session's end-to-end timestep over the teacher's bare PyTorch fp32 forward.
     pub end_to_end_vs_pytorch: f64,
+    /// The mean over `--student-suite`'s seed sets of each suite's mean IDF1 (BEV at 1 m).
+    pub suite_mean_idf1: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -101,6 +106,8 @@ pub struct BenchReport {
     /// One session's end-to-end timestep over PyTorch's bare fp32 forward of the same model.
     pub end_to_end_vs_pytorch: f64,
     pub backbone_gmac_per_camera: Option<f64>,
+    /// The mean over `--suite`'s seed sets of each suite's mean IDF1 (BEV at 1 m).
+    pub suite_mean_idf1: Option<f64>,
     pub student: Option<StudentReport>,
     pub measurements: Measurements,
 }
@@ -126,6 +133,7 @@ impl BenchReport {
                 batching_gain: s.http_concurrent.timesteps_per_s
                     / s.http_one_session.timesteps_per_s,
                 end_to_end_vs_pytorch: http_step_ms / pytorch_fp32_ms,
+                suite_mean_idf1: mean_over(m.suite.iter().map(|set| set.student.as_ref())),
             }
         });
         Self {
@@ -150,6 +158,7 @@ impl BenchReport {
             batching_gain: m.http_concurrent.timesteps_per_s / m.http_one_session.timesteps_per_s,
             end_to_end_vs_pytorch: http_step_ms / pytorch_fp32_ms,
             backbone_gmac_per_camera: m.backbone_gmac_per_camera,
+            suite_mean_idf1: mean_over(m.suite.iter().map(|set| Some(&set.teacher))),
             student,
             measurements: m,
         }
@@ -162,6 +171,10 @@ impl BenchReport {
         self.peak_rows(&mut rows);
         self.service_rows(&mut rows);
         self.student_rows(&mut rows);
+        for set in &self.measurements.suite {
+            let (label, value) = set.describe();
+            rows.push(label, value);
+        }
         rows.table()
     }
 

@@ -14,6 +14,14 @@ pub struct BenchArgs {
     /// rounds, and its service end to end after the teacher's.
     #[arg(long)]
     pub student: Option<PathBuf>,
+    /// The suite.json that `scripts/eval_suite.sh` wrote for `--model`, one per seed set
+    /// (repeatable): its mean IDF1 is reported beside the speed.
+    #[arg(long = "suite")]
+    pub suites: Vec<PathBuf>,
+    /// The student's suite.json on the same renders, one per `--suite`, in the same order:
+    /// its mean, the drop against the teacher's and the worst row.
+    #[arg(long = "student-suite")]
+    pub student_suites: Vec<PathBuf>,
     /// The `bev` model config timed against PyTorch and served over HTTP.
     #[arg(long, default_value = "configs/model/small.toml")]
     pub config: PathBuf,
@@ -63,6 +71,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let plan = BenchPlan {
         model: args.model,
         student: args.student,
+        suites: args.suites,
+        student_suites: args.student_suites,
         config: args.config,
         large_config: (!args.no_large).then_some(args.large_config),
         scene: args.scene,
