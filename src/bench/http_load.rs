@@ -20,6 +20,9 @@ pub struct HttpLoad {
     pub server_track_ms: f64,
     /// Timesteps answered per second over all sessions.
     pub timesteps_per_s: f64,
+    /// Posts the service refused as busy (503: decoders busy or queue full) during the run;
+    /// each cost its client the Retry-After wait before it posted again.
+    pub busy_rejections: u64,
 }
 
 /// Each of `sessions` clients opens a session on `dataset`'s calibration and posts the
@@ -32,6 +35,7 @@ pub fn run(url: &str, dataset: &Dataset, sessions: usize, steps: usize) -> Resul
         .map(|f| read_timestep(dataset, f.frame))
         .collect::<Result<_>>()?;
     let request = CreateSession::inline(dataset);
+    let rejected_before = busy_rejections(url)?;
     // Every client opens its session and warms up before the clock starts.
     let ready = Barrier::new(sessions + 1);
     let (per_session, elapsed) = std::thread::scope(|scope| {
@@ -58,7 +62,23 @@ pub fn run(url: &str, dataset: &Dataset, sessions: usize, steps: usize) -> Resul
         server_model_ms: median(1),
         server_track_ms: median(2),
         timesteps_per_s: timed as f64 / elapsed,
+        busy_rejections: busy_rejections(url)? - rejected_before,
     })
+}
+
+/// The service's count of requests refused as busy so far, from its Prometheus metrics.
+fn busy_rejections(url: &str) -> Result<u64> {
+    let text = reqwest::blocking::get(format!("{url}/metrics"))
+        .and_then(|response| response.error_for_status()?.text())
+        .context("cannot read the service's /metrics")?;
+    Ok(text
+        .lines()
+        .filter(|line| {
+            line.starts_with("rejected_requests_total{reason=\"decoders_busy\"}")
+                || line.starts_with("rejected_requests_total{reason=\"queue_full\"}")
+        })
+        .filter_map(|line| line.rsplit(' ').next()?.parse::<u64>().ok())
+        .sum())
 }
 
 /// (client latency, server [decode, model, track]) of each timestep after the first.

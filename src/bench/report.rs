@@ -311,13 +311,14 @@ impl BenchReport {
             rows.push(
                 format!("HTTP timestep, {} session(s)", load.sessions),
                 format!(
-                    "median {:.1} ms, p90 {:.1} ms; server decode {:.1} / model {:.1} / track {:.1} ms; {:.2} timesteps/s",
+                    "median {:.1} ms, p90 {:.1} ms; server decode {:.1} / model {:.1} / track {:.1} ms; {:.2} timesteps/s; {} refused busy",
                     load.step.median_ms,
                     load.step.p90_ms,
                     load.server_decode_ms,
                     load.server_model_ms,
                     load.server_track_ms,
-                    load.timesteps_per_s
+                    load.timesteps_per_s,
+                    load.busy_rejections
                 ),
             );
         }

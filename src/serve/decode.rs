@@ -13,6 +13,25 @@ use image::{ImageFormat, ImageReader, RgbImage};
 use std::io::Cursor;
 use tch::Tensor;
 
+/// The decoder threads' nice value, above the model worker's 0.
+#[cfg(target_os = "linux")]
+const DECODER_NICE: libc::c_int = 10;
+
+/// Lowers this (short-lived, per-image) thread's priority: torch's OpenMP threads wait for each
+/// other at every parallel region, so one preempted by a decoder stalls the whole model step,
+/// while a decoder that waits for a gap only delays a timestep that is queued anyway.
+fn yield_to_the_model() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority with this thread's own id changes only its scheduling weight.
+    unsafe {
+        libc::setpriority(
+            libc::PRIO_PROCESS,
+            libc::gettid() as libc::id_t,
+            DECODER_NICE,
+        );
+    }
+}
+
 /// Bounds on what one timestep's images may decode to, checked from their headers first.
 #[derive(Debug, Clone, Copy)]
 pub struct DecodeLimits {
@@ -63,7 +82,10 @@ pub fn decode_timestep(
             .zip(images)
             .zip(&formats)
             .map(|((camera, bytes), &(format, _))| {
-                scope.spawn(move || decode_image(camera, bytes, format, model_size, with_frames))
+                scope.spawn(move || {
+                    yield_to_the_model();
+                    decode_image(camera, bytes, format, model_size, with_frames)
+                })
             })
             .collect();
         decoders
