@@ -55,7 +55,7 @@ impl SuiteSet {
         );
         let value = match (&self.student, self.mean_drop_points, &self.worst_row) {
             (Some(student), Some(drop), Some(worst)) => format!(
-                "{teacher}; student {:.2} ({drop:+.2} points down; worst row {} {:+.1})",
+                "{teacher}; student {:.2}, {drop:.2} points under; worst row {}, {:.1} under",
                 100.0 * student.mean_idf1,
                 worst.key,
                 worst.points
