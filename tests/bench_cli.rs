@@ -106,6 +106,8 @@ fn bench_json_has_every_number_and_the_reference_agrees() {
     }
     let gmac = |report: &serde_json::Value| report["backbone_gmac_per_camera"].as_f64().unwrap();
     assert!(gmac(&report["student"]) < gmac(&report));
+    let gflop = |report: &serde_json::Value| report["model_gflop"].as_f64().unwrap();
+    assert!(0.0 < gflop(&report["student"]) && gflop(&report["student"]) < gflop(&report));
     for key in [
         "model_step_ms",
         "http_step_ms",

@@ -58,6 +58,9 @@ pub struct StudentMeasurements {
 #[derive(Debug, Clone, Serialize)]
 pub struct StudentReport {
     pub backbone_gmac_per_camera: Option<f64>,
+    /// A timestep's GFLOP: the teacher's, less twice the backbones' multiply-adds saved on
+    /// every camera (everything after the backbone is the same model).
+    pub model_gflop: Option<f64>,
     pub model_step_ms: f64,
     pub http_step_ms: f64,
     pub timesteps_per_s: f64,
@@ -92,7 +95,9 @@ pub struct BenchReport {
     /// IDF1 and MOTA points (BEV at 1 m) bf16 loses against fp32 on a held-out sequence.
     pub bf16_idf1_points_lost: Option<f64>,
     pub bf16_mota_points_lost: Option<f64>,
-    /// Our model step's achieved rate (FLOPs counted by torch's FlopCounterMode).
+    /// A timestep's GFLOP (counted by torch's FlopCounterMode on the PyTorch reference).
+    pub model_gflop: f64,
+    /// Our model step's achieved rate.
     pub model_gflops: f64,
     /// One session's end-to-end timestep over HTTP, median, ms.
     pub http_step_ms: f64,
@@ -122,10 +127,15 @@ impl BenchReport {
         let pytorch_best_ms = pytorch_bf16_ms.map_or(pytorch_fp32_ms, |b| b.min(pytorch_fp32_ms));
         let http_step_ms = m.http_one_session.step.median_ms;
         let lost = m.precision_quality.map(|q| q.points_lost());
+        let model_gflop = m.pytorch.summary.forward_flops / 1e9;
         let student = m.student.as_ref().map(|s| {
             let http_step_ms = s.http_one_session.step.median_ms;
+            let saved_gmac = m.backbone_gmac_per_camera.zip(s.backbone_gmac_per_camera);
             StudentReport {
                 backbone_gmac_per_camera: s.backbone_gmac_per_camera,
+                model_gflop: saved_gmac.map(|(teacher, student)| {
+                    model_gflop - 2.0 * s.step.cameras as f64 * (teacher - student)
+                }),
                 model_step_ms: s.step.no_grad.median_ms,
                 http_step_ms,
                 timesteps_per_s: s.http_one_session.timesteps_per_s,
@@ -150,7 +160,8 @@ impl BenchReport {
             bf16_native: m.bf16_native,
             bf16_idf1_points_lost: lost.map(|l| l.0),
             bf16_mota_points_lost: lost.map(|l| l.1),
-            model_gflops: m.pytorch.summary.forward_flops / (model_step_ms * 1e-3) / 1e9,
+            model_gflop,
+            model_gflops: model_gflop / (model_step_ms * 1e-3),
             http_step_ms,
             http_overhead_fraction: (http_step_ms - model_step_ms) / model_step_ms,
             timesteps_per_s: m.http_one_session.timesteps_per_s,
@@ -350,7 +361,13 @@ impl BenchReport {
         };
         rows.push(
             format!("student ({}): backbone GMAC per camera", m.step.config),
-            gmac(student.backbone_gmac_per_camera),
+            format!(
+                "{} (a timestep: {} GFLOP)",
+                gmac(student.backbone_gmac_per_camera),
+                student
+                    .model_gflop
+                    .map_or("-".to_string(), |g| format!("{g:.2}"))
+            ),
         );
         rows.push(
             "student: model step (same rounds as ours)",
