@@ -71,14 +71,22 @@ fn busy_rejections(url: &str) -> Result<u64> {
     let text = reqwest::blocking::get(format!("{url}/metrics"))
         .and_then(|response| response.error_for_status()?.text())
         .context("cannot read the service's /metrics")?;
-    Ok(text
+    Ok(busy_rejections_in(&text))
+}
+
+/// The requests refused as busy (decoders busy or queue full) in a `/metrics` text.
+pub fn busy_rejections_in(metrics: &str) -> u64 {
+    metrics
         .lines()
         .filter(|line| {
-            line.starts_with("rejected_requests_total{reason=\"decoders_busy\"}")
-                || line.starts_with("rejected_requests_total{reason=\"queue_full\"}")
+            ["decoders_busy", "queue_full"].iter().any(|reason| {
+                line.starts_with(&format!(
+                    "mcmot_rejected_requests_total{{reason=\"{reason}\"}} "
+                ))
+            })
         })
         .filter_map(|line| line.rsplit(' ').next()?.parse::<u64>().ok())
-        .sum())
+        .sum()
 }
 
 /// (client latency, server [decode, model, track]) of each timestep after the first.
